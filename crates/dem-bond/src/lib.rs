@@ -1,0 +1,1 @@
+//! Bond models (the Timoshenko-beam bond is tracked in its own issue; nothing is implemented yet).

@@ -1,0 +1,182 @@
+//! Hertz-Mindlin (no-slip), EDEM/LIGGGHTS form (contact-models.md §3.1).
+//!
+//! * Normal: F = 4/3 E* √R* δ^{3/2}, tangent stiffness S_n = 2 E* √(R* δ).
+//! * Damping: F_d = −2√(5/6) β √(S_n m*) v_n, the tensile part of the damped force kept (so the
+//!   restitution equals the input `e`, Chung & Ooi Test 3).
+//! * Tangential: Mindlin spring S_t = 8 G* √(R* δ) on the accumulated tangential displacement,
+//!   damping −2√(5/6) β √(S_t m*) v_t, Coulomb limit μ max(F_n, 0) with reset on slip.
+//! * Rolling: none, constant torque or EPSD ([`RollingConfig`]), limited by the elastic normal force.
+
+use crate::damping::{beta, hertz_coefficient};
+use crate::rolling::{rolling_torque, RollingConfig};
+use crate::tangential::spring_coulomb;
+use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
+use dem_core::material::{effective_shear, effective_youngs, Material};
+use dem_core::timestep::rayleigh_time;
+use dem_core::{Contact, ContactForce, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// Scenario configuration of `type = "hertz_mindlin"`. E and ν come from the two materials.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct HertzMindlinConfig {
+    /// Coefficient of restitution e (-), 0 ≤ e ≤ 1.
+    pub restitution: f64,
+    /// Sliding friction coefficient μ (-), ≥ 0.
+    #[serde(default)]
+    pub friction: f64,
+    /// Rolling resistance.
+    #[serde(default)]
+    pub rolling: RollingConfig,
+}
+
+/// Parameters of `hertz_mindlin`, for `dem models`.
+pub const PARAMS: &[ParamDoc] = &[
+    ParamDoc { name: "restitution", unit: "-", default: "", doc: "coefficient of restitution e, 0 ≤ e ≤ 1" },
+    ParamDoc { name: "friction", unit: "-", default: "0", doc: "sliding friction coefficient μ ≥ 0" },
+    ParamDoc { name: "rolling", unit: "-", default: "{ model = \"none\" }", doc: "rolling resistance: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }" },
+];
+
+/// Descriptor of `hertz_mindlin`.
+pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
+    kind: "contact law",
+    name: "hertz_mindlin",
+    summary: "Hertz normal force with Mindlin no-slip tangential spring (EDEM/LIGGGHTS form); damping from e; \
+              E and ν from the materials; stability limit: the Rayleigh time of the smallest particle",
+    params: PARAMS,
+};
+dem_core::register_descriptor!(DESCRIPTOR);
+
+impl HertzMindlinConfig {
+    /// Checks ranges (e in [0, 1], μ ≥ 0, rolling parameters).
+    pub fn check(&self) -> anyhow::Result<()> {
+        crate::check_range("restitution", self.restitution, 0.0, 1.0, "-")?;
+        crate::check_range("friction", self.friction, 0.0, 100.0, "-")?;
+        self.rolling.validate()
+    }
+
+    /// Runtime law for the material pair (a, b).
+    pub fn law(&self, a: &Material, b: &Material) -> anyhow::Result<HertzMindlin> {
+        self.check()?;
+        let estar = effective_youngs(a, b);
+        let gstar = effective_shear(a, b);
+        if !(estar > 0.0 && estar.is_finite()) {
+            anyhow::bail!("hertz_mindlin: both materials are rigid (E* = {estar}); one must have a finite youngs_modulus");
+        }
+        let mats: Vec<(f64, f64)> = [a, b]
+            .iter()
+            .filter(|m| m.youngs_modulus.is_finite())
+            .map(|m| (m.shear_modulus(), m.poisson_ratio))
+            .collect();
+        Ok(HertzMindlin {
+            estar,
+            gstar,
+            beta: beta(self.restitution),
+            friction: self.friction,
+            rolling: self.rolling,
+            rayleigh_mats: mats,
+        })
+    }
+}
+
+#[typetag::serde(name = "hertz_mindlin")]
+impl ContactLawConfig for HertzMindlinConfig {
+    fn validate(&self) -> anyhow::Result<()> {
+        self.check()
+    }
+    fn build(&self, a: &Material, b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
+        Ok(Box::new(LawAdapter(self.law(a, b)?)))
+    }
+}
+
+/// Runtime Hertz-Mindlin law for one material pair.
+#[derive(Clone, Debug)]
+pub struct HertzMindlin {
+    /// Effective Young's modulus E* (Pa).
+    pub estar: f64,
+    /// Effective shear modulus G* (Pa).
+    pub gstar: f64,
+    /// β from the restitution (negative).
+    pub beta: f64,
+    /// Sliding friction μ.
+    pub friction: f64,
+    /// Rolling resistance.
+    pub rolling: RollingConfig,
+    /// (G, ν) of the deformable materials, for the Rayleigh time.
+    pub rayleigh_mats: Vec<(f64, f64)>,
+}
+
+/// History of a Hertz-Mindlin contact.
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
+pub struct HertzMindlinHistory {
+    /// Tangential spring displacement ξ (m).
+    pub xi: [f64; 3],
+    /// EPSD rolling spring torque (N·m).
+    pub m_roll: [f64; 3],
+}
+
+/// Hertz normal force 4/3 E* √R* δ^{3/2} (N).
+#[inline(always)]
+pub fn hertz_force(estar: f64, rstar: f64, delta: f64) -> f64 {
+    4.0 / 3.0 * estar * (rstar * delta).sqrt() * delta
+}
+
+/// Hertz normal tangent stiffness S_n = 2 E* √(R* δ) (N/m).
+#[inline(always)]
+pub fn hertz_normal_stiffness(estar: f64, rstar: f64, delta: f64) -> f64 {
+    2.0 * estar * (rstar * delta).sqrt()
+}
+
+/// Mindlin tangential stiffness S_t = 8 G* √(R* δ) (N/m).
+#[inline(always)]
+pub fn mindlin_stiffness(gstar: f64, rstar: f64, delta: f64) -> f64 {
+    8.0 * gstar * (rstar * delta).sqrt()
+}
+
+impl PairLaw for HertzMindlin {
+    type History = HertzMindlinHistory;
+
+    fn name(&self) -> &str {
+        "hertz_mindlin"
+    }
+
+    #[inline(always)]
+    fn interact(&self, c: &Contact, h: &mut HertzMindlinHistory) -> ContactForce {
+        if c.delta <= 0.0 {
+            *h = HertzMindlinHistory::default();
+            return ContactForce::default();
+        }
+        let sqrt_rd = (c.rstar * c.delta).sqrt();
+        let sn = 2.0 * self.estar * sqrt_rd;
+        let f_el = sn * c.delta * (2.0 / 3.0);
+        let cn = hertz_coefficient(self.beta, sn, c.mstar);
+        let f_n = f_el - cn * c.vn;
+        let st = 8.0 * self.gstar * sqrt_rd;
+        let ct = hertz_coefficient(self.beta, st, c.mstar);
+        let mut xi = Vec3::from(h.xi);
+        let ft = spring_coulomb(&mut xi, &c.n, st, ct, &c.vt, c.dt, self.friction * f_n.max(0.0));
+        h.xi = xi.into();
+        let torque = if matches!(self.rolling, RollingConfig::None) {
+            Vec3::zeros()
+        } else {
+            let mut mk = Vec3::from(h.m_roll);
+            let t = rolling_torque(&self.rolling, c, f_el, sn, &mut mk);
+            h.m_roll = mk.into();
+            t
+        };
+        ContactForce { normal: f_n, tangential: ft, torque }
+    }
+
+    fn max_time_step(&self, r_min: f64, m_min: f64) -> f64 {
+        let rho = m_min / (4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3));
+        self.rayleigh_mats
+            .iter()
+            .map(|&(g, nu)| rayleigh_time(r_min, rho, g, nu))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    fn history_names(&self) -> Vec<String> {
+        ["xi_x", "xi_y", "xi_z", "m_roll_x", "m_roll_y", "m_roll_z"].map(String::from).to_vec()
+    }
+}

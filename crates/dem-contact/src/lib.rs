@@ -1,0 +1,36 @@
+//! # dem-contact
+//!
+//! Contact laws for `dem-core`, built from composable parts as in MercuryDPM: a normal part
+//! (Hertz, linear), a damping part (from the coefficient of restitution), a tangential part
+//! (Mindlin or linear spring with the Coulomb limit and reset on slip) and a rolling part
+//! (none, constant torque "type A", elastic-plastic spring-dashpot "type C").
+//!
+//! Sign conventions: the normal points from j to i; a scalar normal force is positive when
+//! repulsive. SI units everywhere.
+//!
+//! Registered laws (scenario `type`): `hertz_mindlin`, `linear`.
+
+pub mod damping;
+pub mod hertz_mindlin;
+pub mod linear;
+pub mod rolling;
+pub mod tangential;
+
+pub use hertz_mindlin::{HertzMindlin, HertzMindlinConfig};
+pub use linear::{LinearSpringDashpot, LinearConfig};
+pub use rolling::RollingConfig;
+
+/// Call once from a binary so the linker keeps this crate's law registrations.
+#[inline(never)]
+pub fn link() {
+    std::hint::black_box(hertz_mindlin::DESCRIPTOR.name);
+    std::hint::black_box(linear::DESCRIPTOR.name);
+}
+
+/// Checks that `x` lies in `[lo, hi]`; the message names the key and the range.
+pub(crate) fn check_range(key: &str, x: f64, lo: f64, hi: f64, unit: &str) -> anyhow::Result<()> {
+    if !(x >= lo && x <= hi) {
+        anyhow::bail!("`{key}` = {x} {unit}; allowed: {lo} ≤ {key} ≤ {hi}");
+    }
+    Ok(())
+}

@@ -1,0 +1,373 @@
+//! The contact-law plugin interface.
+//!
+//! Three layers:
+//!
+//! * [`ContactLawConfig`]: what a scenario file holds (deserialised with `typetag`, tagged by
+//!   `type = "..."`); it builds a runtime model for one pair of materials, so material mixing is
+//!   done once, not per contact.
+//! * [`PairLaw`]: what a law author writes: a per-contact function over a [`Contact`] and the
+//!   law's own history struct. It is generic, so the compiler inlines it into the loop.
+//! * [`ContactModel`]: the object-safe runtime interface the core calls **once per law per step**
+//!   over all of that law's pairs. [`LawAdapter`] implements it for any [`PairLaw`], so the
+//!   per-contact inner loop is monomorphic: no virtual call per contact.
+//!
+//! A law's per-contact history is a plain `bytemuck::Pod` struct of `f64`s. The core stores it
+//! in arrays aligned with the pair list, carries it across neighbour rebuilds by matching stable
+//! pair keys, and writes it into checkpoints. History is reset to `Default` when a pair leaves
+//! the law's interaction range.
+//!
+//! Descriptors ([`LawDescriptor`]) are collected with `inventory` so that `dem models` lists every
+//! law (and wall and bond type) linked into the binary.
+
+use crate::material::Material;
+use crate::particles::Particles;
+use crate::wall::WallPoint;
+use crate::Vec3;
+use rayon::prelude::*;
+
+/// Geometry and kinematics of one contact, built by the core for the law.
+///
+/// For a pair, `i` and `j` are ordered by stable id (`id_i < id_j`), so the orientation of a
+/// contact never changes when particles are re-sorted. For a wall contact, `i` is the particle
+/// and `j` the wall (`rj = mj = ∞`, `wall = true`).
+#[derive(Clone, Copy, Debug)]
+pub struct Contact {
+    /// Normal overlap δ = rᵢ + rⱼ − |xᵢ − xⱼ| (m); positive in contact. Negative (a gap) only for
+    /// laws with a [`PairLaw::range`] beyond contact.
+    pub delta: f64,
+    /// Unit normal from j to i.
+    pub n: Vec3,
+    /// Radius of i (m).
+    pub ri: f64,
+    /// Radius of j (m); `∞` for a wall.
+    pub rj: f64,
+    /// Mass of i (kg).
+    pub mi: f64,
+    /// Mass of j (kg); `∞` for a wall.
+    pub mj: f64,
+    /// Effective radius R* = rᵢrⱼ/(rᵢ+rⱼ) (m); rᵢ for a wall.
+    pub rstar: f64,
+    /// Effective mass m* = mᵢmⱼ/(mᵢ+mⱼ) (kg); mᵢ for a wall.
+    pub mstar: f64,
+    /// Normal relative velocity of the contact points, (vᵢ − vⱼ)·n (m/s); negative approaching.
+    pub vn: f64,
+    /// Tangential relative velocity of the contact points, i relative to j (m/s).
+    pub vt: Vec3,
+    /// Relative angular velocity ωᵢ − ωⱼ (rad/s); ωᵢ for a wall.
+    pub omega_rel: Vec3,
+    /// Time step (s).
+    pub dt: f64,
+    /// True for a particle-wall contact.
+    pub wall: bool,
+}
+
+/// What a law returns for one contact.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactForce {
+    /// Scalar normal force on i along n (N), positive repulsive, damping included.
+    pub normal: f64,
+    /// Tangential force on i (N), perpendicular to n. The core applies it at the contact point,
+    /// which produces the lever-arm torques on both bodies.
+    pub tangential: Vec3,
+    /// Extra torque on i (rolling or twisting resistance, N·m); j receives its negative.
+    pub torque: Vec3,
+}
+
+/// The per-contact law written by a law author (see the module docs).
+pub trait PairLaw: Send + Sync + 'static {
+    /// Per-contact history: a plain struct of `f64`s (`#[repr(C)]`, `Pod`), `Default` = fresh.
+    type History: bytemuck::Pod + Default + Send + Sync;
+    /// Registered name of the law (`type` in scenario files).
+    fn name(&self) -> &str;
+    /// Force and torque of one contact; may update the contact's history in place. Called exactly
+    /// once per contact per step while δ > −[`range`](Self::range).
+    fn interact(&self, c: &Contact, h: &mut Self::History) -> ContactForce;
+    /// Interaction range beyond touching (m), ≥ 0; e.g. the JKR break-off distance. Default 0.
+    fn range(&self) -> f64 {
+        0.0
+    }
+    /// Largest stable time step (s) for the smallest particle of this material pair, of radius
+    /// `r_min` (m) and mass `m_min` (kg). A run with a larger step is refused unless forced.
+    fn max_time_step(&self, r_min: f64, m_min: f64) -> f64;
+    /// Names of the history fields, in memory order, for checkpoints and docs.
+    fn history_names(&self) -> Vec<String> {
+        (0..std::mem::size_of::<Self::History>() / 8)
+            .map(|k| format!("h{k}"))
+            .collect()
+    }
+}
+
+/// Force and torques of one pair, aligned with the pair list; the force on j is `-f`.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C)]
+pub struct PairOut {
+    /// Force on i (N).
+    pub f: Vec3,
+    /// Torque on i (N·m).
+    pub ti: Vec3,
+    /// Torque on j (N·m).
+    pub tj: Vec3,
+    /// 1 when δ > 0 (counts towards the coordination number), else 0.
+    pub touching: u32,
+}
+
+/// Force and torque on the particle of one particle-wall contact.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WallOut {
+    /// Force on the particle (N); the wall receives `-f` at `point`.
+    pub f: Vec3,
+    /// Torque on the particle (N·m).
+    pub t: Vec3,
+    /// Contact point (m), for the wall's torque.
+    pub point: Vec3,
+    /// True when δ > 0.
+    pub touching: bool,
+}
+
+/// Read-only inputs of a pair pass.
+pub struct PairInput<'a> {
+    /// Particle arrays.
+    pub particles: &'a Particles,
+    /// Box lengths (m) and their inverses, for the minimum image on periodic axes.
+    pub len: Vec3,
+    /// Inverse box lengths (1/m).
+    pub inv_len: Vec3,
+    /// Periodic flags per axis.
+    pub periodic: [bool; 3],
+    /// Time step (s).
+    pub dt: f64,
+}
+
+/// The object-safe runtime model called once per step per law (see the module docs).
+pub trait ContactModel: Send + Sync {
+    /// Registered name.
+    fn name(&self) -> &str;
+    /// History length per contact, in `f64`s.
+    fn history_len(&self) -> usize;
+    /// Names of the history fields.
+    fn history_names(&self) -> Vec<String>;
+    /// Interaction range beyond contact (m).
+    fn range(&self) -> f64;
+    /// Largest stable time step (s) for a smallest particle of `r_min` (m), `m_min` (kg).
+    fn max_time_step(&self, r_min: f64, m_min: f64) -> f64;
+    /// Forces of all pairs of this law. `hist.len() == pairs.len() * history_len()`.
+    fn pair_pass(&self, input: &PairInput<'_>, pairs: &[[u32; 2]], hist: &mut [f64], out: &mut [PairOut]);
+    /// Forces of particle-wall contacts: `points[k]` is the wall point seen by particle
+    /// `particles[k]`.
+    fn wall_pass(
+        &self,
+        p: &Particles,
+        dt: f64,
+        particles: &[u32],
+        points: &[WallPoint],
+        hist: &mut [f64],
+        out: &mut [WallOut],
+    );
+}
+
+/// Wraps a [`PairLaw`] into a [`ContactModel`] with monomorphic, parallel loops.
+pub struct LawAdapter<L: PairLaw>(pub L);
+
+/// Minimum number of contacts per rayon task (the split never changes results).
+const MIN_LEN: usize = 512;
+
+#[inline(always)]
+fn eval_pair<L: PairLaw>(law: &L, inp: &PairInput<'_>, pr: [u32; 2], h: &mut L::History, range: f64) -> PairOut {
+    let p = inp.particles;
+    let (i, j) = (pr[0] as usize, pr[1] as usize);
+    let mut d = p.pos[i] - p.pos[j];
+    for a in 0..3 {
+        if inp.periodic[a] {
+            d[a] -= inp.len[a] * (d[a] * inp.inv_len[a]).round();
+        }
+    }
+    let (ri, rj) = (p.radius[i], p.radius[j]);
+    let rsum = ri + rj;
+    let cut = rsum + range;
+    let dist2 = d.norm_squared();
+    if dist2 >= cut * cut {
+        *h = L::History::default();
+        return PairOut::default();
+    }
+    let dist = dist2.sqrt();
+    let n = d / dist;
+    let delta = rsum - dist;
+    let ai = ri - delta * ri / rsum;
+    let aj = rj - delta * rj / rsum;
+    let (wi, wj) = (p.omega[i], p.omega[j]);
+    let vrel = p.vel[i] - p.vel[j] - (wi * ai + wj * aj).cross(&n);
+    let vn = vrel.dot(&n);
+    let (mi, mj) = (p.mass[i], p.mass[j]);
+    let c = Contact {
+        delta,
+        n,
+        ri,
+        rj,
+        mi,
+        mj,
+        rstar: ri * rj / rsum,
+        mstar: mi * mj / (mi + mj),
+        vn,
+        vt: vrel - n * vn,
+        omega_rel: wi - wj,
+        dt: inp.dt,
+        wall: false,
+    };
+    let cf = law.interact(&c, h);
+    let nxt = n.cross(&cf.tangential);
+    PairOut {
+        f: n * cf.normal + cf.tangential,
+        ti: cf.torque - nxt * ai,
+        tj: -cf.torque - nxt * aj,
+        touching: (delta > 0.0) as u32,
+    }
+}
+
+#[inline(always)]
+fn eval_wall<L: PairLaw>(law: &L, p: &Particles, dt: f64, k: usize, w: &WallPoint, h: &mut L::History, range: f64) -> WallOut {
+    let ri = p.radius[k];
+    let delta = ri - w.distance;
+    if delta <= -range {
+        *h = L::History::default();
+        return WallOut::default();
+    }
+    let n = w.normal;
+    let ai = w.distance.max(0.0);
+    let wi = p.omega[k];
+    let vrel = p.vel[k] - (wi * ai).cross(&n) - w.velocity;
+    let vn = vrel.dot(&n);
+    let c = Contact {
+        delta,
+        n,
+        ri,
+        rj: f64::INFINITY,
+        mi: p.mass[k],
+        mj: f64::INFINITY,
+        rstar: ri,
+        mstar: p.mass[k],
+        vn,
+        vt: vrel - n * vn,
+        omega_rel: wi,
+        dt,
+        wall: true,
+    };
+    let cf = law.interact(&c, h);
+    WallOut {
+        f: n * cf.normal + cf.tangential,
+        t: cf.torque - n.cross(&cf.tangential) * ai,
+        point: p.pos[k] - n * ai,
+        touching: delta > 0.0,
+    }
+}
+
+impl<L: PairLaw> ContactModel for LawAdapter<L> {
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+    fn history_len(&self) -> usize {
+        std::mem::size_of::<L::History>() / 8
+    }
+    fn history_names(&self) -> Vec<String> {
+        self.0.history_names()
+    }
+    fn range(&self) -> f64 {
+        self.0.range()
+    }
+    fn max_time_step(&self, r_min: f64, m_min: f64) -> f64 {
+        self.0.max_time_step(r_min, m_min)
+    }
+    fn pair_pass(&self, inp: &PairInput<'_>, pairs: &[[u32; 2]], hist: &mut [f64], out: &mut [PairOut]) {
+        let law = &self.0;
+        let range = law.range();
+        if std::mem::size_of::<L::History>() == 0 {
+            pairs.par_iter().zip(out.par_iter_mut()).with_min_len(MIN_LEN).for_each(|(pr, o)| {
+                let mut h = L::History::default();
+                *o = eval_pair(law, inp, *pr, &mut h, range);
+            });
+        } else {
+            let hs: &mut [L::History] = bytemuck::cast_slice_mut(hist);
+            pairs
+                .par_iter()
+                .zip(hs.par_iter_mut())
+                .zip(out.par_iter_mut())
+                .with_min_len(MIN_LEN)
+                .for_each(|((pr, h), o)| *o = eval_pair(law, inp, *pr, h, range));
+        }
+    }
+    fn wall_pass(&self, p: &Particles, dt: f64, parts: &[u32], points: &[WallPoint], hist: &mut [f64], out: &mut [WallOut]) {
+        let law = &self.0;
+        let range = law.range();
+        if std::mem::size_of::<L::History>() == 0 {
+            for ((k, w), o) in parts.iter().zip(points).zip(out.iter_mut()) {
+                let mut h = L::History::default();
+                *o = eval_wall(law, p, dt, *k as usize, w, &mut h, range);
+            }
+        } else {
+            let hs: &mut [L::History] = bytemuck::cast_slice_mut(hist);
+            parts
+                .par_iter()
+                .zip(points.par_iter())
+                .zip(hs.par_iter_mut())
+                .zip(out.par_iter_mut())
+                .with_min_len(MIN_LEN)
+                .for_each(|(((k, w), h), o)| *o = eval_wall(law, p, dt, *k as usize, w, h, range));
+        }
+    }
+}
+
+/// Scenario-side configuration of a contact law, deserialised through `typetag` with the tag
+/// `type` (e.g. `type = "hertz_mindlin"`). It builds the runtime model for one material pair.
+#[typetag::serde(tag = "type")]
+pub trait ContactLawConfig: std::fmt::Debug + Send + Sync {
+    /// Checks parameter ranges; the message names the key and its allowed range.
+    fn validate(&self) -> anyhow::Result<()> {
+        Ok(())
+    }
+    /// Builds the runtime model for contacts between materials `a` and `b` (a wall's material for
+    /// particle-wall contacts).
+    fn build(&self, a: &Material, b: &Material) -> anyhow::Result<Box<dyn ContactModel>>;
+}
+
+/// One documented parameter of a plugin.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamDoc {
+    /// Key in the scenario file.
+    pub name: &'static str,
+    /// SI unit, or "-" for dimensionless.
+    pub unit: &'static str,
+    /// Default as written in TOML, or "" when required.
+    pub default: &'static str,
+    /// Meaning and allowed range.
+    pub doc: &'static str,
+}
+
+/// Description of a registered plugin (contact law, wall type, bond model), collected with
+/// `inventory` and listed by `dem models`.
+#[derive(Clone, Copy, Debug)]
+pub struct LawDescriptor {
+    /// "contact law", "wall" or "bond model".
+    pub kind: &'static str,
+    /// The `type` tag in scenario files.
+    pub name: &'static str,
+    /// One-paragraph description with the reference it implements.
+    pub summary: &'static str,
+    /// Parameters.
+    pub params: &'static [ParamDoc],
+}
+
+inventory::collect!(LawDescriptor);
+
+/// Every registered descriptor, sorted by kind and name.
+pub fn registered() -> Vec<&'static LawDescriptor> {
+    let mut v: Vec<&'static LawDescriptor> = inventory::iter::<LawDescriptor>.into_iter().collect();
+    v.sort_by_key(|d| (d.kind, d.name));
+    v
+}
+
+/// Registers a plugin descriptor (use in the crate that defines the plugin).
+#[macro_export]
+macro_rules! register_descriptor {
+    ($d:expr) => {
+        $crate::__private::inventory::submit! { $d }
+    };
+}

@@ -1,0 +1,48 @@
+//! # dem-core
+//!
+//! The core of the DEM framework: structure-of-arrays particle state, the cell-list neighbour
+//! search with a Verlet skin, contact-history bookkeeping that survives every rebuild, velocity
+//! Verlet time stepping for translation and rotation, and the plugin interfaces through which
+//! contact laws ([`law`]) and walls ([`wall`]) are added by other crates.
+//!
+//! Units are SI throughout (m, kg, s, N, N·m). The normal of a pair contact points from particle
+//! `j` to particle `i`; a scalar normal force is positive when repulsive.
+//!
+//! The time step is a fixed pipeline of named, timed stages (see [`Simulation::step`]):
+//! half-kick and drift, wall motion, neighbour list (only when the skin demands it), pair forces
+//! (one monomorphic loop per law), reduction to particles without atomics, wall forces, gravity,
+//! second half-kick. Results are bit-identical for any number of threads.
+
+pub mod domain;
+pub mod hash;
+pub mod law;
+pub mod material;
+pub mod neighbour;
+pub mod particles;
+pub mod simulation;
+pub mod store;
+pub mod timers;
+pub mod timestep;
+pub mod wall;
+
+pub use domain::Domain;
+pub use law::{
+    Contact, ContactForce, ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, ParamDoc,
+    PairLaw,
+};
+pub use material::Material;
+pub use nalgebra::{UnitQuaternion, Vector3};
+pub use particles::Particles;
+pub use simulation::{Simulation, SimulationBuilder};
+pub use timers::{Phase, Timers};
+pub use wall::{Wall, WallConfig, WallLoad, WallPoint};
+
+/// 3-vector of f64, the type of every position, velocity, force and torque.
+pub type Vec3 = Vector3<f64>;
+
+/// Re-exports used by the registration macros of plugin crates.
+#[doc(hidden)]
+pub mod __private {
+    pub use inventory;
+    pub use typetag;
+}

@@ -1,0 +1,799 @@
+//! The simulation: state, the fixed step pipeline, and its builder.
+
+use crate::law::{ContactModel, PairInput, PairOut, WallOut};
+use crate::material::Material;
+use crate::neighbour::CellGrid;
+use crate::particles::Particles;
+use crate::store::{ContactStore, Key};
+use crate::timers::{Phase, Timers};
+use crate::wall::{Wall, WallLoad, WallPoint};
+use crate::{Domain, Vec3};
+use anyhow::{bail, Context};
+use nalgebra::UnitQuaternion;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// One contact law bound to a material pair, with its pair and wall contact lists.
+pub struct LawSlot {
+    /// The runtime model.
+    pub model: Box<dyn ContactModel>,
+    /// Material indices it serves (a, b), a ≤ b.
+    pub materials: (u16, u16),
+    /// Range of this law's pairs in the global pair list.
+    pub pair_range: std::ops::Range<usize>,
+    /// History of this law's pairs (keys and values).
+    pub pairs: ContactStore,
+    /// Particle-wall contacts of this law: (wall index, particle index).
+    pub wall_contacts: Vec<(u32, u32)>,
+    /// History of this law's wall contacts.
+    pub walls: ContactStore,
+    wall_points: Vec<WallPoint>,
+    wall_particles: Vec<u32>,
+    wall_out: Vec<WallOut>,
+}
+
+/// A complete DEM simulation. Build it with [`SimulationBuilder`].
+pub struct Simulation {
+    /// Particle state.
+    pub particles: Particles,
+    /// The box.
+    pub domain: Domain,
+    /// Material table (particles and walls).
+    pub materials: Vec<Material>,
+    /// Contact laws, one per interacting material pair.
+    pub laws: Vec<LawSlot>,
+    /// `law_of[a * n_mat + b]`: index into `laws` for materials a and b.
+    law_of: Vec<Option<u16>>,
+    /// Walls.
+    pub walls: Vec<Box<dyn Wall>>,
+    /// Total force and torque on each wall in the last force pass.
+    pub wall_loads: Vec<WallLoad>,
+    /// Gravitational acceleration (m/s²).
+    pub gravity: Vec3,
+    /// Time step (s).
+    pub dt: f64,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub step_count: u64,
+    /// Neighbour skin (m).
+    pub skin: f64,
+    /// Integrate orientation quaternions (needed by bonds and output of orientation).
+    pub track_orientation: bool,
+    /// Re-sort particles by cell at each rebuild for memory locality.
+    pub sort_particles: bool,
+    /// Per-phase timers.
+    pub timers: Timers,
+    /// Rebuild at the next step regardless of displacements.
+    pub force_rebuild: bool,
+    /// Rebuild every step (testing the history carry-over).
+    pub rebuild_every_step: bool,
+    // neighbour state
+    x_build: Vec<Vec3>,
+    wall_moved: f64,
+    pairs: Vec<[u32; 2]>,
+    pair_out: Vec<PairOut>,
+    csr_start: Vec<u32>,
+    csr: Vec<u32>,
+    max_range: f64,
+    r_max: f64,
+}
+
+impl Simulation {
+    /// Number of materials.
+    pub fn n_materials(&self) -> usize {
+        self.materials.len()
+    }
+
+    /// Index of the law between materials `a` and `b`.
+    pub fn law_between(&self, a: u16, b: u16) -> Option<usize> {
+        self.law_of[a as usize * self.materials.len() + b as usize].map(|x| x as usize)
+    }
+
+    /// Advances `n` steps.
+    pub fn run(&mut self, n: u64) -> anyhow::Result<()> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// One velocity-Verlet step, as a fixed pipeline of timed stages:
+    ///
+    /// 1. half-kick v and ω with last step's forces, drift x, rotate orientations;
+    /// 2. walls advance (controllers read last step's wall loads);
+    /// 3. neighbour rebuild when 2·max|Δx| > skin or max|Δx| + wall motion > skin;
+    /// 4. pair forces, one monomorphic pass per law;
+    /// 5. reduction onto particles through a per-particle index (no atomics), plus gravity;
+    /// 6. particle-wall forces, added in a fixed order;
+    /// 7. second half-kick.
+    pub fn step(&mut self) -> anyhow::Result<()> {
+        let dt = self.dt;
+        // 1. half-kick + drift
+        let t0 = Instant::now();
+        let max_d2 = {
+            let p = &mut self.particles;
+            let xb = &self.x_build;
+            let track = self.track_orientation;
+            p.pos
+                .par_iter_mut()
+                .zip(p.vel.par_iter_mut())
+                .zip(p.omega.par_iter_mut())
+                .zip(p.orientation.par_iter_mut())
+                .zip(p.force.par_iter())
+                .zip(p.torque.par_iter())
+                .zip(p.inv_mass.par_iter())
+                .zip(p.inv_inertia.par_iter())
+                .zip(xb.par_iter())
+                .with_min_len(1024)
+                .map(|((((((((x, v), w), q), f), t), im), ii), x0)| {
+                    *v += f * (0.5 * dt * im);
+                    *w += t * (0.5 * dt * ii);
+                    *x += *v * dt;
+                    if track {
+                        let dq = UnitQuaternion::from_scaled_axis(*w * dt);
+                        *q = dq * *q;
+                    }
+                    (*x - x0).norm_squared()
+                })
+                .reduce(|| 0.0, f64::max)
+        };
+        self.timers.add(Phase::Integrate, t0);
+
+        // 2. walls
+        let t0 = Instant::now();
+        let mut wall_step = 0.0f64;
+        for (w, load) in self.walls.iter_mut().zip(&self.wall_loads) {
+            wall_step = wall_step.max(w.advance(self.time, dt, load));
+        }
+        self.wall_moved += wall_step;
+        self.timers.add(Phase::WallMotion, t0);
+
+        // 3. neighbour list
+        let max_d = max_d2.sqrt();
+        if self.force_rebuild
+            || self.rebuild_every_step
+            || 2.0 * max_d > self.skin
+            || max_d + self.wall_moved > self.skin
+        {
+            let t0 = Instant::now();
+            self.rebuild()?;
+            self.timers.add(Phase::Neighbour, t0);
+        }
+
+        self.compute_forces();
+
+        // 7. second half-kick
+        let t0 = Instant::now();
+        {
+            let p = &mut self.particles;
+            p.vel
+                .par_iter_mut()
+                .zip(p.omega.par_iter_mut())
+                .zip(p.force.par_iter())
+                .zip(p.torque.par_iter())
+                .zip(p.inv_mass.par_iter())
+                .zip(p.inv_inertia.par_iter())
+                .with_min_len(1024)
+                .for_each(|(((((v, w), f), t), im), ii)| {
+                    *v += f * (0.5 * dt * im);
+                    *w += t * (0.5 * dt * ii);
+                });
+        }
+        self.timers.add(Phase::Integrate, t0);
+        self.time += dt;
+        self.step_count += 1;
+        Ok(())
+    }
+
+    /// Forces and torques on every particle and wall for the current positions and velocities
+    /// (stages 4-6 of [`step`](Self::step)); updates contact history once.
+    pub fn compute_forces(&mut self) {
+        let dt = self.dt;
+        // 4. pair forces
+        let t0 = Instant::now();
+        {
+            let len = self.domain.lengths();
+            let input = PairInput {
+                particles: &self.particles,
+                len,
+                inv_len: Vec3::new(1.0 / len.x, 1.0 / len.y, 1.0 / len.z),
+                periodic: self.domain.periodic,
+                dt,
+            };
+            for slot in &mut self.laws {
+                let r = slot.pair_range.clone();
+                slot.model.pair_pass(&input, &self.pairs[r.clone()], &mut slot.pairs.hist, &mut self.pair_out[r]);
+            }
+        }
+        self.timers.add(Phase::Pair, t0);
+
+        // 5. reduction
+        let t0 = Instant::now();
+        {
+            let g = self.gravity;
+            let out = &self.pair_out;
+            let csr = &self.csr;
+            let start = &self.csr_start;
+            let p = &mut self.particles;
+            p.force
+                .par_iter_mut()
+                .zip(p.torque.par_iter_mut())
+                .zip(p.coordination.par_iter_mut())
+                .zip(p.mass.par_iter())
+                .enumerate()
+                .with_min_len(1024)
+                .for_each(|(k, (((f, t), z), m))| {
+                    let mut fs = if m.is_finite() { g * *m } else { Vec3::zeros() };
+                    let mut ts = Vec3::zeros();
+                    let mut zc = 0u32;
+                    for &e in &csr[start[k] as usize..start[k + 1] as usize] {
+                        let o = &out[(e >> 1) as usize];
+                        if e & 1 == 0 {
+                            fs += o.f;
+                            ts += o.ti;
+                        } else {
+                            fs -= o.f;
+                            ts += o.tj;
+                        }
+                        zc += o.touching;
+                    }
+                    *f = fs;
+                    *t = ts;
+                    *z = zc;
+                });
+        }
+        self.timers.add(Phase::Reduce, t0);
+
+        // 6. walls
+        let t0 = Instant::now();
+        for l in self.wall_loads.iter_mut() {
+            *l = WallLoad::default();
+        }
+        if !self.walls.is_empty() {
+            for slot in &mut self.laws {
+                if slot.wall_contacts.is_empty() {
+                    continue;
+                }
+                let walls = &self.walls;
+                let p = &self.particles;
+                slot.wall_points
+                    .par_iter_mut()
+                    .zip(slot.wall_contacts.par_iter())
+                    .with_min_len(256)
+                    .for_each(|(wp, &(w, k))| {
+                        let wall = &walls[w as usize];
+                        *wp = if wall.active() {
+                            wall.query(&p.pos[k as usize])
+                        } else {
+                            WallPoint {
+                                distance: f64::INFINITY,
+                                ..Default::default()
+                            }
+                        };
+                    });
+                slot.model.wall_pass(p, dt, &slot.wall_particles, &slot.wall_points, &mut slot.walls.hist, &mut slot.wall_out);
+                for (o, &(w, k)) in slot.wall_out.iter().zip(&slot.wall_contacts) {
+                    if o.f == Vec3::zeros() && o.t == Vec3::zeros() {
+                        continue;
+                    }
+                    let k = k as usize;
+                    self.particles.force[k] += o.f;
+                    self.particles.torque[k] += o.t;
+                    let load = &mut self.wall_loads[w as usize];
+                    load.force -= o.f;
+                    let rp = self.walls[w as usize].reference_point();
+                    load.torque -= (o.point - rp).cross(&o.f);
+                }
+            }
+        }
+        self.timers.add(Phase::Wall, t0);
+    }
+
+    /// Rebuilds the neighbour lists now: wraps periodic coordinates, re-sorts particles by cell,
+    /// finds pairs and wall contacts within the skin, carries history by stable keys, and
+    /// rebuilds the per-particle reduction index.
+    pub fn rebuild(&mut self) -> anyhow::Result<()> {
+        self.timers.rebuilds += 1;
+        self.force_rebuild = false;
+        let n = self.particles.len();
+        for x in self.particles.pos.iter_mut() {
+            self.domain.wrap(x);
+        }
+        let cutoff = 2.0 * self.r_max + self.max_range + self.skin;
+        let grid = CellGrid::new(&self.domain, cutoff)?;
+        if self.sort_particles && n > 0 {
+            let perm = grid.sort_permutation(&self.particles.pos);
+            if perm.iter().enumerate().any(|(k, &p)| k as u32 != p) {
+                self.particles.permute(&perm);
+            }
+        }
+        let p = &self.particles;
+        let all = grid.pairs(&self.domain, &p.pos, &p.radius, &p.id, self.max_range + self.skin);
+        // group by law (stable, so each law's pairs stay in search order)
+        let nl = self.laws.len();
+        let nm = self.materials.len();
+        let mut buckets: Vec<Vec<[u32; 2]>> = vec![Vec::new(); nl];
+        for pr in all {
+            let (a, b) = (p.material[pr[0] as usize] as usize, p.material[pr[1] as usize] as usize);
+            if let Some(l) = self.law_of[a * nm + b] {
+                buckets[l as usize].push(pr);
+            }
+        }
+        self.pairs.clear();
+        for (l, b) in buckets.into_iter().enumerate() {
+            let s = self.pairs.len();
+            let keys: Vec<Key> = b.iter().map(|pr| (p.id[pr[0] as usize], p.id[pr[1] as usize])).collect();
+            self.pairs.extend_from_slice(&b);
+            self.laws[l].pair_range = s..self.pairs.len();
+            self.laws[l].pairs.rekey(keys);
+        }
+        // wall contacts
+        for slot in self.laws.iter_mut() {
+            slot.wall_contacts.clear();
+        }
+        for (w, wall) in self.walls.iter().enumerate() {
+            if !wall.active() {
+                continue;
+            }
+            let wm = wall.material() as usize;
+            let reach = self.max_range + self.skin;
+            let found: Vec<u32> = (0..n as u32)
+                .into_par_iter()
+                .with_min_len(1024)
+                .filter(|&k| {
+                    let q = wall.query(&p.pos[k as usize]);
+                    q.distance < p.radius[k as usize] + reach
+                })
+                .collect();
+            for k in found {
+                if let Some(l) = self.law_of[p.material[k as usize] as usize * nm + wm] {
+                    self.laws[l as usize].wall_contacts.push((w as u32, k));
+                }
+            }
+        }
+        for slot in self.laws.iter_mut() {
+            let keys: Vec<Key> = slot.wall_contacts.iter().map(|&(w, k)| (w as u64, p.id[k as usize])).collect();
+            slot.walls.rekey(keys);
+        }
+        self.finish_lists();
+        self.x_build.clone_from(&self.particles.pos);
+        self.wall_moved = 0.0;
+        Ok(())
+    }
+
+    /// Rebuilds the derived neighbour structures (reduction index, buffers) from the lists.
+    fn finish_lists(&mut self) {
+        let n = self.particles.len();
+        self.pair_out.clear();
+        self.pair_out.resize(self.pairs.len(), PairOut::default());
+        // per-particle reduction index: pairs in list order, entry = pair << 1 | side
+        self.csr_start.clear();
+        self.csr_start.resize(n + 1, 0);
+        for pr in &self.pairs {
+            self.csr_start[pr[0] as usize + 1] += 1;
+            self.csr_start[pr[1] as usize + 1] += 1;
+        }
+        for k in 0..n {
+            self.csr_start[k + 1] += self.csr_start[k];
+        }
+        let mut fill = self.csr_start.clone();
+        self.csr.clear();
+        self.csr.resize(2 * self.pairs.len(), 0);
+        for (e, pr) in self.pairs.iter().enumerate() {
+            for side in 0..2 {
+                let k = pr[side] as usize;
+                self.csr[fill[k] as usize] = ((e as u32) << 1) | side as u32;
+                fill[k] += 1;
+            }
+        }
+        for slot in self.laws.iter_mut() {
+            let m = slot.wall_contacts.len();
+            slot.wall_particles = slot.wall_contacts.iter().map(|&(_, k)| k).collect();
+            slot.wall_points.clear();
+            slot.wall_points.resize(m, WallPoint::default());
+            slot.wall_out.clear();
+            slot.wall_out.resize(m, WallOut::default());
+        }
+    }
+
+    /// Number of pairs in the neighbour list (touching or within the skin).
+    pub fn n_pairs(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// Number of particle-particle contacts with positive overlap in the last force pass.
+    pub fn n_contacts(&self) -> usize {
+        self.pair_out.iter().filter(|o| o.touching != 0).count()
+    }
+
+    /// Mean particle-particle contacts per particle in the last force pass.
+    pub fn coordination(&self) -> f64 {
+        if self.particles.is_empty() {
+            return 0.0;
+        }
+        2.0 * self.n_contacts() as f64 / self.particles.len() as f64
+    }
+
+    /// The neighbour-list pairs (particle indices) and their last forces.
+    pub fn pair_list(&self) -> (&[[u32; 2]], &[PairOut]) {
+        (&self.pairs, &self.pair_out)
+    }
+
+    /// Gravitational potential energy Σ −m g·x (J), relative to the origin.
+    pub fn potential_energy(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len()).map(|k| -p.mass[k] * self.gravity.dot(&p.pos[k])).sum()
+    }
+
+    /// A hash of every bit of the dynamic state: particles (by id order), contact history (by key
+    /// order), walls, time.
+    pub fn state_hash(&self) -> u64 {
+        let mut h = crate::hash::StateHasher::default();
+        let p = &self.particles;
+        for (_, k) in p.index_by_id() {
+            let k = k as usize;
+            h.word(p.id[k]);
+            for v in [&p.pos[k], &p.vel[k], &p.omega[k], &p.force[k], &p.torque[k]] {
+                for c in v.iter() {
+                    h.f64(*c);
+                }
+            }
+            for c in p.orientation[k].coords.iter() {
+                h.f64(*c);
+            }
+        }
+        for slot in &self.laws {
+            for st in [&slot.pairs, &slot.walls] {
+                let mut order: Vec<usize> = (0..st.len()).collect();
+                order.sort_unstable_by_key(|&k| st.keys[k]);
+                for k in order {
+                    let (a, b) = st.keys[k];
+                    let hs = &st.hist[k * st.stride..(k + 1) * st.stride];
+                    if hs.iter().all(|x| *x == 0.0) {
+                        continue; // untouched candidates carry no state
+                    }
+                    h.word(a);
+                    h.word(b);
+                    for x in hs {
+                        h.f64(*x);
+                    }
+                }
+            }
+        }
+        for w in &self.walls {
+            for x in w.state() {
+                h.f64(x);
+            }
+        }
+        h.f64(self.time);
+        h.word(self.step_count);
+        h.finish()
+    }
+
+    /// The largest stable time step over all laws (s), and the law that sets it.
+    pub fn stability_limit(&self) -> (f64, String) {
+        let p = &self.particles;
+        let mut best = (f64::INFINITY, String::new());
+        for slot in &self.laws {
+            let (a, b) = slot.materials;
+            let mut rmin = f64::INFINITY;
+            let mut mmin = f64::INFINITY;
+            for k in 0..p.len() {
+                if p.material[k] == a || p.material[k] == b {
+                    rmin = rmin.min(p.radius[k]);
+                    mmin = mmin.min(p.mass[k]);
+                }
+            }
+            if !rmin.is_finite() {
+                continue;
+            }
+            let lim = slot.model.max_time_step(rmin, mmin);
+            if lim < best.0 {
+                best = (
+                    lim,
+                    format!(
+                        "{} between `{}` and `{}`",
+                        slot.model.name(),
+                        self.materials[a as usize].name,
+                        self.materials[b as usize].name
+                    ),
+                );
+            }
+        }
+        best
+    }
+
+    /// The neighbour state a checkpoint must hold to resume bit for bit.
+    pub fn neighbour_snapshot(&self) -> NeighbourSnapshot {
+        NeighbourSnapshot {
+            x_build: self.x_build.clone(),
+            wall_moved: self.wall_moved,
+            pairs: self.pairs.clone(),
+            laws: self
+                .laws
+                .iter()
+                .map(|s| LawSnapshot {
+                    pair_range: (s.pair_range.start, s.pair_range.end),
+                    pairs: s.pairs.clone(),
+                    wall_contacts: s.wall_contacts.clone(),
+                    walls: s.walls.clone(),
+                })
+                .collect(),
+        }
+    }
+
+    /// Restores a [`NeighbourSnapshot`] taken with the same particle order.
+    pub fn restore_neighbour_snapshot(&mut self, s: NeighbourSnapshot) -> anyhow::Result<()> {
+        let n = self.particles.len();
+        if s.x_build.len() != n || s.laws.len() != self.laws.len() {
+            bail!("checkpoint: neighbour state does not match the scenario ({} particles, {} laws)", n, self.laws.len());
+        }
+        if s.pairs.iter().any(|p| p[0] as usize >= n || p[1] as usize >= n) {
+            bail!("checkpoint: pair list refers to a particle out of range");
+        }
+        for (slot, l) in self.laws.iter_mut().zip(s.laws) {
+            if l.pairs.stride != slot.model.history_len() || l.pair_range.1 > s.pairs.len() || l.pair_range.1 - l.pair_range.0 != l.pairs.len() {
+                bail!("checkpoint: history of law `{}` does not match its layout", slot.model.name());
+            }
+            slot.pair_range = l.pair_range.0..l.pair_range.1;
+            slot.pairs = l.pairs;
+            slot.wall_contacts = l.wall_contacts;
+            slot.walls = l.walls;
+        }
+        self.pairs = s.pairs;
+        self.x_build = s.x_build;
+        self.wall_moved = s.wall_moved;
+        self.finish_lists();
+        Ok(())
+    }
+}
+
+/// Saved neighbour lists of one law.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct LawSnapshot {
+    /// Range in the global pair list.
+    pub pair_range: (usize, usize),
+    /// Pair keys and history.
+    pub pairs: ContactStore,
+    /// Wall contacts (wall index, particle index).
+    pub wall_contacts: Vec<(u32, u32)>,
+    /// Wall-contact keys and history.
+    pub walls: ContactStore,
+}
+
+/// Everything of the neighbour state that a bit-exact resume needs.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct NeighbourSnapshot {
+    /// Positions at the last build (m).
+    pub x_build: Vec<Vec3>,
+    /// Wall motion since the last build (m).
+    pub wall_moved: f64,
+    /// Global pair list (particle indices).
+    pub pairs: Vec<[u32; 2]>,
+    /// Per-law lists and history.
+    pub laws: Vec<LawSnapshot>,
+}
+
+/// Builds a [`Simulation`], validating materials, interactions and the time step.
+pub struct SimulationBuilder {
+    domain: Domain,
+    materials: Vec<Material>,
+    interactions: Vec<(String, String, Box<dyn crate::ContactLawConfig>)>,
+    walls: Vec<Box<dyn Wall>>,
+    particles: Particles,
+    gravity: Vec3,
+    dt: Option<f64>,
+    skin: Option<f64>,
+    force_dt: bool,
+    track_orientation: bool,
+    sort_particles: bool,
+}
+
+impl SimulationBuilder {
+    /// A builder for the box `domain`, no gravity, skin 10 % of the mean diameter.
+    pub fn new(domain: Domain) -> Self {
+        Self {
+            domain,
+            materials: Vec::new(),
+            interactions: Vec::new(),
+            walls: Vec::new(),
+            particles: Particles::default(),
+            gravity: Vec3::zeros(),
+            dt: None,
+            skin: None,
+            force_dt: false,
+            track_orientation: true,
+            sort_particles: true,
+        }
+    }
+
+    /// Adds a material; returns its index.
+    pub fn material(&mut self, m: Material) -> u16 {
+        self.materials.push(m);
+        (self.materials.len() - 1) as u16
+    }
+
+    /// Index of a material by name.
+    pub fn material_index(&self, name: &str) -> Option<u16> {
+        self.materials.iter().position(|m| m.name == name).map(|k| k as u16)
+    }
+
+    /// Declares the contact law between two materials (by name; order does not matter).
+    pub fn interaction(&mut self, a: &str, b: &str, law: Box<dyn crate::ContactLawConfig>) -> &mut Self {
+        self.interactions.push((a.to_string(), b.to_string(), law));
+        self
+    }
+
+    /// Adds a wall.
+    pub fn wall(&mut self, w: Box<dyn Wall>) -> &mut Self {
+        self.walls.push(w);
+        self
+    }
+
+    /// Mutable access to the particles to add.
+    pub fn particles_mut(&mut self) -> &mut Particles {
+        &mut self.particles
+    }
+
+    /// Replaces the particles.
+    pub fn set_particles(&mut self, p: Particles) -> &mut Self {
+        self.particles = p;
+        self
+    }
+
+    /// Gravitational acceleration (m/s²).
+    pub fn gravity(&mut self, g: Vec3) -> &mut Self {
+        self.gravity = g;
+        self
+    }
+
+    /// Time step (s). Default: 0.2 of the stability limit.
+    pub fn dt(&mut self, dt: f64) -> &mut Self {
+        self.dt = Some(dt);
+        self
+    }
+
+    /// Accept a time step above the stability limit.
+    pub fn force_dt(&mut self, yes: bool) -> &mut Self {
+        self.force_dt = yes;
+        self
+    }
+
+    /// Neighbour skin (m).
+    pub fn skin(&mut self, s: f64) -> &mut Self {
+        self.skin = Some(s);
+        self
+    }
+
+    /// Integrate orientations (default true).
+    pub fn track_orientation(&mut self, yes: bool) -> &mut Self {
+        self.track_orientation = yes;
+        self
+    }
+
+    /// Re-sort particles by cell at rebuilds (default true).
+    pub fn sort_particles(&mut self, yes: bool) -> &mut Self {
+        self.sort_particles = yes;
+        self
+    }
+
+    /// Validates everything and builds the simulation (with its first neighbour list and forces).
+    pub fn build(self) -> anyhow::Result<Simulation> {
+        self.domain.validate()?;
+        if self.materials.is_empty() {
+            bail!("no materials defined");
+        }
+        for m in &self.materials {
+            m.validate()?;
+        }
+        let nm = self.materials.len();
+        let p = &self.particles;
+        let mut seen = std::collections::HashSet::new();
+        for k in 0..p.len() {
+            let r = p.radius[k];
+            if !(r > 0.0 && r.is_finite()) {
+                bail!("particle id {}: radius = {r} m; allowed: a finite value > 0", p.id[k]);
+            }
+            if !(p.mass[k] > 0.0) {
+                bail!("particle id {}: mass = {} kg; allowed: > 0", p.id[k], p.mass[k]);
+            }
+            if p.material[k] as usize >= nm {
+                bail!("particle id {}: material index {} out of range (0..{nm})", p.id[k], p.material[k]);
+            }
+            if !p.pos[k].iter().all(|c| c.is_finite()) {
+                bail!("particle id {}: position is not finite", p.id[k]);
+            }
+            if !seen.insert(p.id[k]) {
+                bail!("particle id {} appears twice; ids must be unique", p.id[k]);
+            }
+        }
+        let mut law_of = vec![None; nm * nm];
+        let mut laws = Vec::new();
+        for (a, b, cfg) in self.interactions {
+            let ia = self.materials.iter().position(|m| m.name == a).with_context(|| format!("interaction: unknown material `{a}`"))?;
+            let ib = self.materials.iter().position(|m| m.name == b).with_context(|| format!("interaction: unknown material `{b}`"))?;
+            if law_of[ia * nm + ib].is_some() {
+                bail!("interaction between `{a}` and `{b}` is defined twice");
+            }
+            cfg.validate().with_context(|| format!("interaction `{a}`-`{b}`"))?;
+            let model = cfg
+                .build(&self.materials[ia], &self.materials[ib])
+                .with_context(|| format!("interaction `{a}`-`{b}`"))?;
+            let stride = model.history_len();
+            let l = laws.len() as u16;
+            law_of[ia * nm + ib] = Some(l);
+            law_of[ib * nm + ia] = Some(l);
+            laws.push(LawSlot {
+                model,
+                materials: (ia.min(ib) as u16, ia.max(ib) as u16),
+                pair_range: 0..0,
+                pairs: ContactStore::new(stride),
+                wall_contacts: Vec::new(),
+                walls: ContactStore::new(stride),
+                wall_points: Vec::new(),
+                wall_particles: Vec::new(),
+                wall_out: Vec::new(),
+            });
+        }
+        for (k, w) in self.walls.iter().enumerate() {
+            if w.material() as usize >= nm {
+                bail!("wall {k}: material index {} out of range", w.material());
+            }
+        }
+        let r_max = p.radius.iter().cloned().fold(0.0, f64::max);
+        let r_mean = if p.is_empty() { 0.0 } else { p.radius.iter().sum::<f64>() / p.len() as f64 };
+        let skin = self.skin.unwrap_or(0.2 * r_mean);
+        if !(skin >= 0.0 && skin.is_finite()) {
+            bail!("skin = {skin} m; allowed: a finite value ≥ 0");
+        }
+        let max_range = laws.iter().map(|l: &LawSlot| l.model.range()).fold(0.0, f64::max);
+        let n_walls = self.walls.len();
+        let mut sim = Simulation {
+            particles: self.particles,
+            domain: self.domain,
+            materials: self.materials,
+            laws,
+            law_of,
+            walls: self.walls,
+            wall_loads: vec![WallLoad::default(); n_walls],
+            gravity: self.gravity,
+            dt: 0.0,
+            time: 0.0,
+            step_count: 0,
+            skin,
+            track_orientation: self.track_orientation,
+            sort_particles: self.sort_particles,
+            timers: Timers::default(),
+            force_rebuild: false,
+            rebuild_every_step: false,
+            x_build: Vec::new(),
+            wall_moved: 0.0,
+            pairs: Vec::new(),
+            pair_out: Vec::new(),
+            csr_start: vec![0],
+            csr: Vec::new(),
+            max_range,
+            r_max,
+        };
+        let (limit, by) = sim.stability_limit();
+        let dt = match self.dt {
+            Some(dt) => dt,
+            None if limit.is_finite() => 0.2 * limit,
+            None => bail!("dt: no time step given and no contact law to derive one from"),
+        };
+        if !(dt > 0.0 && dt.is_finite()) {
+            bail!("dt = {dt} s; allowed: a finite value > 0");
+        }
+        if dt > limit && !self.force_dt {
+            bail!(
+                "dt = {dt:.4e} s is above the stability limit {limit:.4e} s set by {by}; \
+                 allowed: dt ≤ {limit:.4e} s (recommended 0.1-0.3 of it), or force it explicitly"
+            );
+        }
+        sim.dt = dt;
+        sim.rebuild()?;
+        sim.compute_forces();
+        Ok(sim)
+    }
+}

@@ -1,0 +1,68 @@
+//! The wall interface: rigid surfaces that particles touch through the same contact laws.
+//!
+//! A wall acts as a half-space of infinite radius and mass for its contact law; its material
+//! enters the same mixing rules as a particle's. Wall types live in `dem-geometry`.
+
+use crate::Vec3;
+
+/// The point of a wall nearest to a particle centre.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WallPoint {
+    /// Distance from the particle centre to the surface along `normal` (m); the overlap is
+    /// `r − distance`.
+    pub distance: f64,
+    /// Unit normal from the wall towards the particle centre.
+    pub normal: Vec3,
+    /// Velocity of the wall surface at the contact point (m/s).
+    pub velocity: Vec3,
+}
+
+/// Load a wall received from the particles in the last force pass.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WallLoad {
+    /// Total force on the wall (N).
+    pub force: Vec3,
+    /// Total torque on the wall about its reference point (N·m).
+    pub torque: Vec3,
+}
+
+/// A rigid wall. Implementations must be deterministic functions of their state.
+pub trait Wall: Send + Sync {
+    /// Registered type name (e.g. `plane`).
+    fn type_name(&self) -> &str;
+    /// Index of the wall's material in the simulation's material table.
+    fn material(&self) -> u16;
+    /// Nearest surface point seen from the particle centre `x` (m).
+    fn query(&self, x: &Vec3) -> WallPoint;
+    /// Reference point for the wall torque (m).
+    fn reference_point(&self) -> Vec3;
+    /// Advances the wall's motion from `time` by `dt` (s), given last step's load. Returns the
+    /// largest distance any point of its surface moved in this step (m), which the neighbour
+    /// skin criterion accumulates.
+    fn advance(&mut self, _time: f64, _dt: f64, _load: &WallLoad) -> f64 {
+        0.0
+    }
+    /// True while the wall takes part in contacts (a removed die returns false).
+    fn active(&self) -> bool {
+        true
+    }
+    /// Dynamic state (position, controller integrals) for checkpoints.
+    fn state(&self) -> Vec<f64> {
+        Vec::new()
+    }
+    /// Restores what [`state`](Self::state) returned.
+    fn set_state(&mut self, _s: &[f64]) -> anyhow::Result<()> {
+        Ok(())
+    }
+    /// A triangle mesh of the wall for output, clipped to the box `[lo, hi]` where unbounded.
+    fn mesh(&self, lo: &Vec3, hi: &Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>);
+}
+
+/// Scenario-side configuration of a wall, deserialised through `typetag` with the tag `type`.
+#[typetag::serde(tag = "type")]
+pub trait WallConfig: std::fmt::Debug + Send + Sync {
+    /// Name of the wall's material.
+    fn material(&self) -> &str;
+    /// Builds the wall; `material` is the index of [`material`](Self::material).
+    fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>>;
+}

@@ -1,0 +1,1 @@
+//! Scenario files, output and checkpoints.
