@@ -15,6 +15,7 @@
 
 pub mod domain;
 pub mod hash;
+pub mod hook;
 pub mod law;
 pub mod material;
 pub mod neighbour;
@@ -26,6 +27,7 @@ pub mod timestep;
 pub mod wall;
 
 pub use domain::Domain;
+pub use hook::{ForceHook, HookContext};
 pub use law::{
     Contact, ContactForce, ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, ParamDoc,
     PairLaw,

@@ -68,6 +68,10 @@ pub struct Simulation {
     pub force_rebuild: bool,
     /// Rebuild every step (testing the history carry-over).
     pub rebuild_every_step: bool,
+    /// Force hooks (bond models, body forces), applied after the contact forces.
+    pub hooks: Vec<Box<dyn crate::hook::ForceHook>>,
+    /// Pairs (stable ids, smaller first) excluded from the contact laws, e.g. bonded pairs.
+    pub excluded: std::collections::BTreeSet<Key>,
     // neighbour state
     x_build: Vec<Vec3>,
     wall_moved: f64,
@@ -161,7 +165,7 @@ impl Simulation {
             self.timers.add(Phase::Neighbour, t0);
         }
 
-        self.compute_forces();
+        self.compute_forces()?;
 
         // 7. second half-kick
         let t0 = Instant::now();
@@ -188,7 +192,7 @@ impl Simulation {
 
     /// Forces and torques on every particle and wall for the current positions and velocities
     /// (stages 4-6 of [`step`](Self::step)); updates contact history once.
-    pub fn compute_forces(&mut self) {
+    pub fn compute_forces(&mut self) -> anyhow::Result<()> {
         let dt = self.dt;
         // 4. pair forces
         let t0 = Instant::now();
@@ -288,6 +292,28 @@ impl Simulation {
             }
         }
         self.timers.add(Phase::Wall, t0);
+
+        // hooks (bonds, body forces)
+        if !self.hooks.is_empty() {
+            let t0 = Instant::now();
+            let mut rebuild = false;
+            let mut ctx = crate::hook::HookContext {
+                particles: &mut self.particles,
+                domain: &self.domain,
+                dt,
+                time: self.time + dt,
+                excluded: &mut self.excluded,
+                request_rebuild: &mut rebuild,
+            };
+            for h in self.hooks.iter_mut() {
+                h.apply(&mut ctx)?;
+            }
+            if rebuild {
+                self.force_rebuild = true;
+            }
+            self.timers.add(Phase::Bond, t0);
+        }
+        Ok(())
     }
 
     /// Rebuilds the neighbour lists now: wraps periodic coordinates, re-sorts particles by cell,
@@ -315,6 +341,9 @@ impl Simulation {
         let nm = self.materials.len();
         let mut buckets: Vec<Vec<[u32; 2]>> = vec![Vec::new(); nl];
         for pr in all {
+            if !self.excluded.is_empty() && self.excluded.contains(&(p.id[pr[0] as usize], p.id[pr[1] as usize])) {
+                continue;
+            }
             let (a, b) = (p.material[pr[0] as usize] as usize, p.material[pr[1] as usize] as usize);
             if let Some(l) = self.law_of[a * nm + b] {
                 buckets[l as usize].push(pr);
@@ -588,6 +617,8 @@ pub struct SimulationBuilder {
     force_dt: bool,
     track_orientation: bool,
     sort_particles: bool,
+    hooks: Vec<Box<dyn crate::hook::ForceHook>>,
+    excluded: std::collections::BTreeSet<Key>,
 }
 
 impl SimulationBuilder {
@@ -605,7 +636,21 @@ impl SimulationBuilder {
             force_dt: false,
             track_orientation: true,
             sort_particles: true,
+            hooks: Vec::new(),
+            excluded: Default::default(),
         }
+    }
+
+    /// Adds a force hook (a bond model, a body force); applied from the first force pass on.
+    pub fn hook(&mut self, h: Box<dyn crate::hook::ForceHook>) -> &mut Self {
+        self.hooks.push(h);
+        self
+    }
+
+    /// Excludes the pair of stable ids (a, b) from the contact laws (e.g. bonded at start).
+    pub fn exclude_pair(&mut self, a: u64, b: u64) -> &mut Self {
+        self.excluded.insert((a.min(b), a.max(b)));
+        self
     }
 
     /// Adds a material; returns its index.
@@ -767,6 +812,8 @@ impl SimulationBuilder {
             timers: Timers::default(),
             force_rebuild: false,
             rebuild_every_step: false,
+            hooks: self.hooks,
+            excluded: self.excluded,
             x_build: Vec::new(),
             wall_moved: 0.0,
             pairs: Vec::new(),
@@ -793,7 +840,7 @@ impl SimulationBuilder {
         }
         sim.dt = dt;
         sim.rebuild()?;
-        sim.compute_forces();
+        sim.compute_forces()?;
         Ok(sim)
     }
 }

@@ -1,0 +1,44 @@
+//! Force hooks: plugins that add forces after the contact pass (bond models, body forces,
+//! coupling), called in the `bond` phase of every step.
+
+use crate::store::Key;
+use crate::{Domain, Particles};
+use std::collections::BTreeSet;
+
+/// What a hook may read and change during a step.
+pub struct HookContext<'a> {
+    /// Particle state; hooks add to `force` and `torque` (N, N·m).
+    pub particles: &'a mut Particles,
+    /// The box (for minimum-image separations on periodic axes).
+    pub domain: &'a Domain,
+    /// Time step (s).
+    pub dt: f64,
+    /// Simulated time at the end of this step (s).
+    pub time: f64,
+    /// Pairs (by stable ids, smaller first) that the contact laws must skip, e.g. bonded pairs.
+    /// A hook that changes this set must set `request_rebuild`.
+    pub excluded: &'a mut BTreeSet<Key>,
+    /// Set to true to rebuild the neighbour lists at the next step.
+    pub request_rebuild: &'a mut bool,
+}
+
+/// A plugin that adds forces once per step after the contact forces (bonds, body forces).
+/// Implementations must be deterministic and independent of the number of threads.
+pub trait ForceHook: Send + Sync {
+    /// Name for reports.
+    fn name(&self) -> &str;
+    /// Adds this hook's forces and torques.
+    fn apply(&mut self, ctx: &mut HookContext<'_>) -> anyhow::Result<()>;
+    /// Largest stable time step this hook allows (s); ∞ when it sets no limit.
+    fn max_time_step(&self, _particles: &Particles) -> f64 {
+        f64::INFINITY
+    }
+    /// Dynamic state for checkpoints.
+    fn state(&self) -> Vec<f64> {
+        Vec::new()
+    }
+    /// Restores what [`state`](Self::state) returned.
+    fn set_state(&mut self, _s: &[f64]) -> anyhow::Result<()> {
+        Ok(())
+    }
+}
