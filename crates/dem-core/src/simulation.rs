@@ -823,7 +823,14 @@ impl SimulationBuilder {
             max_range,
             r_max,
         };
-        let (limit, by) = sim.stability_limit();
+        let (mut limit, mut by) = sim.stability_limit();
+        for h in &sim.hooks {
+            let l = h.max_time_step(&sim.particles);
+            if l < limit {
+                limit = l;
+                by = format!("force hook `{}`", h.name());
+            }
+        }
         let dt = match self.dt {
             Some(dt) => dt,
             None if limit.is_finite() => 0.2 * limit,
