@@ -12,3 +12,5 @@ pub fn link() {
     dem_contact::link();
     dem_geometry::link();
 }
+
+pub mod bench;

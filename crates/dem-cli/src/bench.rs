@@ -1,0 +1,3 @@
+//! `dem bench`: see [`dem::bench`] for the benchmark bed and its JSON line.
+
+pub use dem::bench::{run, BenchArgs};
