@@ -151,6 +151,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<serde_json::Value> {
             "particle_steps_per_s": n as f64 * args.steps as f64 / loop_s,
             "coordination": sim.coordination(),
             "rebuilds": sim.timers.rebuilds,
+            "pairs": sim.n_pairs(),
             "phases_s": phases,
         }))
     })

@@ -4,7 +4,8 @@
 //! * Damping: F_d = −2√(5/6) β √(S_n m*) v_n, the tensile part of the damped force kept (so the
 //!   restitution equals the input `e`, Chung & Ooi Test 3).
 //! * Tangential: Mindlin spring S_t = 8 G* √(R* δ) on the accumulated tangential displacement,
-//!   damping −2√(5/6) β √(S_t m*) v_t, Coulomb limit μ max(F_n, 0) with reset on slip.
+//!   damping −2√(5/6) β √(S_t m*) v_t, Coulomb limit μ F_el on the elastic (Hertz) normal
+//!   force, with reset on slip.
 //! * Rolling: none, constant torque or EPSD ([`RollingConfig`]), limited by the elastic normal force.
 
 use crate::damping::{beta, hertz_coefficient};
@@ -155,7 +156,12 @@ impl PairLaw for HertzMindlin {
         let st = 8.0 * self.gstar * sqrt_rd;
         let ct = hertz_coefficient(self.beta, st, c.mstar);
         let mut xi = Vec3::from(h.xi);
-        let ft = spring_coulomb(&mut xi, &c.n, st, ct, &c.vt, c.dt, self.friction * f_n.max(0.0));
+        // Coulomb limit on the elastic normal force (contact-models.md §3.1: |F_t| ≤ μ F_n with F_n
+        // the Hertz force). Since c_n depends on δ only, the damping impulse over a collision is
+        // −∮c_n dδ = 0, so the friction impulse of a sliding impact is exactly μ × the normal
+        // impulse (Chung & Ooi Tests 4-8); limiting on the damped force, clipped at 0, would add
+        // μ × the tensile impulse of the rebound (3.3 % at e = 0.5).
+        let ft = spring_coulomb(&mut xi, &c.n, st, ct, &c.vt, c.dt, self.friction * f_el);
         h.xi = xi.into();
         let torque = if matches!(self.rolling, RollingConfig::None) {
             Vec3::zeros()

@@ -107,9 +107,26 @@ pub struct PairOut {
     pub ti: Vec3,
     /// Torque on j (N·m).
     pub tj: Vec3,
-    /// 1 when δ > 0 (counts towards the coordination number), else 0.
-    pub touching: u32,
 }
+
+impl PairOut {
+    /// True when the pair exerted a force (touching, or within an adhesive range).
+    #[inline(always)]
+    pub fn active(&self) -> bool {
+        self.f != Vec3::zeros()
+    }
+}
+
+/// Position and radius of a particle, packed for the pair loop: `[x, y, z, r]` (m).
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(32))]
+pub struct PosRad(pub [f64; 4]);
+
+/// Velocity, angular velocity and mass of a particle, packed in one cache line for the pair
+/// loop: `[vx, vy, vz, ωx, ωy, ωz, m, 0]` (m/s, rad/s, kg).
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(64))]
+pub struct Kin(pub [f64; 8]);
 
 /// Force and torque on the particle of one particle-wall contact.
 #[derive(Clone, Copy, Debug, Default)]
@@ -128,10 +145,14 @@ pub struct WallOut {
 pub struct PairInput<'a> {
     /// Particle arrays.
     pub particles: &'a Particles,
-    /// Box lengths (m) and their inverses, for the minimum image on periodic axes.
+    /// Packed positions and radii, aligned with the particle arrays.
+    pub pos_rad: &'a [PosRad],
+    /// Packed velocities, angular velocities and masses.
+    pub kin: &'a [Kin],
+    /// Box lengths (m), for the minimum image on periodic axes.
     pub len: Vec3,
-    /// Inverse box lengths (1/m).
-    pub inv_len: Vec3,
+    /// Half box lengths (m).
+    pub half_len: Vec3,
     /// Periodic flags per axis.
     pub periodic: [bool; 3],
     /// Time step (s).
@@ -173,15 +194,21 @@ const MIN_LEN: usize = 512;
 
 #[inline(always)]
 fn eval_pair<L: PairLaw>(law: &L, inp: &PairInput<'_>, pr: [u32; 2], h: &mut L::History, range: f64) -> PairOut {
-    let p = inp.particles;
     let (i, j) = (pr[0] as usize, pr[1] as usize);
-    let mut d = p.pos[i] - p.pos[j];
-    for a in 0..3 {
-        if inp.periodic[a] {
-            d[a] -= inp.len[a] * (d[a] * inp.inv_len[a]).round();
+    let (a, b) = (&inp.pos_rad[i].0, &inp.pos_rad[j].0);
+    let mut d = Vec3::new(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+    for k in 0..3 {
+        if inp.periodic[k] {
+            // Positions are wrapped at each rebuild and move less than the skin between
+            // rebuilds, so one shift gives the minimum image.
+            if d[k] > inp.half_len[k] {
+                d[k] -= inp.len[k];
+            } else if d[k] < -inp.half_len[k] {
+                d[k] += inp.len[k];
+            }
         }
     }
-    let (ri, rj) = (p.radius[i], p.radius[j]);
+    let (ri, rj) = (a[3], b[3]);
     let rsum = ri + rj;
     let cut = rsum + range;
     let dist2 = d.norm_squared();
@@ -190,14 +217,18 @@ fn eval_pair<L: PairLaw>(law: &L, inp: &PairInput<'_>, pr: [u32; 2], h: &mut L::
         return PairOut::default();
     }
     let dist = dist2.sqrt();
-    let n = d / dist;
+    let n = d * (1.0 / dist);
     let delta = rsum - dist;
-    let ai = ri - delta * ri / rsum;
-    let aj = rj - delta * rj / rsum;
-    let (wi, wj) = (p.omega[i], p.omega[j]);
-    let vrel = p.vel[i] - p.vel[j] - (wi * ai + wj * aj).cross(&n);
+    let inv_rsum = 1.0 / rsum;
+    let shrink = 1.0 - delta * inv_rsum;
+    let ai = ri * shrink;
+    let aj = rj * shrink;
+    let (ki, kj) = (&inp.kin[i].0, &inp.kin[j].0);
+    let wi = Vec3::new(ki[3], ki[4], ki[5]);
+    let wj = Vec3::new(kj[3], kj[4], kj[5]);
+    let vrel = Vec3::new(ki[0] - kj[0], ki[1] - kj[1], ki[2] - kj[2]) - (wi * ai + wj * aj).cross(&n);
     let vn = vrel.dot(&n);
-    let (mi, mj) = (p.mass[i], p.mass[j]);
+    let (mi, mj) = (ki[6], kj[6]);
     let c = Contact {
         delta,
         n,
@@ -205,7 +236,7 @@ fn eval_pair<L: PairLaw>(law: &L, inp: &PairInput<'_>, pr: [u32; 2], h: &mut L::
         rj,
         mi,
         mj,
-        rstar: ri * rj / rsum,
+        rstar: ri * rj * inv_rsum,
         mstar: mi * mj / (mi + mj),
         vn,
         vt: vrel - n * vn,
@@ -219,7 +250,6 @@ fn eval_pair<L: PairLaw>(law: &L, inp: &PairInput<'_>, pr: [u32; 2], h: &mut L::
         f: n * cf.normal + cf.tangential,
         ti: cf.torque - nxt * ai,
         tj: -cf.torque - nxt * aj,
-        touching: (delta > 0.0) as u32,
     }
 }
 

@@ -13,6 +13,7 @@
 //! (one monomorphic loop per law), reduction to particles without atomics, wall forces, gravity,
 //! second half-kick. Results are bit-identical for any number of threads.
 
+pub mod bond;
 pub mod domain;
 pub mod hash;
 pub mod hook;

@@ -1,6 +1,6 @@
 //! The simulation: state, the fixed step pipeline, and its builder.
 
-use crate::law::{ContactModel, PairInput, PairOut, WallOut};
+use crate::law::{ContactModel, Kin, PairInput, PairOut, PosRad, WallOut};
 use crate::material::Material;
 use crate::neighbour::CellGrid;
 use crate::particles::Particles;
@@ -81,6 +81,8 @@ pub struct Simulation {
     csr: Vec<u32>,
     max_range: f64,
     r_max: f64,
+    pos_rad: Vec<PosRad>,
+    kin: Vec<Kin>,
 }
 
 impl Simulation {
@@ -197,11 +199,27 @@ impl Simulation {
         // 4. pair forces
         let t0 = Instant::now();
         {
+            let p = &self.particles;
+            let n = p.len();
+            self.pos_rad.resize(n, PosRad::default());
+            self.kin.resize(n, Kin::default());
+            self.pos_rad
+                .par_iter_mut()
+                .zip(self.kin.par_iter_mut())
+                .enumerate()
+                .with_min_len(2048)
+                .for_each(|(k, (a, b))| {
+                    let (x, v, w) = (&p.pos[k], &p.vel[k], &p.omega[k]);
+                    a.0 = [x.x, x.y, x.z, p.radius[k]];
+                    b.0 = [v.x, v.y, v.z, w.x, w.y, w.z, p.mass[k], 0.0];
+                });
             let len = self.domain.lengths();
             let input = PairInput {
-                particles: &self.particles,
+                particles: p,
+                pos_rad: &self.pos_rad,
+                kin: &self.kin,
                 len,
-                inv_len: Vec3::new(1.0 / len.x, 1.0 / len.y, 1.0 / len.z),
+                half_len: len * 0.5,
                 periodic: self.domain.periodic,
                 dt,
             };
@@ -240,7 +258,7 @@ impl Simulation {
                             fs -= o.f;
                             ts += o.tj;
                         }
-                        zc += o.touching;
+                        zc += o.active() as u32;
                     }
                     *f = fs;
                     *t = ts;
@@ -426,6 +444,57 @@ impl Simulation {
         }
     }
 
+    /// Appends particles to a running simulation (pouring, insertion between steps) and rebuilds
+    /// the neighbour lists at once. Ids must be new and unique; radius, mass and material are
+    /// checked as in the builder. The time step is not re-checked: new particles smaller or
+    /// lighter than the existing ones may need a smaller `dt` (see
+    /// [`stability_limit`](Self::stability_limit)). Walls are told the skin and step again.
+    pub fn add_particles(&mut self, p: Particles) -> anyhow::Result<()> {
+        if p.is_empty() {
+            return Ok(());
+        }
+        let nm = self.materials.len();
+        let mut seen: std::collections::HashSet<u64> = self.particles.id.iter().copied().collect();
+        for k in 0..p.len() {
+            let r = p.radius[k];
+            if !(r > 0.0 && r.is_finite()) {
+                bail!("add_particles: particle id {}: radius = {r} m; allowed: a finite value > 0", p.id[k]);
+            }
+            if !(p.mass[k] > 0.0) {
+                bail!("add_particles: particle id {}: mass = {} kg; allowed: > 0", p.id[k], p.mass[k]);
+            }
+            if p.material[k] as usize >= nm {
+                bail!("add_particles: particle id {}: material index {} out of range (0..{nm})", p.id[k], p.material[k]);
+            }
+            if !p.pos[k].iter().all(|c| c.is_finite()) {
+                bail!("add_particles: particle id {}: position is not finite", p.id[k]);
+            }
+            if !seen.insert(p.id[k]) {
+                bail!("add_particles: particle id {} is already in use; ids must be unique", p.id[k]);
+            }
+        }
+        self.r_max = p.radius.iter().copied().fold(self.r_max, f64::max);
+        let q = &mut self.particles;
+        q.pos.extend_from_slice(&p.pos);
+        q.vel.extend_from_slice(&p.vel);
+        q.omega.extend_from_slice(&p.omega);
+        q.force.extend_from_slice(&p.force);
+        q.torque.extend_from_slice(&p.torque);
+        q.orientation.extend_from_slice(&p.orientation);
+        q.radius.extend_from_slice(&p.radius);
+        q.mass.extend_from_slice(&p.mass);
+        q.inv_mass.extend_from_slice(&p.inv_mass);
+        q.inv_inertia.extend_from_slice(&p.inv_inertia);
+        q.material.extend_from_slice(&p.material);
+        q.id.extend_from_slice(&p.id);
+        q.coordination.extend_from_slice(&p.coordination);
+        q.n_local = q.pos.len();
+        for w in self.walls.iter_mut() {
+            w.prepare(self.skin, self.dt);
+        }
+        self.rebuild()
+    }
+
     /// Number of pairs in the neighbour list (touching or within the skin).
     pub fn n_pairs(&self) -> usize {
         self.pairs.len()
@@ -433,7 +502,7 @@ impl Simulation {
 
     /// Number of particle-particle contacts with positive overlap in the last force pass.
     pub fn n_contacts(&self) -> usize {
-        self.pair_out.iter().filter(|o| o.touching != 0).count()
+        self.pair_out.iter().filter(|o| o.active()).count()
     }
 
     /// Mean particle-particle contacts per particle in the last force pass.
@@ -822,6 +891,8 @@ impl SimulationBuilder {
             csr: Vec::new(),
             max_range,
             r_max,
+            pos_rad: Vec::new(),
+            kin: Vec::new(),
         };
         let (mut limit, mut by) = sim.stability_limit();
         for h in &sim.hooks {
@@ -846,6 +917,9 @@ impl SimulationBuilder {
             );
         }
         sim.dt = dt;
+        for w in sim.walls.iter_mut() {
+            w.prepare(sim.skin, dt);
+        }
         sim.rebuild()?;
         sim.compute_forces()?;
         Ok(sim)

@@ -42,6 +42,11 @@ pub trait Wall: Send + Sync {
     fn advance(&mut self, _time: f64, _dt: f64, _load: &WallLoad) -> f64 {
         0.0
     }
+    /// Called by the simulation builder once the neighbour skin (m) and the time step (s) are
+    /// known, and again by [`Simulation::add_particles`](crate::Simulation::add_particles) and
+    /// whenever the caller changes either; a controlled wall uses it to cap its speed so that
+    /// it moves at most a fraction of the skin per step. Default: nothing.
+    fn prepare(&mut self, _skin: f64, _dt: f64) {}
     /// True while the wall takes part in contacts (a removed die returns false).
     fn active(&self) -> bool {
         true
