@@ -262,7 +262,9 @@ fn eval_wall<L: PairLaw>(law: &L, p: &Particles, dt: f64, k: usize, w: &WallPoin
         return WallOut::default();
     }
     let n = w.normal;
-    let ai = w.distance.max(0.0);
+    // Lever arm from the centre to the contact point: rᵢ, the limit rⱼ → ∞ of the pair rule
+    // aᵢ = rᵢ(1 − δ/(rᵢ + rⱼ)), so a wall and a huge rigid sphere give the same spin.
+    let ai = ri;
     let wi = p.omega[k];
     let vrel = p.vel[k] - (wi * ai).cross(&n) - w.velocity;
     let vn = vrel.dot(&n);

@@ -354,26 +354,54 @@ impl Simulation {
         }
         let p = &self.particles;
         let all = grid.pairs(&self.domain, &p.pos, &p.radius, &p.id, self.max_range + self.skin);
-        // group by law (stable, so each law's pairs stay in search order)
+        // group by law with a stable counting sort, so each law's pairs stay in search order
         let nl = self.laws.len();
         let nm = self.materials.len();
-        let mut buckets: Vec<Vec<[u32; 2]>> = vec![Vec::new(); nl];
-        for pr in all {
-            if !self.excluded.is_empty() && self.excluded.contains(&(p.id[pr[0] as usize], p.id[pr[1] as usize])) {
-                continue;
+        const NO_LAW: u16 = u16::MAX;
+        let law_idx: Vec<u16> = all
+            .par_iter()
+            .with_min_len(4096)
+            .map(|pr| {
+                let (i, j) = (pr[0] as usize, pr[1] as usize);
+                if !self.excluded.is_empty() && self.excluded.contains(&(p.id[i], p.id[j])) {
+                    return NO_LAW;
+                }
+                self.law_of[p.material[i] as usize * nm + p.material[j] as usize].unwrap_or(NO_LAW)
+            })
+            .collect();
+        if nl == 1 && law_idx.iter().all(|&l| l == 0) {
+            self.pairs = all;
+        } else {
+            let mut start = vec![0usize; nl + 1];
+            for &l in &law_idx {
+                if l != NO_LAW {
+                    start[l as usize + 1] += 1;
+                }
             }
-            let (a, b) = (p.material[pr[0] as usize] as usize, p.material[pr[1] as usize] as usize);
-            if let Some(l) = self.law_of[a * nm + b] {
-                buckets[l as usize].push(pr);
+            for l in 0..nl {
+                start[l + 1] += start[l];
+            }
+            let mut fill = start.clone();
+            self.pairs.clear();
+            self.pairs.resize(start[nl], [0, 0]);
+            for (pr, &l) in all.iter().zip(&law_idx) {
+                if l != NO_LAW {
+                    self.pairs[fill[l as usize]] = *pr;
+                    fill[l as usize] += 1;
+                }
             }
         }
-        self.pairs.clear();
-        for (l, b) in buckets.into_iter().enumerate() {
-            let s = self.pairs.len();
-            let keys: Vec<Key> = b.iter().map(|pr| (p.id[pr[0] as usize], p.id[pr[1] as usize])).collect();
-            self.pairs.extend_from_slice(&b);
-            self.laws[l].pair_range = s..self.pairs.len();
+        drop(law_idx);
+        let mut s0 = 0;
+        for l in 0..nl {
+            let e = s0 + self.pairs[s0..].iter().take_while(|pr| {
+                let (i, j) = (pr[0] as usize, pr[1] as usize);
+                self.law_of[p.material[i] as usize * nm + p.material[j] as usize] == Some(l as u16)
+            }).count();
+            let keys: Vec<Key> = self.pairs[s0..e].iter().map(|pr| (p.id[pr[0] as usize], p.id[pr[1] as usize])).collect();
+            self.laws[l].pair_range = s0..e;
             self.laws[l].pairs.rekey(keys);
+            s0 = e;
         }
         // wall contacts
         for slot in self.laws.iter_mut() {
@@ -516,6 +544,21 @@ impl Simulation {
     /// The neighbour-list pairs (particle indices) and their last forces.
     pub fn pair_list(&self) -> (&[[u32; 2]], &[PairOut]) {
         (&self.pairs, &self.pair_out)
+    }
+
+    /// Particle-wall contacts with a non-zero force in the last force pass, law by law in list
+    /// order: (wall index, particle index, force on the particle (N), contact point (m)). The
+    /// wall receives the opposite force at the contact point.
+    pub fn wall_contact_forces(&self) -> Vec<(u32, u32, Vec3, Vec3)> {
+        let mut v = Vec::new();
+        for slot in &self.laws {
+            for (o, &(w, k)) in slot.wall_out.iter().zip(&slot.wall_contacts) {
+                if o.f != Vec3::zeros() {
+                    v.push((w, k, o.f, o.point));
+                }
+            }
+        }
+        v
     }
 
     /// Gravitational potential energy Σ −m g·x (J), relative to the origin.

@@ -1,5 +1,6 @@
 //! Contact-history storage aligned with a contact list, and its carry-over across rebuilds.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Stable key of a contact: `(id_i, id_j)` with `id_i < id_j` for pairs; `(wall, id)` for walls.
@@ -37,29 +38,26 @@ impl ContactStore {
     }
 
     /// Replaces the contact list by `new_keys`, carrying the history of every key present before
-    /// and giving new keys the default (all-zero bits) history. Keys are matched by a sorted
-    /// merge, O(n log n) for the sorts and O(n) for the merge; `scratch` avoids reallocation.
+    /// and giving new keys the default (all-zero bits) history. The old keys are sorted once and
+    /// each new key is found by binary search (O(n log n), in parallel, deterministic), which
+    /// keeps the transient memory at one sorted index of the old list.
     pub fn rekey(&mut self, new_keys: Vec<Key>) {
         let s = self.stride;
         let mut new_hist = vec![0.0; new_keys.len() * s];
         if s > 0 && !self.keys.is_empty() && !new_keys.is_empty() {
             let mut old: Vec<(Key, u32)> = self.keys.iter().enumerate().map(|(k, &key)| (key, k as u32)).collect();
-            old.sort_unstable();
-            let mut new: Vec<(Key, u32)> = new_keys.iter().enumerate().map(|(k, &key)| (key, k as u32)).collect();
-            new.sort_unstable();
-            let (mut a, mut b) = (0, 0);
-            while a < old.len() && b < new.len() {
-                match old[a].0.cmp(&new[b].0) {
-                    std::cmp::Ordering::Less => a += 1,
-                    std::cmp::Ordering::Greater => b += 1,
-                    std::cmp::Ordering::Equal => {
-                        let (o, n) = (old[a].1 as usize * s, new[b].1 as usize * s);
-                        new_hist[n..n + s].copy_from_slice(&self.hist[o..o + s]);
-                        a += 1;
-                        b += 1;
+            old.par_sort_unstable();
+            let old_hist = &self.hist;
+            new_hist
+                .par_chunks_mut(s)
+                .zip(new_keys.par_iter())
+                .with_min_len(1024)
+                .for_each(|(h, key)| {
+                    if let Ok(k) = old.binary_search_by(|(ok, _)| ok.cmp(key)) {
+                        let o = old[k].1 as usize * s;
+                        h.copy_from_slice(&old_hist[o..o + s]);
                     }
-                }
-            }
+                });
         }
         self.keys = new_keys;
         self.hist = new_hist;

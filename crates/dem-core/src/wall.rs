@@ -59,6 +59,11 @@ pub trait Wall: Send + Sync {
     fn set_state(&mut self, _s: &[f64]) -> anyhow::Result<()> {
         Ok(())
     }
+    /// The concrete wall, for drivers that change its motion between stages (downcast with
+    /// `downcast_mut`). Wall types return `Some(self)`; the default is `None`.
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        None
+    }
     /// A triangle mesh of the wall for output, clipped to the box `[lo, hi]` where unbounded.
     fn mesh(&self, lo: &Vec3, hi: &Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>);
 }
