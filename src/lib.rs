@@ -1,6 +1,7 @@
 //! Umbrella crate: re-exports the workspace crates and links every plugin crate, so that the
 //! `inventory`/`typetag` registrations of laws and walls are present in any binary using it.
 
+pub use dem_analysis as analysis;
 pub use dem_bond as bond;
 pub use dem_contact as contact;
 pub use dem_core as core;

@@ -1,1 +1,373 @@
-fn main() {}
+//! The `dem` command line: run, check and resume scenarios, list the registered models, and
+//! benchmark the step.
+//!
+//! Exit codes: 0 success; 1 a run-time failure; 2 invalid input (scenario, checkpoint, output
+//! folder, command-line usage); 128 + N when stopped by signal N after writing a checkpoint.
+
+mod bench;
+
+use anyhow::Context;
+use clap::{Args, Parser, Subcommand};
+use dem_io::run::{check_out_dir, OutDirError, Outcome, Progress, Runner};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Discrete element simulations of powders and cementitious materials.
+#[derive(Parser, Debug)]
+#[command(name = "dem", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a scenario file, writing VTU/PVD snapshots, a CSV series, checkpoints and
+    /// summary.json into the output folder.
+    Run(RunArgs),
+    /// Validate a scenario without running or writing anything: particle count, time step
+    /// against the stability limit, estimated cost.
+    Check {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+    },
+    /// Continue a run from a checkpoint, bit for bit.
+    Resume(ResumeArgs),
+    /// List every registered contact law, bond model and wall type with its parameters.
+    Models {
+        /// Print a Markdown reference page (docs/models.md).
+        #[arg(long)]
+        markdown: bool,
+    },
+    /// Time the step on the shared benchmark bed; prints one JSON line.
+    Bench(BenchCmd),
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    /// The scenario file (TOML).
+    scenario: PathBuf,
+    /// Output folder (default: `<scenario name>_out` in the current folder).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress, no timer report; warnings and errors only.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Write into a non-empty output folder that holds something else than this scenario's
+    /// output (dem's own files there are replaced, others left alone).
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args, Debug)]
+struct ResumeArgs {
+    /// The checkpoint file (`checkpoint.ckpt` in a run's output folder).
+    checkpoint: PathBuf,
+    /// Output folder (default: the checkpoint's folder).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress, no timer report.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Write into a non-empty folder that holds other output.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args, Debug)]
+struct BenchCmd {
+    /// Tiles of the bed in x.
+    #[arg(long, default_value_t = 1)]
+    nx: usize,
+    /// Tiles of the bed in y.
+    #[arg(long, default_value_t = 1)]
+    ny: usize,
+    /// Timed steps.
+    #[arg(long, default_value_t = 1000)]
+    steps: u64,
+    /// Worker threads.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Untimed warm-up steps.
+    #[arg(long, default_value_t = 200)]
+    warmup: u64,
+    /// Contact law.
+    #[arg(long, default_value = "hertz_mindlin", value_parser = ["hertz_mindlin", "eepa"])]
+    law: String,
+    /// Bed file (CSV id,x,y,z); default: the shared benchmark bed.
+    #[arg(long)]
+    bed: Option<PathBuf>,
+}
+
+/// An input error (exit code 2) that is not a scenario error.
+#[derive(Debug)]
+struct InputError(String);
+impl std::fmt::Display for InputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for InputError {}
+
+fn main() -> ExitCode {
+    // The plugin crates register their laws and walls in linker sections: name them so the
+    // linker keeps them.
+    dem_contact::link();
+    dem_geometry::link();
+    dem::link();
+    let cli = Cli::parse();
+    let quiet = matches!(&cli.command, Command::Run(RunArgs { quiet: true, .. }) | Command::Resume(ResumeArgs { quiet: true, .. }));
+    let filter = std::env::var("RUST_LOG").unwrap_or_else(|_| if quiet { "warn".into() } else { "info".into() });
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::new(filter))
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
+        .with_target(false)
+        .without_time()
+        .try_init();
+    match dispatch(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            let input = e.downcast_ref::<dem_io::ScenarioError>().is_some()
+                || e.downcast_ref::<OutDirError>().is_some()
+                || e.downcast_ref::<InputError>().is_some();
+            ExitCode::from(if input { 2 } else { 1 })
+        }
+    }
+}
+
+fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Run(a) => cmd_run(a),
+        Command::Check { scenario } => cmd_check(&scenario),
+        Command::Resume(a) => cmd_resume(a),
+        Command::Models { markdown } => {
+            print!("{}", if markdown { dem_io::models::markdown() } else { dem_io::models::text() });
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Bench(b) => {
+            let args = bench::BenchArgs {
+                nx: b.nx,
+                ny: b.ny,
+                steps: b.steps,
+                threads: b.threads,
+                warmup: b.warmup,
+                law: b.law,
+                bed: b.bed,
+            };
+            let v = bench::run(&args)?;
+            println!("{}", serde_json::to_string(&v)?);
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn set_threads(n: Option<usize>) -> anyhow::Result<()> {
+    if let Some(n) = n {
+        if n == 0 {
+            return Err(InputError("--threads 0: allowed: ≥ 1".into()).into());
+        }
+        rayon::ThreadPoolBuilder::new().num_threads(n).build_global().context("cannot start the thread pool")?;
+    }
+    Ok(())
+}
+
+fn default_out(scenario: &Path) -> PathBuf {
+    let stem = scenario.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "dem".into());
+    PathBuf::from(format!("{stem}_out"))
+}
+
+/// SIGINT and SIGTERM set the returned value to the signal number; the run loop checkpoints and
+/// stops. A second signal ends the process at once.
+fn install_signals() -> anyhow::Result<Arc<AtomicUsize>> {
+    let stop = Arc::new(AtomicUsize::new(0));
+    let again = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&again))?;
+        signal_hook::flag::register(sig, Arc::clone(&again))?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&stop), sig as usize)?;
+    }
+    Ok(stop)
+}
+
+fn cmd_check(path: &Path) -> anyhow::Result<ExitCode> {
+    let sc = dem_io::load(path)?;
+    let sim = &sc.sim;
+    let (limit, by) = &sc.stability_limit;
+    println!("scenario: {}", path.display());
+    if let Some(d) = &sc.description {
+        println!("  {}", d.trim());
+    }
+    let mut per_mat = vec![0usize; sim.materials.len()];
+    for &m in &sim.particles.material {
+        per_mat[m as usize] += 1;
+    }
+    let mats: Vec<String> = sim.materials.iter().zip(&per_mat).filter(|(_, n)| **n > 0).map(|(m, n)| format!("{} {n}", m.name)).collect();
+    println!("particles: {} ({})", sim.particles.len(), mats.join(", "));
+    println!("walls: {}, contact laws: {}", sim.walls.len(), sim.laws.len());
+    if limit.is_finite() {
+        println!("time step: {:.4e} s = {:.3} × the stability limit {:.4e} s (set by {by})", sim.dt, sim.dt / limit, limit);
+    } else {
+        println!("time step: {:.4e} s (no contact law sets a stability limit)", sim.dt);
+    }
+    let mut total = 0u64;
+    for (i, s) in sc.stages.iter().enumerate() {
+        let n = s.max_steps(sim.dt);
+        total += n;
+        let mut until = Vec::new();
+        if let Some(t) = s.time {
+            until.push(format!("time {t} s"));
+        }
+        if let Some(k) = s.steps {
+            until.push(format!("{k} steps"));
+        }
+        if let Some(k) = s.ke_below {
+            until.push(format!("kinetic energy < {k:e} J"));
+        }
+        if let Some(r) = s.ke_ratio_below {
+            until.push(format!("kinetic energy < {r:e} × peak"));
+        }
+        println!("stage {}: `{}` until {} (at most {n} steps)", i + 1, s.name, until.join(" or "));
+    }
+    let cost = total as f64 * sim.particles.len() as f64;
+    println!(
+        "estimated cost: at most {cost:.3e} particle-steps ({total} steps × {} particles; ≈ {:.0} s at 3e6 particle-steps/s)",
+        sim.particles.len(),
+        cost / 3e6
+    );
+    println!("ok");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    set_threads(a.threads)?;
+    // Validate everything before touching the output folder.
+    let sc = dem_io::load(&a.scenario)?;
+    let out = a.out.clone().unwrap_or_else(|| default_out(&a.scenario));
+    check_out_dir(&out, &sc.text, a.force)?;
+    let stop = install_signals()?;
+    let (limit, _) = sc.stability_limit;
+    tracing::info!(
+        "{}: {} particles, {} walls, dt = {:.4e} s ({:.2} × stability limit), at most {} steps; output in {}",
+        a.scenario.display(),
+        sc.sim.particles.len(),
+        sc.sim.walls.len(),
+        sc.sim.dt,
+        sc.sim.dt / limit,
+        sc.stages.iter().map(|s| s.max_steps(sc.sim.dt)).sum::<u64>(),
+        out.display()
+    );
+    let runner = Runner::new(sc, &a.scenario, &out)?;
+    drive(runner, &stop, a.quiet)
+}
+
+fn cmd_resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
+    set_threads(a.threads)?;
+    let ck = dem_io::checkpoint::read(&a.checkpoint).map_err(|e| InputError(format!("{e:#}")))?;
+    let out = match &a.out {
+        Some(o) => o.clone(),
+        None => a.checkpoint.parent().map(Path::to_path_buf).filter(|p| !p.as_os_str().is_empty()).unwrap_or_else(|| PathBuf::from(".")),
+    };
+    check_out_dir(&out, &ck.scenario_text, a.force)?;
+    let stop = install_signals()?;
+    tracing::info!(
+        "resuming {} at step {} (t = {:.6} s) from {}; output in {}",
+        ck.scenario_name,
+        ck.step_count,
+        ck.time,
+        a.checkpoint.display(),
+        out.display()
+    );
+    let runner = Runner::resume(ck, &out).map_err(|e| InputError(format!("{}: {e:#}", a.checkpoint.display())))?;
+    drive(runner, &stop, a.quiet)
+}
+
+fn human(x: f64) -> String {
+    if x >= 1e9 {
+        format!("{:.2}G", x / 1e9)
+    } else if x >= 1e6 {
+        format!("{:.2}M", x / 1e6)
+    } else if x >= 1e3 {
+        format!("{:.1}k", x / 1e3)
+    } else {
+        format!("{x:.0}")
+    }
+}
+
+fn drive(mut runner: Runner, stop: &AtomicUsize, quiet: bool) -> anyhow::Result<ExitCode> {
+    let tty = std::io::stderr().is_terminal();
+    let bar = if quiet || !tty {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(runner.planned_steps());
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} steps, ETA {eta} | {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b.set_position(runner.scenario.sim.step_count);
+        b.enable_steady_tick(Duration::from_millis(200));
+        b
+    };
+    let start = Instant::now();
+    let mut last_line = Instant::now();
+    let line_every = Duration::from_secs(5);
+    let mut progress = |p: &Progress<'_>| {
+        let secs = start.elapsed().as_secs_f64().max(1e-9);
+        let rate = (p.step - p.first_step) as f64 * p.particles as f64 / secs;
+        let msg = format!("t = {:.5} s | {} particle-steps/s | stage {}", p.time, human(rate), p.stage);
+        if !bar.is_hidden() {
+            bar.set_length(p.planned_steps);
+            bar.set_position(p.step);
+            bar.set_message(msg);
+        } else if !quiet && last_line.elapsed() >= line_every {
+            last_line = Instant::now();
+            let done = (p.step - p.first_step) as f64;
+            let left = p.planned_steps.saturating_sub(p.step) as f64;
+            let eta = if done > 0.0 { left * secs / done } else { 0.0 };
+            eprintln!("step {}/{} ({:.1} %), {msg}, ETA {:.0} s", p.step, p.planned_steps, 100.0 * p.step as f64 / p.planned_steps.max(1) as f64, eta);
+        }
+    };
+    let outcome = runner.run(stop, &mut progress)?;
+    bar.finish_and_clear();
+    let out = runner.out.display().to_string();
+    match outcome {
+        Outcome::Finished(s) => {
+            if !quiet {
+                println!(
+                    "finished: {} steps, t = {:.6} s, {} particles, wall time {:.2} s, {} particle-steps/s, state_hash {}",
+                    s["steps"],
+                    s["simulated_time"].as_f64().unwrap_or(0.0),
+                    s["particles"],
+                    s["wall_time"].as_f64().unwrap_or(0.0),
+                    human(s["particle_steps_per_second"].as_f64().unwrap_or(0.0)),
+                    s["state_hash"].as_str().unwrap_or("")
+                );
+                print!("{}", runner.scenario.sim.timers.report());
+                println!("output: {out}/ (particles.pvd, series.csv, summary.json, checkpoint.ckpt)");
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Outcome::Interrupted { signal, checkpoint, .. } => {
+            let sim = &runner.scenario.sim;
+            eprintln!(
+                "interrupted by signal {signal} at step {} (t = {:.6} s); checkpoint written to {}\ncontinue with: dem resume {}",
+                sim.step_count,
+                sim.time,
+                checkpoint.display(),
+                checkpoint.display()
+            );
+            Ok(ExitCode::from((128 + signal.min(127)) as u8))
+        }
+    }
+}

@@ -76,6 +76,7 @@ impl HertzMindlinConfig {
             friction: self.friction,
             rolling: self.rolling,
             rayleigh_mats: mats,
+            ct_over_cn: (4.0 * gstar / estar).sqrt(),
         })
     }
 }
@@ -105,6 +106,8 @@ pub struct HertzMindlin {
     pub rolling: RollingConfig,
     /// (G, ν) of the deformable materials, for the Rayleigh time.
     pub rayleigh_mats: Vec<(f64, f64)>,
+    /// √(4G*/E*) = c_t/c_n, precomputed.
+    pub ct_over_cn: f64,
 }
 
 /// History of a Hertz-Mindlin contact.
@@ -154,7 +157,8 @@ impl PairLaw for HertzMindlin {
         let cn = hertz_coefficient(self.beta, sn, c.mstar);
         let f_n = f_el - cn * c.vn;
         let st = 8.0 * self.gstar * sqrt_rd;
-        let ct = hertz_coefficient(self.beta, st, c.mstar);
+        // c_t = −2√(5/6) β √(S_t m*) = c_n √(S_t/S_n), and S_t/S_n = 4G*/E* is constant.
+        let ct = cn * self.ct_over_cn;
         let mut xi = Vec3::from(h.xi);
         // Coulomb limit on the elastic normal force (contact-models.md §3.1: |F_t| ≤ μ F_n with F_n
         // the Hertz force). Since c_n depends on δ only, the damping impulse over a collision is

@@ -8,23 +8,37 @@
 //! Sign conventions: the normal points from j to i; a scalar normal force is positive when
 //! repulsive. SI units everywhere.
 //!
-//! Registered laws (scenario `type`): `hertz_mindlin`, `linear`.
+//! Registered laws (scenario `type`): `hertz_mindlin`, `linear`, and the cohesive laws `eepa`,
+//! `luding`, `jkr`, `dmt`.
 
+pub mod cohesive_common;
 pub mod damping;
+pub mod dmt;
+pub mod eepa;
 pub mod hertz_mindlin;
+pub mod jkr;
 pub mod linear;
+pub mod luding;
 pub mod rolling;
 pub mod tangential;
 
 pub use hertz_mindlin::{HertzMindlin, HertzMindlinConfig};
 pub use linear::{LinearSpringDashpot, LinearConfig};
 pub use rolling::RollingConfig;
+pub use eepa::{Eepa, EepaConfig};
+pub use luding::{Luding, LudingConfig};
+pub use jkr::{Jkr, JkrConfig};
+pub use dmt::{Dmt, DmtConfig};
 
 /// Call once from a binary so the linker keeps this crate's law registrations.
 #[inline(never)]
 pub fn link() {
     std::hint::black_box(hertz_mindlin::DESCRIPTOR.name);
     std::hint::black_box(linear::DESCRIPTOR.name);
+    std::hint::black_box(eepa::DESCRIPTOR.name);
+    std::hint::black_box(luding::DESCRIPTOR.name);
+    std::hint::black_box(jkr::DESCRIPTOR.name);
+    std::hint::black_box(dmt::DESCRIPTOR.name);
 }
 
 /// Checks that `x` lies in `[lo, hi]`; the message names the key and the range.

@@ -173,6 +173,11 @@ pub trait ContactModel: Send + Sync {
     fn max_time_step(&self, r_min: f64, m_min: f64) -> f64;
     /// Forces of all pairs of this law. `hist.len() == pairs.len() * history_len()`.
     fn pair_pass(&self, input: &PairInput<'_>, pairs: &[[u32; 2]], hist: &mut [f64], out: &mut [PairOut]);
+    /// The most tensile normal force (N, negative = attraction) of a contact when it is pulled
+    /// apart quasi-statically from its current state (`c`, `hist`) to separation in `steps`
+    /// overlap decrements with zero relative velocity: the contact's pull-off force. The
+    /// history is copied, never changed.
+    fn probe_pull_off(&self, c: &Contact, hist: &[f64], steps: usize) -> f64;
     /// Forces of particle-wall contacts: `points[k]` is the wall point seen by particle
     /// `particles[k]`.
     fn wall_pass(
@@ -188,6 +193,47 @@ pub trait ContactModel: Send + Sync {
 
 /// Wraps a [`PairLaw`] into a [`ContactModel`] with monomorphic, parallel loops.
 pub struct LawAdapter<L: PairLaw>(pub L);
+
+/// The contact geometry of the pair (i, j) of `p` (minimum image with box lengths `len` on
+/// `periodic` axes), as the core builds it for the laws; `None` beyond `rᵢ + rⱼ + range`.
+/// For analysis and tests; the force pass uses an inlined equivalent on packed arrays.
+pub fn pair_contact(p: &Particles, len: &Vec3, periodic: [bool; 3], i: usize, j: usize, range: f64, dt: f64) -> Option<Contact> {
+    let mut d = p.pos[i] - p.pos[j];
+    for k in 0..3 {
+        if periodic[k] {
+            d[k] -= len[k] * (d[k] / len[k]).round();
+        }
+    }
+    let (ri, rj) = (p.radius[i], p.radius[j]);
+    let rsum = ri + rj;
+    let dist = d.norm();
+    if dist >= rsum + range || dist == 0.0 {
+        return None;
+    }
+    let n = d / dist;
+    let delta = rsum - dist;
+    let shrink = 1.0 - delta / rsum;
+    let (ai, aj) = (ri * shrink, rj * shrink);
+    let (wi, wj) = (p.omega[i], p.omega[j]);
+    let vrel = p.vel[i] - p.vel[j] - (wi * ai + wj * aj).cross(&n);
+    let vn = vrel.dot(&n);
+    let (mi, mj) = (p.mass[i], p.mass[j]);
+    Some(Contact {
+        delta,
+        n,
+        ri,
+        rj,
+        mi,
+        mj,
+        rstar: ri * rj / rsum,
+        mstar: mi * mj / (mi + mj),
+        vn,
+        vt: vrel - n * vn,
+        omega_rel: wi - wj,
+        dt,
+        wall: false,
+    })
+}
 
 /// Minimum number of contacts per rayon task (the split never changes results).
 const MIN_LEN: usize = 512;
@@ -307,6 +353,30 @@ impl<L: PairLaw> ContactModel for LawAdapter<L> {
     }
     fn max_time_step(&self, r_min: f64, m_min: f64) -> f64 {
         self.0.max_time_step(r_min, m_min)
+    }
+    fn probe_pull_off(&self, c: &Contact, hist: &[f64], steps: usize) -> f64 {
+        let mut h = L::History::default();
+        if std::mem::size_of::<L::History>() > 0 {
+            let hs: &[L::History] = bytemuck::cast_slice(hist);
+            h = hs[0];
+        }
+        let mut cc = *c;
+        cc.vn = 0.0;
+        cc.vt = Vec3::zeros();
+        cc.omega_rel = Vec3::zeros();
+        let mut fmin = f64::INFINITY;
+        let d0 = c.delta.max(0.0);
+        let extra = self.0.range();
+        let n = steps.max(2);
+        for k in 0..=n {
+            cc.delta = d0 - (d0 + extra) * k as f64 / n as f64;
+            if k == n {
+                cc.delta = -extra;
+            }
+            let f = self.0.interact(&cc, &mut h).normal;
+            fmin = fmin.min(f);
+        }
+        fmin.min(0.0)
     }
     fn pair_pass(&self, inp: &PairInput<'_>, pairs: &[[u32; 2]], hist: &mut [f64], out: &mut [PairOut]) {
         let law = &self.0;

@@ -561,6 +561,26 @@ impl Simulation {
         v
     }
 
+    /// Pull-off force (N, ≤ 0) of every particle-particle contact with positive overlap, from
+    /// its current state: [`ContactModel::probe_pull_off`] with `steps` decrements.
+    pub fn contact_pull_off_forces(&self, steps: usize) -> Vec<f64> {
+        let len = self.domain.lengths();
+        let p = &self.particles;
+        let mut out = Vec::new();
+        for slot in &self.laws {
+            let s = slot.pairs.stride;
+            for (k, pr) in self.pairs[slot.pair_range.clone()].iter().enumerate() {
+                let (i, j) = (pr[0] as usize, pr[1] as usize);
+                if let Some(c) = crate::law::pair_contact(p, &len, self.domain.periodic, i, j, 0.0, self.dt) {
+                    if c.delta > 0.0 {
+                        out.push(slot.model.probe_pull_off(&c, &slot.pairs.hist[k * s..(k + 1) * s], steps));
+                    }
+                }
+            }
+        }
+        out
+    }
+
     /// Gravitational potential energy Σ −m g·x (J), relative to the origin.
     pub fn potential_energy(&self) -> f64 {
         let p = &self.particles;

@@ -1,12 +1,15 @@
-//! Infinite plane wall, optionally translating at a constant velocity.
+//! Infinite plane wall with any translational [`Motion`] (rotation is refused: an infinite
+//! plane has no bounded surface speed).
 
+use crate::motion::{Kinematics, Motion};
 use dem_core::law::{LawDescriptor, ParamDoc};
 use dem_core::wall::{Wall, WallConfig, WallLoad, WallPoint};
 use dem_core::Vec3;
 use serde::{Deserialize, Serialize};
 
 /// Scenario configuration of `type = "plane"`: the plane through `point` with unit `normal`
-/// pointing into the particle side. Particles on the other side are pushed back out.
+/// pointing into the particle side. Particles on the other side are pushed back out (the plane
+/// is a half-space: the signed distance is negative behind it).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlaneConfig {
@@ -16,9 +19,16 @@ pub struct PlaneConfig {
     pub point: [f64; 3],
     /// Normal towards the particles (normalised on build; must be non-zero).
     pub normal: [f64; 3],
-    /// Constant velocity of the plane (m/s).
+    /// Constant velocity of the plane (m/s); shorthand for `motion = { kind = "velocity" }`,
+    /// must stay zero when `motion` is given.
     #[serde(default)]
     pub velocity: [f64; 3],
+    /// Motion (default fixed); rotation is not allowed.
+    #[serde(default)]
+    pub motion: Motion,
+    /// Time (s) from which the plane takes no part in contacts.
+    #[serde(default)]
+    pub remove_at: Option<f64>,
 }
 
 /// Parameters of `plane`.
@@ -26,14 +36,16 @@ pub const PARAMS: &[ParamDoc] = &[
     ParamDoc { name: "material", unit: "-", default: "", doc: "material name" },
     ParamDoc { name: "point", unit: "m", default: "", doc: "a point of the plane [x, y, z]" },
     ParamDoc { name: "normal", unit: "-", default: "", doc: "normal pointing towards the particles, non-zero" },
-    ParamDoc { name: "velocity", unit: "m/s", default: "[0, 0, 0]", doc: "constant translation velocity" },
+    ParamDoc { name: "velocity", unit: "m/s", default: "[0, 0, 0]", doc: "constant translation velocity (shorthand; zero when `motion` is given)" },
+    ParamDoc { name: "motion", unit: "-", default: "{ kind = \"fixed\" }", doc: "fixed | velocity | velocity_table | position_table | servo | withdraw (no rotation)" },
+    ParamDoc { name: "remove_at", unit: "s", default: "none", doc: "time from which the wall is inactive" },
 ];
 
 /// Descriptor of `plane`.
 pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
     kind: "wall",
     name: "plane",
-    summary: "Infinite plane, fixed or translating at a constant velocity",
+    summary: "Infinite plane (half-space), fixed, translating, table-driven, servo-controlled or withdrawn",
     params: PARAMS,
 };
 dem_core::register_descriptor!(DESCRIPTOR);
@@ -44,30 +56,39 @@ impl WallConfig for PlaneConfig {
         &self.material
     }
     fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
-        Ok(Box::new(PlaneWall::new(
-            Vec3::from(self.point),
-            Vec3::from(self.normal),
-            Vec3::from(self.velocity),
-            material,
-        )?))
+        let v = Vec3::from(self.velocity);
+        if v != Vec3::zeros() && self.motion != Motion::Fixed {
+            anyhow::bail!("plane: `velocity` = {:?} and `motion` are both given; allowed: one of them", self.velocity);
+        }
+        let mut w = PlaneWall::new(Vec3::from(self.point), Vec3::from(self.normal), v, material)?;
+        if self.motion != Motion::Fixed || self.remove_at.is_some() {
+            let m = if self.motion == Motion::Fixed && v != Vec3::zeros() {
+                Motion::Velocity { velocity: self.velocity }
+            } else {
+                self.motion.clone()
+            };
+            w = w.with_motion(m, self.remove_at)?;
+        }
+        Ok(Box::new(w))
     }
 }
 
 /// Runtime plane wall.
 #[derive(Clone, Debug)]
 pub struct PlaneWall {
-    /// Current point of the plane (m).
-    pub point: Vec3,
+    /// Point of the plane at time 0 (m).
+    pub point0: Vec3,
     /// Unit normal towards the particles.
     pub normal: Vec3,
-    /// Velocity (m/s).
-    pub velocity: Vec3,
     /// Material index.
     pub material: u16,
+    /// Pose and motion.
+    pub kin: Kinematics,
 }
 
 impl PlaneWall {
-    /// A plane through `point` with normal `normal` (any length > 0).
+    /// A plane through `point` (m) with normal `normal` (any length > 0) moving at the constant
+    /// velocity `velocity` (m/s).
     pub fn new(point: Vec3, normal: Vec3, velocity: Vec3, material: u16) -> anyhow::Result<Self> {
         let l = normal.norm();
         if !(l > 0.0 && l.is_finite()) {
@@ -76,11 +97,37 @@ impl PlaneWall {
         if !point.iter().chain(velocity.iter()).all(|c| c.is_finite()) {
             anyhow::bail!("plane: `point` and `velocity` must be finite");
         }
-        Ok(Self { point, normal: normal / l, velocity, material })
+        let motion = if velocity == Vec3::zeros() {
+            Motion::Fixed
+        } else {
+            Motion::Velocity { velocity: velocity.into() }
+        };
+        Ok(Self { point0: point, normal: normal / l, material, kin: Kinematics::new(motion, point, 0.0, None) })
+    }
+
+    /// Replaces the motion (no rotation) and sets an optional removal time (s).
+    pub fn with_motion(mut self, motion: Motion, remove_at: Option<f64>) -> anyhow::Result<Self> {
+        motion.validate("plane", false)?;
+        Kinematics::validate_remove_at("plane", remove_at)?;
+        self.kin = Kinematics::new(motion, self.point0, 0.0, remove_at);
+        Ok(self)
+    }
+
+    /// Current point of the plane (m).
+    pub fn point(&self) -> Vec3 {
+        self.point0 + self.kin.offset
+    }
+
+    /// Current velocity (m/s).
+    pub fn velocity(&self) -> Vec3 {
+        self.kin.velocity
     }
 }
 
 impl Wall for PlaneWall {
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(self)
+    }
     fn type_name(&self) -> &str {
         "plane"
     }
@@ -89,36 +136,31 @@ impl Wall for PlaneWall {
     }
     #[inline]
     fn query(&self, x: &Vec3) -> WallPoint {
-        WallPoint {
-            distance: (x - self.point).dot(&self.normal),
-            normal: self.normal,
-            velocity: self.velocity,
-        }
+        WallPoint { distance: (x - self.point()).dot(&self.normal), normal: self.normal, velocity: self.kin.velocity }
     }
     fn reference_point(&self) -> Vec3 {
-        self.point
+        self.point()
     }
-    fn advance(&mut self, _time: f64, dt: f64, _load: &WallLoad) -> f64 {
-        self.point += self.velocity * dt;
-        self.velocity.norm() * dt
+    fn advance(&mut self, time: f64, dt: f64, load: &WallLoad) -> f64 {
+        self.kin.advance(time, dt, load)
+    }
+    fn prepare(&mut self, skin: f64, dt: f64) {
+        self.kin.prepare(skin, dt);
+    }
+    fn active(&self) -> bool {
+        self.kin.active
     }
     fn state(&self) -> Vec<f64> {
-        self.point.iter().copied().collect()
+        self.kin.state()
     }
     fn set_state(&mut self, s: &[f64]) -> anyhow::Result<()> {
-        if s.len() != 3 {
-            anyhow::bail!("plane: checkpoint state has {} values, expected 3", s.len());
-        }
-        self.point = Vec3::new(s[0], s[1], s[2]);
-        Ok(())
+        self.kin.set_state("plane", s)
     }
     fn mesh(&self, lo: &Vec3, hi: &Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>) {
         let n = self.normal;
-        let a = if n.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
-        let u = (a - n * a.dot(&n)).normalize();
-        let v = n.cross(&u);
+        let (u, v) = crate::basis(&n);
         let c = (lo + hi) * 0.5;
-        let c = c - n * (c - self.point).dot(&n);
+        let c = c - n * (c - self.point()).dot(&n);
         let h = (hi - lo).norm() * 0.5;
         let pts = vec![c + (u + v) * h, c + (v - u) * h, c - (u + v) * h, c + (u - v) * h];
         (pts, vec![[0, 1, 2], [0, 2, 3]])
