@@ -17,7 +17,11 @@ fn s1_first_bending_frequency() {
     let (n, p) = (11usize, 0.1);
     let (mut b, _) = chain(n, &bond(0.5), true);
     let tip = (n - 1) as u64;
-    b.hook(Box::new(PointLoad { id: tip, force: Vec3::new(0.0, p, 0.0), torque: Vec3::zeros() }));
+    b.hook(Box::new(PointLoad {
+        id: tip,
+        force: Vec3::new(0.0, p, 0.0),
+        torque: Vec3::zeros(),
+    }));
     b.dt(0.4e-6);
     let mut sim = b.build().unwrap();
     let delta = 7.770399e-5;
@@ -37,7 +41,11 @@ fn s1_first_bending_frequency() {
     }
     let periods = (crossings.len() - 1) as f64;
     let f = periods / (crossings[crossings.len() - 1] - crossings[0]);
-    println!("S1: f1 = {f:.3} Hz from {periods} periods (expected 363.102 Hz, {:+.2e}); peak {peak:.6e} m vs 2δ = {:.6e} m", f / 363.102 - 1.0, 2.0 * delta);
+    println!(
+        "S1: f1 = {f:.3} Hz from {periods} periods (expected 363.102 Hz, {:+.2e}); peak {peak:.6e} m vs 2δ = {:.6e} m",
+        f / 363.102 - 1.0,
+        2.0 * delta
+    );
     assert!(periods >= 5.0);
     assert!((f / 363.102 - 1.0).abs() < 2e-3, "f1 = {f} Hz");
     assert!((peak / (2.0 * delta) - 1.0).abs() < 1e-2, "peak {peak:e}");
@@ -52,7 +60,11 @@ fn elastica_alpha_2() {
     let p = 2.0 * ei / (l * l);
     let (mut b, bonds) = chain(n, &bond(0.5), true);
     let tip = (n - 1) as u64;
-    b.hook(Box::new(PointLoad { id: tip, force: Vec3::new(0.0, p, 0.0), torque: Vec3::zeros() }));
+    b.hook(Box::new(PointLoad {
+        id: tip,
+        force: Vec3::new(0.0, p, 0.0),
+        torque: Vec3::zeros(),
+    }));
     damping(&mut b);
     let limit = lock(&bonds).time_step_limit(b.particles_mut());
     b.dt(0.5 * limit);
@@ -83,18 +95,29 @@ fn cubic_lattice_between_platens() {
     for i in 0..nx {
         for j in 0..ny {
             for k in 0..ny {
-                b.particles_mut().push_sphere(id, Vec3::new(i as f64, j as f64, k as f64) * s, R, RHO, c);
+                b.particles_mut()
+                    .push_sphere(id, Vec3::new(i as f64, j as f64, k as f64) * s, R, RHO, c);
                 id += 1;
             }
         }
     }
-    let hm = || Box::new(dem::contact::HertzMindlinConfig { restitution: 0.5, friction: 0.0, rolling: Default::default() });
+    let hm = || {
+        Box::new(dem::contact::HertzMindlinConfig {
+            restitution: 0.5,
+            friction: 0.0,
+            rolling: Default::default(),
+        })
+    };
     b.interaction("concrete", "concrete", hm());
     b.interaction("concrete", "steel", hm());
     let v = 0.02;
     let lx = s * (nx - 1) as f64;
-    b.wall(Box::new(dem::geometry::PlaneWall::new(Vec3::new(-R, 0.0, 0.0), Vec3::x(), Vec3::new(v / 2.0, 0.0, 0.0), steel).unwrap()));
-    b.wall(Box::new(dem::geometry::PlaneWall::new(Vec3::new(lx + R, 0.0, 0.0), -Vec3::x(), Vec3::new(-v / 2.0, 0.0, 0.0), steel).unwrap()));
+    b.wall(Box::new(
+        dem::geometry::PlaneWall::new(Vec3::new(-R, 0.0, 0.0), Vec3::x(), Vec3::new(v / 2.0, 0.0, 0.0), steel).unwrap(),
+    ));
+    b.wall(Box::new(
+        dem::geometry::PlaneWall::new(Vec3::new(lx + R, 0.0, 0.0), -Vec3::x(), Vec3::new(-v / 2.0, 0.0, 0.0), steel).unwrap(),
+    ));
     let mut cfg = bond(lambda);
     cfg.gap = Some(1e-9);
     cfg.materials = vec!["concrete".into()];
@@ -135,7 +158,13 @@ fn cubic_lattice_between_platens() {
     let e_meas = (z.2 - a.2) / (z.0 - a.0);
     let nu = -(z.1 - a.1) / (z.0 - a.0);
     let expected = E * std::f64::consts::PI * lambda * lambda / 4.0;
-    println!("cubic lattice: E = {:.4} GPa (expected {:.4} GPa, {:+.2e}), ν = {nu:.2e}; ε = {:.3e}", e_meas / 1e9, expected / 1e9, e_meas / expected - 1.0, z.0);
+    println!(
+        "cubic lattice: E = {:.4} GPa (expected {:.4} GPa, {:+.2e}), ν = {nu:.2e}; ε = {:.3e}",
+        e_meas / 1e9,
+        expected / 1e9,
+        e_meas / expected - 1.0,
+        z.0
+    );
     assert!((e_meas / expected - 1.0).abs() < 0.02, "E = {e_meas:e}");
     assert!(nu.abs() < 0.01, "ν = {nu}");
     assert_eq!(lock(&bonds).n_broken(), 0);

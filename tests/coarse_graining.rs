@@ -4,7 +4,10 @@
 //! stress integral against the virial, mass conservation, the dump round trip, time averaging,
 //! and the dynamic momentum balance of the still-vibrating bed.
 
-use dem::analysis::{compute_fields, time_averaged_fields, write_contact_network, CgConfig, Fields, Kernel, Snapshot, VtkFormat};
+use dem::analysis::{
+    compute_fields, time_averaged_fields, write_contact_network, write_profile_png, CgConfig,
+    Fields, Kernel, Snapshot, VtkFormat,
+};
 use dem::bench::{build_bed, BenchArgs};
 use dem::core::{ForceHook, HookContext};
 use std::sync::OnceLock;
@@ -47,7 +50,15 @@ fn bed() -> &'static Bed {
     static BED: OnceLock<Bed> = OnceLock::new();
     BED.get_or_init(|| {
         dem::link();
-        let args = BenchArgs { nx: 1, ny: 1, steps: 0, threads: 1, warmup: 0, law: "hertz_mindlin".into(), bed: None };
+        let args = BenchArgs {
+            nx: 1,
+            ny: 1,
+            steps: 0,
+            threads: 1,
+            warmup: 0,
+            law: "hertz_mindlin".into(),
+            bed: None,
+        };
         let mut sim = build_bed(&args).unwrap();
         let t0 = std::time::Instant::now();
         sim.run(500).unwrap();
@@ -69,15 +80,32 @@ fn bed() -> &'static Bed {
             rest_ke.push(sim.particles.kinetic_energy() / (n * m * G * 1e-3));
             rest.push(Snapshot::from_simulation(&sim));
         }
-        println!("bed: {} particles, {} pair contacts, {} wall contacts, prepared in {:.1} s", n, rest[0].pairs.len(), rest[0].walls.len(), t0.elapsed().as_secs_f64());
-        Bed { ringing, ringing_accel, rest, rest_ke }
+        println!(
+            "bed: {} particles, {} pair contacts, {} wall contacts, prepared in {:.1} s",
+            n,
+            rest[0].pairs.len(),
+            rest[0].walls.len(),
+            t0.elapsed().as_secs_f64()
+        );
+        Bed {
+            ringing,
+            ringing_accel,
+            rest,
+            rest_ke,
+        }
     })
 }
 
 /// 1-D profile in z (averaged over the periodic x and y), 0.5 mm cells, Gaussian w = 0.5 mm
 /// (cutoff 1.5 mm); the grid reaches 2.5 mm below the floor so no kernel mass is lost.
 fn profile_cfg() -> CgConfig {
-    let mut c = CgConfig::new(Kernel::Gaussian { width: 0.5e-3, cutoff_factor: 3.0 }, [1, 1, 86]);
+    let mut c = CgConfig::new(
+        Kernel::Gaussian {
+            width: 0.5e-3,
+            cutoff_factor: 3.0,
+        },
+        [1, 1, 86],
+    );
     c.average = [true, true, false];
     c.lo = Some([0.0, 0.0, -0.0025]);
     c.hi = Some([CELL, CELL, 0.0405]);
@@ -90,7 +118,9 @@ fn load_above(f: &Fields, extra: &dyn Fn(usize) -> f64) -> Vec<f64> {
     let h = f.grid.spacing().z;
     let nz = f.grid.cells[2];
     let load = |c: usize| G * f.density[c] - f.interaction_force[c].z + extra(c);
-    (0..nz).map(|c| ((c + 1)..nz).map(load).sum::<f64>() * h + 0.5 * load(c) * h).collect()
+    (0..nz)
+        .map(|c| ((c + 1)..nz).map(load).sum::<f64>() * h + 0.5 * load(c) * h)
+        .collect()
 }
 
 /// Worst |σzz / reference − 1| over cells with centres between 3 and 10 mm.
@@ -107,26 +137,70 @@ fn bed_at_rest_sigma_zz_equals_weight_above() {
     let snap = &b.rest[2];
     // at rest: kinetic energy per particle below 1e-7 m g d (the undamped bed rings at ~1e-5)
     println!("rest KE / (N m g d) = {:?}", b.rest_ke);
-    assert!(b.rest_ke.iter().all(|&k| k < 1e-7), "bed not at rest: KE / (N m g d) = {:?}", b.rest_ke);
+    assert!(
+        b.rest_ke.iter().all(|&k| k < 1e-7),
+        "bed not at rest: KE / (N m g d) = {:?}",
+        b.rest_ke
+    );
     // and the floor carries the weight
     let floor: f64 = snap.walls.iter().map(|w| w.force.z).sum();
     let weight = snap.total_mass() * G;
     println!("floor force / weight = {:.6}", floor / weight);
-    assert!((floor / weight - 1.0).abs() < 1e-3, "floor force {floor} N vs weight {weight} N");
+    assert!(
+        (floor / weight - 1.0).abs() < 1e-3,
+        "floor force {floor} N vs weight {weight} N"
+    );
     let f = compute_fields(snap, &profile_cfg()).unwrap();
     let w = load_above(&f, &|_| 0.0);
     let worst = worst_in_band(&f, &w);
-    let kin = (0..f.len()).map(|c| f.kinetic_stress(c)[(2, 2)].abs()).fold(0.0, f64::max);
+    let kin = (0..f.len())
+        .map(|c| f.kinetic_stress(c)[(2, 2)].abs())
+        .fold(0.0, f64::max);
     let c5 = (0..f.len()).find(|&c| f.grid.centre(c).z > 0.005).unwrap();
     println!(
         "σzz(5 mm) = {:.3} Pa, weight above = {:.3} Pa; worst |σzz/W − 1| in 3-10 mm = {worst:.2e}; max |σᵏzz| = {kin:.2e} Pa",
         f.stress(c5)[(2, 2)],
         w[c5]
     );
-    assert!(worst < 0.05, "σzz departs from the weight above by {worst:.3e} (target < 5 %)");
-    assert!(kin < 1e-4 * f.stress(c5)[(2, 2)], "kinetic stress {kin} Pa is not negligible");
-    // the bed's own total: the weight over the floor area at the base of the profile
-    assert!((w[4] - weight / (CELL * CELL)).abs() < 1e-3 * w[4], "weight per area at the floor {} vs {}", w[4], weight / (CELL * CELL));
+    assert!(
+        worst < 0.05,
+        "σzz departs from the weight above by {worst:.3e} (target < 5 %)"
+    );
+    assert!(
+        kin < 1e-4 * f.stress(c5)[(2, 2)],
+        "kinetic stress {kin} Pa is not negligible"
+    );
+    // the profile as a PNG: σzz (blue) and the weight above (red) against z
+    let (z, szz) = f.profile(2, |f, c| f.stress(c)[(2, 2)]).unwrap();
+    let png = std::env::temp_dir().join(format!("dem-cg-bed-szz-{}.png", std::process::id()));
+    write_profile_png(
+        &png,
+        &z,
+        &[(&szz, [31, 119, 180]), (&w, [214, 39, 40])],
+        (640, 480),
+    )
+    .unwrap();
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+    println!("profile plot: {}", png.display());
+    // Whole profile, floor included, on 0.1 mm cells (the midpoint reference is O(h²) where
+    // t varies within a cell): with the wall branch terms and the floor's force density t,
+    // σzz = ∫_z^∞ (ρ|g| − t_z) dz' also between the contact points and the first centres.
+    let mut fine = profile_cfg();
+    fine.cells = [1, 1, 430];
+    let f = compute_fields(snap, &fine).unwrap();
+    let w = load_above(&f, &|_| 0.0);
+    let base = weight / (CELL * CELL);
+    let whole = (0..f.len())
+        .map(|c| (f.stress(c)[(2, 2)] - w[c]).abs() / base)
+        .fold(0.0, f64::max);
+    let peak = (0..f.len())
+        .map(|c| f.stress(c)[(2, 2)])
+        .fold(0.0, f64::max);
+    println!("whole profile: max |σzz − ∫(ρ|g| − t_z)| / (Mg/A) = {whole:.2e}; max σzz = {peak:.2} Pa vs Mg/A = {base:.2} Pa");
+    assert!(
+        whole < 5e-3,
+        "σzz departs from the load above by {whole:e} of Mg/A somewhere in the profile"
+    );
 }
 
 #[test]
@@ -139,7 +213,12 @@ fn stress_integral_equals_the_virial_and_mass_is_conserved() {
     let mut lucy = CgConfig::new(Kernel::Lucy { cutoff: 1.5e-3 }, [5, 5, 9]);
     lucy.lo = Some([0.0, 0.0, -0.002]);
     lucy.hi = Some([CELL, CELL, 0.018]);
-    let mut heavi = CgConfig::new(Kernel::Heaviside { half_width: 0.75e-3 }, [1, 4, 40]);
+    let mut heavi = CgConfig::new(
+        Kernel::Heaviside {
+            half_width: 0.75e-3,
+        },
+        [1, 4, 40],
+    );
     heavi.average = [true, false, false];
     heavi.lo = Some([0.0, 0.0, -0.002]);
     heavi.hi = Some([CELL, CELL, 0.018]);
@@ -149,8 +228,15 @@ fn stress_integral_equals_the_virial_and_mass_is_conserved() {
         let e = (f.integrated_contact_stress() - virial).norm() / virial.norm();
         let dm = (f.total_mass() - mass).abs() / mass;
         // the momentum flux integrates to Σ m v⊗v exactly as well
-        let mvv: nalgebra::Matrix3<f64> = snap.particles.iter().map(|p| p.vel * p.vel.transpose() * p.mass).sum();
-        let ek = (f.momentum_flux.iter().sum::<nalgebra::Matrix3<f64>>() * f.grid.cell_volume() - mvv).norm() / mvv.norm();
+        let mvv: nalgebra::Matrix3<f64> = snap
+            .particles
+            .iter()
+            .map(|p| p.vel * p.vel.transpose() * p.mass)
+            .sum();
+        let ek = (f.momentum_flux.iter().sum::<nalgebra::Matrix3<f64>>() * f.grid.cell_volume()
+            - mvv)
+            .norm()
+            / mvv.norm();
         println!(
             "{:?} cells {:?} ({:.2} s): mean σᶜzz = {:.4} Pa; |∫σᶜ dV − Σf⊗b| / |Σf⊗b| = {e:.2e}; mass error {dm:.2e}; Σmvv error {ek:.2e}; |kinetic|/|contact| = {:.1e}",
             cfg.kernel,
@@ -159,9 +245,25 @@ fn stress_integral_equals_the_virial_and_mass_is_conserved() {
             f.integrated_contact_stress()[(2, 2)] / vol,
             mvv.norm() / virial.norm()
         );
-        assert!(e < 1e-10, "{:?}: ∫σᶜ dV / V = {} vs Σ f⊗b / V = {}", cfg.kernel, f.integrated_contact_stress() / vol, virial / vol);
-        assert!(dm < 1e-6, "{:?}: ∫ρ dV = {} vs M = {mass}", cfg.kernel, f.total_mass());
-        assert!(ek < 1e-10, "{:?}: ∫Σ m v⊗v φ dV = {} vs {mvv}", cfg.kernel, f.momentum_flux.iter().sum::<nalgebra::Matrix3<f64>>());
+        assert!(
+            e < 1e-10,
+            "{:?}: ∫σᶜ dV / V = {} vs Σ f⊗b / V = {}",
+            cfg.kernel,
+            f.integrated_contact_stress() / vol,
+            virial / vol
+        );
+        assert!(
+            dm < 1e-6,
+            "{:?}: ∫ρ dV = {} vs M = {mass}",
+            cfg.kernel,
+            f.total_mass()
+        );
+        assert!(
+            ek < 1e-10,
+            "{:?}: ∫Σ m v⊗v φ dV = {} vs {mvv}",
+            cfg.kernel,
+            f.momentum_flux.iter().sum::<nalgebra::Matrix3<f64>>()
+        );
     }
 }
 
@@ -177,14 +279,26 @@ fn fields_from_the_dump_equal_the_live_fields() {
     assert_eq!(&back, snap, "the dump does not read back bit for bit");
     let live = compute_fields(snap, &profile_cfg()).unwrap();
     let files = compute_fields(&back, &profile_cfg()).unwrap();
-    assert_eq!(live, files, "fields from the dump differ from the live fields");
+    assert_eq!(
+        live, files,
+        "fields from the dump differ from the live fields"
+    );
     // the contact network of the bed as VTK lines: one line per contact
     let vtu = d.join("contacts.vtu");
     write_contact_network(snap, &vtu, VtkFormat::Binary).unwrap();
     let text = std::fs::read_to_string(&vtu).unwrap();
     let n = snap.pairs.len() + snap.walls.len();
-    assert!(text.contains(&format!("NumberOfPoints=\"{}\" NumberOfCells=\"{n}\"", 2 * n)));
-    println!("round trip: {} particles, {} contacts, fields identical; VTU {} bytes", back.particles.len(), n, text.len());
+    assert!(text.contains(&format!(
+        "NumberOfPoints=\"{}\" NumberOfCells=\"{n}\"",
+        2 * n
+    )));
+    println!(
+        "round trip: {} particles, {} contacts, fields identical; VTU {} bytes",
+        back.particles.len(),
+        n,
+        text.len()
+    );
+    std::fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
@@ -193,16 +307,28 @@ fn time_averaged_profile_matches_weight_and_is_the_mean() {
     let cfg = profile_cfg();
     let avg = time_averaged_fields(&b.rest, &cfg).unwrap();
     assert_eq!(avg.snapshots, 3);
-    let each: Vec<Fields> = b.rest.iter().map(|s| compute_fields(s, &cfg).unwrap()).collect();
+    let each: Vec<Fields> = b
+        .rest
+        .iter()
+        .map(|s| compute_fields(s, &cfg).unwrap())
+        .collect();
     let mut dev: f64 = 0.0;
     for c in 0..avg.len() {
-        let mean = (each[0].contact_stress[c] + each[1].contact_stress[c] + each[2].contact_stress[c]) / 3.0;
+        let mean =
+            (each[0].contact_stress[c] + each[1].contact_stress[c] + each[2].contact_stress[c])
+                / 3.0;
         dev = dev.max((avg.contact_stress[c] - mean).norm() / mean.norm().max(1.0));
     }
-    assert!(dev < 1e-12, "time average is not the mean of the snapshots: {dev:e}");
+    assert!(
+        dev < 1e-12,
+        "time average is not the mean of the snapshots: {dev:e}"
+    );
     let worst = worst_in_band(&avg, &load_above(&avg, &|_| 0.0));
     println!("time average of 3 snapshots: worst |σzz/W − 1| in 3-10 mm = {worst:.2e}");
-    assert!(worst < 0.05, "time-averaged σzz departs from the weight by {worst:e}");
+    assert!(
+        worst < 0.05,
+        "time-averaged σzz departs from the weight by {worst:e}"
+    );
 }
 
 /// The bed 500 steps after loading still rings (a bulk vertical vibration): σzz differs from
@@ -217,5 +343,8 @@ fn ringing_bed_obeys_the_dynamic_momentum_balance() {
     let stat = worst_in_band(&f, &load_above(&f, &|_| 0.0));
     let dynamic = worst_in_band(&f, &load_above(&f, &|c| acc.momentum[c].z));
     println!("ringing bed: worst |σzz/ref − 1| in 3-10 mm: static weight {stat:.2e}, with Σ m a φ {dynamic:.2e}");
-    assert!(dynamic < 0.01, "dynamic momentum balance off by {dynamic:e}");
+    assert!(
+        dynamic < 0.01,
+        "dynamic momentum balance off by {dynamic:e}"
+    );
 }

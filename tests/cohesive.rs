@@ -131,3 +131,42 @@ fn sphere_on_wall_gets_delta_gamma_adhesion() {
     assert!((p1 - expected).abs() / expected < 5e-3, "wall Δf_adh = {p1}, expected {expected}");
     assert!((p4 / p1 - 2.0).abs() < 2e-2, "wall ratio {}", p4 / p1);
 }
+
+#[test]
+fn cohesive_laws_are_registered_and_deserialise_by_type() {
+    dem::link();
+    let names: Vec<&str> = dem::core::law::registered().iter().map(|d| d.name).collect();
+    for law in ["eepa", "luding", "jkr", "dmt"] {
+        assert!(names.contains(&law), "`{law}` registered: {names:?}");
+    }
+    let cfg: Box<dyn ContactLawConfig> = serde_json::from_str(
+        r#"{"type": "eepa", "plasticity_ratio": 0.5, "surface_energy": 5.0, "contact_radius": "hertzian",
+            "pull_off_force": 1e-4, "restitution": 0.5, "tangential": "linear"}"#,
+    )
+    .unwrap();
+    cfg.validate().unwrap();
+    let m = Material::new("powder", 2500.0, 5e7, 0.25);
+    let model = cfg.build(&m, &m).unwrap();
+    assert_eq!(model.name(), "eepa");
+    assert_eq!(model.history_len(), 10);
+    for (json, key) in [
+        (r#"{"type": "luding", "k1": 1e3, "k2_max": 5e2, "phi_f": 0.05, "restitution": 0.5}"#, "`k2_max`"),
+        (r#"{"type": "eepa", "k1": 1e3, "k2": 5e2, "restitution": 0.5}"#, "`k2`"),
+        (r#"{"type": "jkr", "work_of_adhesion": -0.1, "restitution": 0.5}"#, "`work_of_adhesion`"),
+        (r#"{"type": "dmt", "work_of_adhesion": 0.1, "restitution": 2.0}"#, "`restitution`"),
+    ] {
+        let cfg: Box<dyn ContactLawConfig> = serde_json::from_str(json).unwrap();
+        let e = cfg.validate().unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains("allowed"), "{json}: {e}");
+    }
+    let e = serde_json::from_str::<Box<dyn ContactLawConfig>>(r#"{"type": "eepa", "restitution": 0.5, "surface_energy_j": 1.0}"#)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("surface_energy_j"), "unknown keys are rejected: {e}");
+    // JKR needs a range beyond contact: |δc| for R* = range_radius (default 1 m)
+    let jkr: Box<dyn ContactLawConfig> = serde_json::from_str(r#"{"type": "jkr", "work_of_adhesion": 0.05, "restitution": 0.5}"#).unwrap();
+    let model = jkr.build(&m, &m).unwrap();
+    let estar = 5e7 / (2.0 * (1.0 - 0.25 * 0.25));
+    let dc = 0.75 * (PI * PI * 0.05 * 0.05 * 1.0 / (estar * estar)).cbrt();
+    assert!((model.range() - dc).abs() / dc < 1e-12, "range {} vs {dc}", model.range());
+}

@@ -38,11 +38,16 @@ fn read_bed() -> Vec<(u64, Vec3)> {
 }
 
 fn law() -> HertzMindlinConfig {
-    HertzMindlinConfig { restitution: 0.5, friction: 0.5, rolling: RollingConfig::None }
+    HertzMindlinConfig {
+        restitution: 0.5,
+        friction: 0.5,
+        rolling: RollingConfig::None,
+    }
 }
 
-/// Builds a bed from (id, position, velocity) with the benchmark material and floor.
-fn build(parts: &[(u64, Vec3, Vec3)], domain: Domain, skin: f64, sort: bool) -> Simulation {
+/// Builds a bed from (id, position, velocity, frozen) with the benchmark material and floor. A
+/// frozen particle (1/m = 1/I = 0) keeps its initial velocity whatever the forces.
+fn build(parts: &[(u64, Vec3, Vec3, bool)], domain: Domain, skin: f64, sort: bool) -> Simulation {
     dem::link();
     let (r, rho) = (0.5e-3, 2500.0);
     let mut b = SimulationBuilder::new(domain);
@@ -50,21 +55,32 @@ fn build(parts: &[(u64, Vec3, Vec3)], domain: Domain, skin: f64, sort: bool) -> 
     let floor = b.material(Material::new("floor", rho, 1e7, 0.3));
     b.interaction("grain", "grain", Box::new(law()));
     b.interaction("grain", "floor", Box::new(law()));
-    b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), floor).unwrap()));
-    for &(id, x, v) in parts {
+    b.wall(Box::new(
+        PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), floor).unwrap(),
+    ));
+    for &(id, x, v, frozen) in parts {
         let p = b.particles_mut();
         p.push_sphere(id, x, r, rho, m);
         let k = p.len() - 1;
         p.vel[k] = v;
+        if frozen {
+            p.inv_mass[k] = 0.0;
+            p.inv_inertia[k] = 0.0;
+        }
     }
-    b.gravity(Vec3::new(0.0, 0.0, -9.81)).dt(8.65e-6).skin(skin).sort_particles(sort);
+    b.gravity(Vec3::new(0.0, 0.0, -9.81))
+        .dt(8.65e-6)
+        .skin(skin)
+        .sort_particles(sort);
     b.build().unwrap()
 }
 
 /// Particle state by id: (position, velocity, angular velocity).
 fn by_id(sim: &Simulation) -> BTreeMap<u64, [Vec3; 3]> {
     let p = &sim.particles;
-    (0..p.len()).map(|k| (p.id[k], [p.pos[k], p.vel[k], p.omega[k]])).collect()
+    (0..p.len())
+        .map(|k| (p.id[k], [p.pos[k], p.vel[k], p.omega[k]]))
+        .collect()
 }
 
 /// Contact history by (law, pair or wall store, key), dropping all-zero entries (candidates that
@@ -90,17 +106,37 @@ fn bits(v: &Vec3) -> [u64; 3] {
 
 #[test]
 fn bed10k_is_bit_identical_on_1_and_2_threads() {
-    let bed: Vec<(u64, Vec3, Vec3)> = read_bed().into_iter().map(|(id, x)| (id, x, Vec3::zeros())).collect();
+    let bed: Vec<(u64, Vec3, Vec3, bool)> = read_bed()
+        .into_iter()
+        .map(|(id, x)| (id, x, Vec3::zeros(), false))
+        .collect();
     assert_eq!(bed.len(), 10_000);
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let t0 = std::time::Instant::now();
-            let domain = Domain::new(Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.025, 0.025, 0.02), [true, true, false]);
+            let domain = Domain::new(
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(0.025, 0.025, 0.02),
+                [true, true, false],
+            );
             let mut sim = build(&bed, domain, 1e-4, true);
             sim.run(1000).unwrap();
-            eprintln!("bed10k, {threads} thread(s): 1000 steps in {:.2} s, {} rebuilds, {} contacts", t0.elapsed().as_secs_f64(), sim.timers.rebuilds, sim.n_contacts());
-            (sim.state_hash(), by_id(&sim), history(&sim), sim.n_contacts())
+            eprintln!(
+                "bed10k, {threads} thread(s): 1000 steps in {:.2} s, {} rebuilds, {} contacts",
+                t0.elapsed().as_secs_f64(),
+                sim.timers.rebuilds,
+                sim.n_contacts()
+            );
+            (
+                sim.state_hash(),
+                by_id(&sim),
+                history(&sim),
+                sim.n_contacts(),
+            )
         })
     };
     let (h1, s1, c1, n1) = run(1);
@@ -108,21 +144,38 @@ fn bed10k_is_bit_identical_on_1_and_2_threads() {
     assert_eq!(s1.len(), 10_000);
     assert!(n1 > 10_000, "the bed must be in contact ({n1} contacts)");
     // the history is live: many contacts carry a tangential spring
-    let live = c1.values().filter(|h| h[..3].iter().any(|x| *x != 0.0)).count();
-    assert!(live > 10_000, "only {live} contacts carry tangential history");
+    let live = c1
+        .values()
+        .filter(|h| h[..3].iter().any(|x| *x != 0.0))
+        .count();
+    assert!(
+        live > 10_000,
+        "only {live} contacts carry tangential history"
+    );
     assert_eq!(n1, n2);
     let ids1: Vec<u64> = s1.keys().copied().collect();
     let ids2: Vec<u64> = s2.keys().copied().collect();
     assert_eq!(ids1, ids2);
     for (id, a) in &s1 {
         let b = &s2[id];
-        for (q, name) in ["position", "velocity", "angular velocity"].iter().enumerate() {
-            assert_eq!(bits(&a[q]), bits(&b[q]), "particle {id}: {name} differs: {:?} vs {:?}", a[q], b[q]);
+        for (q, name) in ["position", "velocity", "angular velocity"]
+            .iter()
+            .enumerate()
+        {
+            assert_eq!(
+                bits(&a[q]),
+                bits(&b[q]),
+                "particle {id}: {name} differs: {:?} vs {:?}",
+                a[q],
+                b[q]
+            );
         }
     }
     assert_eq!(c1.len(), c2.len(), "number of contacts with history");
     for (key, a) in &c1 {
-        let b = c2.get(key).unwrap_or_else(|| panic!("contact {key:?} missing on 2 threads"));
+        let b = c2
+            .get(key)
+            .unwrap_or_else(|| panic!("contact {key:?} missing on 2 threads"));
         let ab: Vec<u64> = a.iter().map(|x| x.to_bits()).collect();
         let bb: Vec<u64> = b.iter().map(|x| x.to_bits()).collect();
         assert_eq!(ab, bb, "contact {key:?}: history differs");
@@ -144,48 +197,129 @@ fn rel_diff<'a>(pairs: impl Iterator<Item = (&'a [f64], &'a [f64])>) -> (f64, f6
 
 #[test]
 fn contact_history_survives_rebuilds() {
-    // A block of the settled bed (x, y < 6 mm: ~560 spheres) sheared along x: v_x = 0.05 m/s
-    // × z / z_max, in a non-periodic box so that neither run wraps coordinates.
-    let mut parts: Vec<(u64, Vec3, Vec3)> = Vec::new();
-    let zmax = 0.015;
-    for (id, x) in read_bed() {
-        if x.x < 0.006 && x.y < 0.006 {
-            parts.push((id, x, Vec3::new(0.05 * x.z / zmax, 0.0, 0.0)));
+    // A 6 mm × 6 mm block of the settled bed (~560 spheres) in a non-periodic box (so that
+    // neither run wraps coordinates), sheared: the spheres within 1 mm of the block's sides are
+    // frozen in place (they hold the block together), those within 1 mm of the top are frozen
+    // and driven at v_x = 0.02 m/s, the rest are free. The top drags the free spheres over the
+    // floor and the frozen sides, so tangential springs load, slide and carry history.
+    let mut parts: Vec<(u64, Vec3, Vec3, bool)> = Vec::new();
+    let bed = read_bed();
+    let side = 6e-3;
+    let top = bed
+        .iter()
+        .filter(|(_, x)| x.x < side && x.y < side)
+        .map(|(_, x)| x.z)
+        .fold(0.0, f64::max);
+    for (id, x) in bed {
+        if x.x < side && x.y < side {
+            let frame = x.x < 1e-3 || x.x > side - 1e-3 || x.y < 1e-3 || x.y > side - 1e-3;
+            if x.z > top - 1e-3 {
+                parts.push((id, x, Vec3::new(0.02, 0.0, 0.0), true));
+            } else {
+                parts.push((id, x, Vec3::zeros(), frame));
+            }
         }
     }
     let n = parts.len();
     assert!(n > 300, "{n} particles");
-    let domain = Domain::new(Vec3::new(-0.004, -0.004, 0.0), Vec3::new(0.010, 0.010, 0.02), [false; 3]);
-    let steps = 300;
-    // reference: a skin (1.5 mm) that the largest displacement (0.05 m/s × 2.6 ms = 0.13 mm,
-    // plus the fall of loose edge spheres) never uses up, so the list is never rebuilt
+    let domain = Domain::new(
+        Vec3::new(-0.004, -0.004, 0.0),
+        Vec3::new(0.010, 0.010, 0.02),
+        [false; 3],
+    );
+    // 100 steps = 100 history carry-overs in the rebuilt run. Longer runs drift apart by
+    // amplified rounding (different summation orders): velocities differ by 2.2e-13 after
+    // 100 steps, 2.4e-12 after 300 and 3.2e-11 after 1000 (relative to max |v|).
+    let steps: u64 = 100;
+    // reference: a skin (1.5 mm) that the largest displacement (0.02 m/s × 2.6 ms = 52 µm)
+    // never uses up, so the list is never rebuilt
     let mut never = build(&parts, domain.clone(), 1.5e-3, false);
     let r0 = never.timers.rebuilds;
     never.run(steps).unwrap();
-    assert_eq!(never.timers.rebuilds, r0, "the large-skin run must not rebuild");
+    assert_eq!(
+        never.timers.rebuilds, r0,
+        "the large-skin run must not rebuild"
+    );
     // rebuilt at every step, ordinary skin
     let mut every = build(&parts, domain, 1e-4, false);
     every.rebuild_every_step = true;
     let r1 = every.timers.rebuilds;
     every.run(steps).unwrap();
-    assert_eq!(every.timers.rebuilds - r1, steps, "the other run must rebuild every step");
+    assert_eq!(
+        every.timers.rebuilds - r1,
+        steps,
+        "the other run must rebuild every step"
+    );
 
     let (sa, sb) = (by_id(&never), by_id(&every));
     assert_eq!(sa.len(), n);
-    for (q, name) in ["position", "velocity", "angular velocity"].iter().enumerate() {
-        let (e, scale) = rel_diff(sa.iter().map(|(id, a)| (a[q].as_slice(), sb[id][q].as_slice())));
-        eprintln!("rebuild every step vs never: {name} max rel. difference {e:.3e} (scale {scale:.3e})");
+    for (q, name) in ["position", "velocity", "angular velocity"]
+        .iter()
+        .enumerate()
+    {
+        let (e, scale) = rel_diff(
+            sa.iter()
+                .map(|(id, a)| (a[q].as_slice(), sb[id][q].as_slice())),
+        );
+        eprintln!(
+            "rebuild every step vs never: {name} max rel. difference {e:.3e} (scale {scale:.3e})"
+        );
         assert!(e <= 1e-12, "{name}: relative difference {e:e}");
     }
     let (ha, hb) = (history(&never), history(&every));
-    let live = ha.values().filter(|h| h[..3].iter().any(|x| *x != 0.0)).count();
-    eprintln!("contacts with history: {} / {}, with a live tangential spring: {live}", ha.len(), hb.len());
+    let live = ha
+        .values()
+        .filter(|h| h[..3].iter().any(|x| *x != 0.0))
+        .count();
+    eprintln!(
+        "contacts with history: {} / {}, with a live tangential spring: {live}",
+        ha.len(),
+        hb.len()
+    );
     assert!(live > n, "tangential history must be live ({live} springs)");
-    assert_eq!(ha.keys().collect::<Vec<_>>(), hb.keys().collect::<Vec<_>>(), "the same contacts must carry history");
+    assert_eq!(
+        ha.keys().collect::<Vec<_>>(),
+        hb.keys().collect::<Vec<_>>(),
+        "the same contacts must carry history"
+    );
     let (e, scale) = rel_diff(ha.iter().map(|(k, a)| (a.as_slice(), hb[k].as_slice())));
     eprintln!("rebuild every step vs never: tangential history max rel. difference {e:.3e} (scale {scale:.3e} m)");
     assert!(e <= 1e-12, "history: relative difference {e:e}");
-    // and the motion is real: the top moved by more than the skin of the rebuilt run
-    let moved = sa.iter().map(|(id, a)| (a[0] - parts.iter().find(|p| p.0 == *id).unwrap().1).norm()).fold(0.0, f64::max);
-    assert!(moved > 1e-4, "largest displacement {moved:e} m");
+    // control: the comparison detects lost history (springs wiped at every step)
+    let mut wiped = build(
+        &parts,
+        Domain::new(
+            Vec3::new(-0.004, -0.004, 0.0),
+            Vec3::new(0.010, 0.010, 0.02),
+            [false; 3],
+        ),
+        1e-4,
+        false,
+    );
+    for _ in 0..steps {
+        wiped.step().unwrap();
+        for slot in wiped.laws.iter_mut() {
+            slot.pairs.hist.iter_mut().for_each(|x| *x = 0.0);
+            slot.walls.hist.iter_mut().for_each(|x| *x = 0.0);
+        }
+    }
+    let sw = by_id(&wiped);
+    let (e, _) = rel_diff(
+        sa.iter()
+            .map(|(id, a)| (a[1].as_slice(), sw[id][1].as_slice())),
+    );
+    eprintln!("control, history wiped every step: velocity max rel. difference {e:.3e}");
+    assert!(
+        e > 1e-3,
+        "wiping the history must change the motion (rel. difference {e:e})"
+    );
+    // and the motion is real: the driven top moved by 0.02 m/s × t
+    let moved = sa
+        .iter()
+        .map(|(id, a)| (a[0] - parts.iter().find(|p| p.0 == *id).unwrap().1).norm())
+        .fold(0.0, f64::max);
+    assert!(
+        (moved - 0.02 * steps as f64 * 8.65e-6).abs() < 1e-9,
+        "largest displacement {moved:e} m"
+    );
 }

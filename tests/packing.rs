@@ -35,8 +35,24 @@ fn overlaps(s: &[Sphere]) -> usize {
 fn insertion_without_overlaps_follows_the_distribution() {
     let dists = [
         ("uniform", SizeDistribution::Uniform { min: 0.5e-3, max: 1.0e-3 }),
-        ("normal", SizeDistribution::Normal { mean: 0.75e-3, std: 0.15e-3, min: 0.4e-3, max: 1.0e-3 }),
-        ("log-normal", SizeDistribution::LogNormal { median: 0.6e-3, sigma: 0.25, min: Some(0.3e-3), max: Some(1.2e-3) }),
+        (
+            "normal",
+            SizeDistribution::Normal {
+                mean: 0.75e-3,
+                std: 0.15e-3,
+                min: 0.4e-3,
+                max: 1.0e-3,
+            },
+        ),
+        (
+            "log-normal",
+            SizeDistribution::LogNormal {
+                median: 0.6e-3,
+                sigma: 0.25,
+                min: Some(0.3e-3),
+                max: Some(1.2e-3),
+            },
+        ),
         (
             "passing (mass)",
             SizeDistribution::CumulativePassing {
@@ -47,8 +63,16 @@ fn insertion_without_overlaps_follows_the_distribution() {
         ),
     ];
     let regions = [
-        Region::Box { lo: [0.0; 3], hi: [0.04, 0.04, 0.04] },
-        Region::Cylinder { centre: [0.01, 0.0, 0.0], axis: [0.0, 1.0, 1.0], radius: 0.02, height: 0.05 },
+        Region::Box {
+            lo: [0.0; 3],
+            hi: [0.04, 0.04, 0.04],
+        },
+        Region::Cylinder {
+            centre: [0.01, 0.0, 0.0],
+            axis: [0.0, 1.0, 1.0],
+            radius: 0.02,
+            height: 0.05,
+        },
     ];
     for (name, d) in &dists {
         for (kr, region) in regions.iter().enumerate() {
@@ -68,7 +92,12 @@ fn insertion_without_overlaps_follows_the_distribution() {
             for sp in &s {
                 let inside = match region {
                     Region::Box { lo, hi } => (0..3).all(|a| sp.pos[a] - sp.radius >= lo[a] && sp.pos[a] + sp.radius <= hi[a]),
-                    Region::Cylinder { centre, axis, radius, height } => {
+                    Region::Cylinder {
+                        centre,
+                        axis,
+                        radius,
+                        height,
+                    } => {
                         let a = dem::core::Vec3::from(*axis).normalize();
                         let d = sp.pos - dem::core::Vec3::from(*centre);
                         let z = d.dot(&a);
@@ -86,7 +115,10 @@ fn insertion_without_overlaps_follows_the_distribution() {
     }
     // a target mass: the drawn volume crosses it by at most one particle
     let cfg = InsertionConfig {
-        region: Region::Box { lo: [0.0; 3], hi: [0.03, 0.03, 0.03] },
+        region: Region::Box {
+            lo: [0.0; 3],
+            hi: [0.03, 0.03, 0.03],
+        },
         distribution: SizeDistribution::Uniform { min: 0.5e-3, max: 1.0e-3 },
         count: None,
         mass: Some(0.01),
@@ -108,18 +140,37 @@ fn radius_expansion_reaches_porosity_037() {
     // radii uniform in [1.28, 3.02] mm in a 46 mm × 92 mm cylinder
     let sc = 0.46;
     let cfg = PackingConfig::new(
-        Container::Cylinder { radius: 0.05 * sc, height: 0.2 * sc },
-        SizeDistribution::Uniform { min: 1.28e-3, max: 3.02e-3 },
+        Container::Cylinder {
+            radius: 0.05 * sc,
+            height: 0.2 * sc,
+        },
+        SizeDistribution::Uniform {
+            min: 1.28e-3,
+            max: 3.02e-3,
+        },
         0.37,
     );
     let (p, r) = pack(&cfg).unwrap();
     println!("{r:#?}");
     assert_eq!(p.len(), r.n);
     assert!(r.n > 1500 && r.n < 2500, "n = {}", r.n);
-    assert!((r.porosity - 0.37).abs() <= 0.01, "interior porosity {} not in 0.37 ± 0.01", r.porosity);
-    assert!(r.mean_stress > 0.0 && r.mean_stress <= cfg.max_stress, "locked-in stress {} Pa, limit {}", r.mean_stress, cfg.max_stress);
+    assert!(
+        (r.porosity - 0.37).abs() <= 0.01,
+        "interior porosity {} not in 0.37 ± 0.01",
+        r.porosity
+    );
+    assert!(
+        r.mean_stress > 0.0 && r.mean_stress <= cfg.max_stress,
+        "locked-in stress {} Pa, limit {}",
+        r.mean_stress,
+        cfg.max_stress
+    );
     // the radii stay within 2 % of the requested range
-    assert!(r.radius_range.0 > 0.98 * 1.28e-3 && r.radius_range.1 < 1.02 * 3.02e-3, "{:?}", r.radius_range);
+    assert!(
+        r.radius_range.0 > 0.98 * 1.28e-3 && r.radius_range.1 < 1.02 * 3.02e-3,
+        "{:?}",
+        r.radius_range
+    );
     // few floaters (fewer than 3 contacts, walls included)
     assert!(r.rattler_fraction < 0.2, "rattlers {}", r.rattler_fraction);
     // no deep overlaps: every pair overlap below 1 % of the smaller radius

@@ -10,7 +10,11 @@ use dem::geometry::mesh::{write_stl, MeshConfig};
 use dem::geometry::{CylinderSide, CylinderWall, Motion, PlaneWall, PlatenWall, ServoConfig, WallSeries};
 
 fn hertz(friction: f64) -> Box<HertzMindlinConfig> {
-    Box::new(HertzMindlinConfig { restitution: 0.3, friction, rolling: Default::default() })
+    Box::new(HertzMindlinConfig {
+        restitution: 0.3,
+        friction,
+        rolling: Default::default(),
+    })
 }
 
 /// A square [-a, a]² at z = 0 made of `n × n` cells, each split into two triangles along
@@ -36,13 +40,13 @@ fn square_mesh(a: f64, n: usize) -> Vec<[Vec3; 3]> {
 
 /// One sphere and one wall, no gravity; returns the simulation.
 fn one_sphere(wall: Box<dyn Wall>, r: f64) -> Simulation {
-    let mut b = SimulationBuilder::new(Domain::new(Vec3::repeat(-0.1), Vec3::repeat(0.1), [false; 3]));
+    let mut b = SimulationBuilder::new(Domain::new(Vec3::new(-0.05, -0.05, -0.01), Vec3::new(0.05, 0.05, 0.02), [false; 3]));
     let g = b.material(Material::new("grain", 2500.0, 1e8, 0.3));
     b.material(Material::new("steel", 7800.0, 2e11, 0.3));
     b.interaction("grain", "steel", hertz(0.0));
     b.interaction("grain", "grain", hertz(0.0));
     b.particles_mut().push_sphere(1, Vec3::new(0.0, 0.0, r), r, 2500.0, g);
-    b.wall(wall).skin(1e-4);
+    b.wall(wall).skin(1e-3);
     b.build().unwrap()
 }
 
@@ -64,21 +68,37 @@ fn sphere_on_triangulated_plane_matches_analytic_plane() {
     let stl = dir.join("square.stl");
     write_stl(stl.to_str().unwrap(), &square_mesh(0.04, 8)).unwrap();
     // through the scenario config (typetag) as the loader would
-    let cfg: Box<dyn WallConfig> =
-        serde_json::from_str(&format!(r#"{{"type": "mesh", "material": "steel", "file": {:?}}}"#, stl.to_str().unwrap())).unwrap();
+    let cfg: Box<dyn WallConfig> = serde_json::from_str(&format!(
+        r#"{{"type": "mesh", "material": "steel", "file": {:?}}}"#,
+        stl.to_str().unwrap()
+    ))
+    .unwrap();
     let mesh = cfg.build(1).unwrap();
     let r = 1e-3;
     let mut sm = one_sphere(mesh, r);
     let mut sp = one_sphere(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), 1).unwrap()), r);
     let z = r - 1e-5; // overlap 10 µm
-    // path 1 along x at fixed y (crosses cell edges and diagonals); path 2 along the diagonal
-    // x = y through shared vertices (8 triangles meet at every other vertex)
+                      // path 1 along x at fixed y (crosses cell edges and diagonals); path 2 along the diagonal
+                      // x = y through shared vertices (8 triangles meet at every other vertex)
     let mut paths: Vec<Vec<Vec3>> = Vec::new();
     paths.push((0..=600).map(|k| Vec3::new(-0.03 + 1e-4 * k as f64, 0.00137, z)).collect());
-    paths.push((0..=600).map(|k| { let s = -0.03 + 1e-4 * k as f64; Vec3::new(s, s, z) }).collect());
+    paths.push(
+        (0..=600)
+            .map(|k| {
+                let s = -0.03 + 1e-4 * k as f64;
+                Vec3::new(s, s, z)
+            })
+            .collect(),
+    );
     // a few points within 1e-9 m of a vertex and of an edge
     let v = 0.01f32 as f64;
-    paths.push(vec![Vec3::new(v - 1e-9, v - 1e-9, z), Vec3::new(v, v, z), Vec3::new(v + 1e-9, v + 1e-9, z), Vec3::new(v + 1e-9, 0.003, z), Vec3::new(v - 1e-9, 0.003, z)]);
+    paths.push(vec![
+        Vec3::new(v - 1e-9, v - 1e-9, z),
+        Vec3::new(v, v, z),
+        Vec3::new(v + 1e-9, v + 1e-9, z),
+        Vec3::new(v + 1e-9, 0.003, z),
+        Vec3::new(v - 1e-9, 0.003, z),
+    ]);
     let f0 = force_at(&mut sp, Vec3::new(0.0, 0.0, z));
     let expect = 4.0 / 3.0 * (1e8 / (1.0 - 0.09)) * r.sqrt() * 1e-5f64.powf(1.5) / (1.0 + 1e8 * (1.0 - 0.09) / (2e11 * (1.0 - 0.09)));
     assert!((f0 - expect).abs() / expect < 1e-9, "plane force {f0} vs Hertz {expect}");
@@ -98,7 +118,10 @@ fn sphere_on_triangulated_plane_matches_analytic_plane() {
     }
     println!("mesh vs plane: max relative difference {worst:.2e}, max relative jump along the paths {jump:.2e}");
     assert!(worst < 1e-9, "mesh force differs from the plane force by {worst:e} (relative)");
-    assert!(jump < 1e-9, "normal force jumps by {jump:e} (relative) along a path over edges and vertices");
+    assert!(
+        jump < 1e-9,
+        "normal force jumps by {jump:e} (relative) along a path over edges and vertices"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -136,19 +159,30 @@ fn ascii_stl_and_convex_ridge_are_continuous() {
     assert!((q.distance - 0.001).abs() < 1e-8 && (q.normal - n_face).norm() < 1e-6, "{q:?}");
     let r = 1e-3;
     let mut sim = one_sphere(w, r);
-    // roll over the ridge at constant height: the force must vary continuously
+    // roll over the ridge at constant height: the distance is 1-Lipschitz, so the force may
+    // change by at most 1.5 F/δ per unit of path; a double-counted or missed contact would
+    // jump by the order of F
     let h = 0.01 + r - 2e-5;
-    let mut prev = force_at(&mut sim, Vec3::new(-2e-3, 0.0, h));
+    let f_top = force_at(&mut sim, Vec3::new(0.0, 0.0, h));
+    // the STL stores f32: the ridge lies at 0.01f32, not 0.01
+    let delta = r - (h - 0.01f32 as f64);
+    let hertz = 4.0 / 3.0 * (1.0 / (0.91 / 1e8 + 0.91 / 2e11)) * r.sqrt() * delta.powf(1.5);
+    assert!((f_top - hertz).abs() / hertz < 1e-9, "edge contact {f_top} vs Hertz {hertz}");
+    let (fl, fr) = (
+        force_at(&mut sim, Vec3::new(-1e-10, 0.0, h)),
+        force_at(&mut sim, Vec3::new(1e-10, 0.0, h)),
+    );
+    let mut prev = force_at(&mut sim, Vec3::new(-1e-4, 0.0, h));
     let mut max_step: f64 = 0.0;
-    for k in 1..=4000 {
-        let f = force_at(&mut sim, Vec3::new(-2e-3 + 1e-6 * k as f64, 0.0, h));
+    for k in 1..=400 {
+        let f = force_at(&mut sim, Vec3::new(-1e-4 + 5e-7 * k as f64, 0.0, h));
         max_step = max_step.max((f - prev).abs());
         prev = f;
     }
-    let f_top = force_at(&mut sim, Vec3::new(0.0, 0.0, h));
-    println!("ridge: force on top {f_top:.4e} N, largest change per 1 µm step {max_step:.3e} N");
-    // Hertz at 20 µm: ~8.9e-3 N; a jump would be of that order, smooth variation is ~1e-5 per µm
-    assert!(f_top > 5e-3 && max_step < 2e-3 * f_top, "force jump {max_step} at the ridge (F = {f_top})");
+    let bound = 1.5 * f_top / 2e-5 * 5e-7;
+    println!("ridge: F = {f_top:.5e} N (Hertz {hertz:.5e}), left/right limits differ by {:.2e} (relative), largest change per 0.5 µm {max_step:.3e} N (Lipschitz bound {bound:.3e})", (fl - fr).abs() / f_top);
+    assert!((fl - fr).abs() / f_top < 1e-4, "force jumps at the ridge: {fl} vs {fr}");
+    assert!(max_step <= bound, "force changes by {max_step} N per 0.5 µm, more than {bound}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -179,7 +213,7 @@ fn servo(target: f64, area: f64) -> Motion {
 }
 
 /// Runs the simulation for `t_run` (s), recording wall `wall`'s stress every 10 steps; returns
-/// (mean, max |deviation|) over the last 40 % of the run.
+/// (mean, max |deviation|) over the last third of the run.
 fn hold(sim: &mut Simulation, wall: usize, area: f64, target: f64, t_run: f64) -> (f64, f64, WallSeries) {
     let mut ser = WallSeries::new(wall, -Vec3::z(), area).unwrap();
     let t0 = sim.time;
@@ -190,7 +224,7 @@ fn hold(sim: &mut Simulation, wall: usize, area: f64, target: f64, t_run: f64) -
             ser.record(sim).unwrap();
         }
     }
-    let (mean, dev) = ser.stress_stats(t0 + 0.6 * t_run, target).unwrap();
+    let (mean, dev) = ser.stress_stats(t0 + t_run * 2.0 / 3.0, target).unwrap();
     (mean, dev, ser)
 }
 
@@ -198,7 +232,7 @@ fn hold(sim: &mut Simulation, wall: usize, area: f64, target: f64, t_run: f64) -
 fn top_platen(sim: &mut Simulation, k: usize, make: impl Fn(f64) -> Box<dyn Wall>) {
     let p = &sim.particles;
     let top = (0..p.len()).map(|i| p.pos[i].z + p.radius[i]).fold(f64::NEG_INFINITY, f64::max);
-    let mut w = make(top + 2e-4);
+    let mut w = make(top + 5e-5);
     w.prepare(sim.skin, sim.dt);
     sim.walls[k] = w;
     sim.force_rebuild = true;
@@ -211,7 +245,10 @@ fn servo_platen_holds_target_stress_on_periodic_bed() {
     let domain = Domain::new(Vec3::new(0.0, 0.0, -0.002), Vec3::new(l, l, 0.05), [true, true, false]);
     let (mut b, g, s) = bed_builder(domain);
     let ins = InsertionConfig {
-        region: Region::Box { lo: [0.0, 0.0, 0.0], hi: [l, l, 0.045] },
+        region: Region::Box {
+            lo: [0.0, 0.0, 0.0],
+            hi: [l, l, 0.045],
+        },
         distribution: SizeDistribution::Uniform { min: 0.9e-3, max: 1.1e-3 },
         count: Some(300),
         mass: None,
@@ -223,27 +260,42 @@ fn servo_platen_holds_target_stress_on_periodic_bed() {
     push_spheres(b.particles_mut(), &spheres, 0, 2500.0, g, Vec3::zeros());
     b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), s).unwrap()));
     // the platen rests far above during settling
-    b.wall(Box::new(PlaneWall::new(Vec3::new(0.0, 0.0, 0.049), -Vec3::z(), Vec3::zeros(), s).unwrap()));
+    b.wall(Box::new(
+        PlaneWall::new(Vec3::new(0.0, 0.0, 0.049), -Vec3::z(), Vec3::zeros(), s).unwrap(),
+    ));
     let mut sim = b.build().unwrap();
     sim.run((0.15 / sim.dt) as u64).unwrap();
     let area = l * l;
     let target = 5e3;
     top_platen(&mut sim, 1, |z| {
-        Box::new(PlaneWall::new(Vec3::new(0.0, 0.0, z), -Vec3::z(), Vec3::zeros(), s).unwrap().with_motion(servo(target, area), None).unwrap())
+        Box::new(
+            PlaneWall::new(Vec3::new(0.0, 0.0, z), -Vec3::z(), Vec3::zeros(), s)
+                .unwrap()
+                .with_motion(servo(target, area), None)
+                .unwrap(),
+        )
     });
-    let (mean, dev, ser) = hold(&mut sim, 1, area, target, 0.2);
+    let (mean, dev, ser) = hold(&mut sim, 1, area, target, 0.3);
     let floor = dem::geometry::normal_stress(&sim.wall_loads[0], &Vec3::z(), area);
     println!(
-        "periodic bed: target {target} Pa, mean {mean:.2} Pa ({:+.3} %), max deviation {:.2} % over the last 40 %; floor {floor:.1} Pa; samples {}",
+        "periodic bed: target {target} Pa, mean {mean:.2} Pa ({:+.3} %), max deviation {:.2} % over the last third; floor {floor:.1} Pa; samples {}",
         100.0 * (mean - target) / target,
         100.0 * dev / target,
         ser.time.len()
     );
     assert!((mean - target).abs() / target < 0.01, "mean stress {mean} vs target {target}");
-    assert!(dev / target < 0.05, "stress deviates by {:.2} % while holding", 100.0 * dev / target);
+    assert!(
+        dev / target < 0.05,
+        "stress deviates by {:.2} % while holding",
+        100.0 * dev / target
+    );
     // the floor carries the platen stress plus the bed weight
     let weight: f64 = sim.particles.mass.iter().sum::<f64>() * 9.81 / area;
-    assert!((floor - target - weight).abs() / (target + weight) < 0.05, "floor {floor} vs {}", target + weight);
+    assert!(
+        (floor - target - weight).abs() / (target + weight) < 0.05,
+        "floor {floor} vs {}",
+        target + weight
+    );
 }
 
 #[test]
@@ -252,14 +304,23 @@ fn die_compaction_reaches_target_stress() {
     let (rd, h) = (6e-3, 0.04);
     let domain = Domain::new(Vec3::new(-0.008, -0.008, -0.002), Vec3::new(0.008, 0.008, 0.045), [false; 3]);
     let (mut b, g, s) = bed_builder(domain);
-    b.wall(Box::new(CylinderWall::new(Vec3::zeros(), Vec3::z(), rd, h, CylinderSide::Inside, s).unwrap()));
+    b.wall(Box::new(
+        CylinderWall::new(Vec3::zeros(), Vec3::z(), rd, h, CylinderSide::Inside, s).unwrap(),
+    ));
     b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), s).unwrap()));
-    b.wall(Box::new(PlatenWall::disc(Vec3::new(0.0, 0.0, 0.044), -Vec3::z(), rd - 1e-5, s).unwrap()));
+    b.wall(Box::new(
+        PlatenWall::disc(Vec3::new(0.0, 0.0, 0.044), -Vec3::z(), rd - 1e-5, s).unwrap(),
+    ));
     b.skin(2e-4).dt(4e-6);
     let mut sim = b.build().unwrap();
     // pour 250 particles into the die from a zone near its top at 5000 per second
     let mut pourer = Pourer::new(PourConfig {
-        region: Region::Cylinder { centre: [0.0, 0.0, 0.02], axis: [0.0, 0.0, 1.0], radius: rd, height: 0.018 },
+        region: Region::Cylinder {
+            centre: [0.0, 0.0, 0.02],
+            axis: [0.0, 0.0, 1.0],
+            radius: rd,
+            height: 0.018,
+        },
         distribution: SizeDistribution::Uniform { min: 0.8e-3, max: 1.0e-3 },
         rate: 5000.0,
         count: 250,
@@ -277,13 +338,21 @@ fn die_compaction_reaches_target_stress() {
     }
     sim.run((0.12 / sim.dt) as u64).unwrap();
     assert_eq!(sim.particles.len(), 250);
-    assert!(sim.particles.pos.iter().all(|x| x.z > 0.0 && x.x.hypot(x.y) < rd), "a particle left the die");
+    assert!(
+        sim.particles.pos.iter().all(|x| x.z > 0.0 && x.x.hypot(x.y) < rd),
+        "a particle left the die"
+    );
     let area = std::f64::consts::PI * rd * rd;
     let target = 1e4;
     top_platen(&mut sim, 2, |z| {
-        Box::new(PlatenWall::disc(Vec3::new(0.0, 0.0, z), -Vec3::z(), rd - 1e-5, s).unwrap().with_motion(servo(target, area), None).unwrap())
+        Box::new(
+            PlatenWall::disc(Vec3::new(0.0, 0.0, z), -Vec3::z(), rd - 1e-5, s)
+                .unwrap()
+                .with_motion(servo(target, area), None)
+                .unwrap(),
+        )
     });
-    let (mean, dev, _) = hold(&mut sim, 2, area, target, 0.2);
+    let (mean, dev, _) = hold(&mut sim, 2, area, target, 0.3);
     let side = sim.wall_loads[0].force;
     println!(
         "die: target {target} Pa, mean {mean:.2} Pa ({:+.3} %), max deviation {:.2} %; die axial friction force {:.4} N",

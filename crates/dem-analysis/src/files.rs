@@ -81,8 +81,10 @@ pub struct CgFilesConfig {
 
 /// Reads a TOML config and makes its relative paths relative to the config file's folder.
 pub fn load_config(path: &Path) -> anyhow::Result<CgFilesConfig> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read the cg config", path.display()))?;
-    let mut cfg: CgFilesConfig = toml::from_str(&text).with_context(|| format!("{}: invalid cg config", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read the cg config", path.display()))?;
+    let mut cfg: CgFilesConfig =
+        toml::from_str(&text).with_context(|| format!("{}: invalid cg config", path.display()))?;
     let base = path.parent().unwrap_or(Path::new(""));
     let fix = |p: &mut PathBuf| {
         if p.is_relative() {
@@ -93,7 +95,14 @@ pub fn load_config(path: &Path) -> anyhow::Result<CgFilesConfig> {
         fix(&mut s.particles);
         fix(&mut s.contacts);
     }
-    for p in [&mut cfg.output.vti, &mut cfg.output.csv, &mut cfg.output.png].into_iter().flatten() {
+    for p in [
+        &mut cfg.output.vti,
+        &mut cfg.output.csv,
+        &mut cfg.output.png,
+    ]
+    .into_iter()
+    .flatten()
+    {
         fix(p);
     }
     Ok(cfg)
@@ -108,7 +117,8 @@ pub fn cg_from_files(cfg: &CgFilesConfig) -> anyhow::Result<Fields> {
     let mut avg = TimeAverage::new(cfg.cg.clone());
     for s in &cfg.snapshots {
         let snap = Snapshot::read_csv(&s.particles, &s.contacts)?;
-        avg.push(&snap).with_context(|| format!("cg: snapshot {}", s.particles.display()))?;
+        avg.push(&snap)
+            .with_context(|| format!("cg: snapshot {}", s.particles.display()))?;
     }
     let f = avg.finish()?;
     let o = &cfg.output;
@@ -121,9 +131,16 @@ pub fn cg_from_files(cfg: &CgFilesConfig) -> anyhow::Result<Fields> {
     if let Some(p) = &o.png {
         let axes: Vec<usize> = (0..3).filter(|&a| f.grid.cells[a] > 1).collect();
         if axes.len() != 1 {
-            bail!("cg: a PNG profile needs more than one cell on exactly one axis; the grid has {:?}", f.grid.cells);
+            bail!(
+                "cg: a PNG profile needs more than one cell on exactly one axis; the grid has {:?}",
+                f.grid.cells
+            );
         }
-        let q = if o.png_quantities.is_empty() { vec!["s_zz".to_string()] } else { o.png_quantities.clone() };
+        let q = if o.png_quantities.is_empty() {
+            vec!["s_zz".to_string()]
+        } else {
+            o.png_quantities.clone()
+        };
         write_fields_profile_png(&f, axes[0], &q, p)?;
     }
     Ok(f)

@@ -87,7 +87,13 @@ impl Snapshot {
     pub fn from_simulation(sim: &Simulation) -> Self {
         let p = &sim.particles;
         let particles = (0..p.len())
-            .map(|k| ParticleRecord { id: p.id[k], pos: p.pos[k], vel: p.vel[k], radius: p.radius[k], mass: p.mass[k] })
+            .map(|k| ParticleRecord {
+                id: p.id[k],
+                pos: p.pos[k],
+                vel: p.vel[k],
+                radius: p.radius[k],
+                mass: p.mass[k],
+            })
             .collect();
         let (list, out) = sim.pair_list();
         let pairs = list
@@ -96,15 +102,33 @@ impl Snapshot {
             .filter(|(_, o)| o.active())
             .map(|(pr, o)| {
                 let (i, j) = (pr[0] as usize, pr[1] as usize);
-                PairRecord { i: p.id[i], j: p.id[j], xi: p.pos[i], xj: p.pos[j], force: o.f }
+                PairRecord {
+                    i: p.id[i],
+                    j: p.id[j],
+                    xi: p.pos[i],
+                    xj: p.pos[j],
+                    force: o.f,
+                }
             })
             .collect();
         let walls = sim
             .wall_contact_forces()
             .into_iter()
-            .map(|(w, k, f, c)| WallRecord { wall: w, id: p.id[k as usize], x: p.pos[k as usize], point: c, force: f })
+            .map(|(w, k, f, c)| WallRecord {
+                wall: w,
+                id: p.id[k as usize],
+                x: p.pos[k as usize],
+                point: c,
+                force: f,
+            })
             .collect();
-        Snapshot { time: sim.time, domain: sim.domain.clone(), particles, pairs, walls }
+        Snapshot {
+            time: sim.time,
+            domain: sim.domain.clone(),
+            particles,
+            pairs,
+            walls,
+        }
     }
 
     /// Branch vector rᵢ − rⱼ of a pair (m), minimum image on periodic axes.
@@ -130,7 +154,11 @@ impl Snapshot {
 
     /// Total mass of the particles of finite mass (kg).
     pub fn total_mass(&self) -> f64 {
-        self.particles.iter().filter(|p| p.mass.is_finite()).map(|p| p.mass).sum()
+        self.particles
+            .iter()
+            .filter(|p| p.mass.is_finite())
+            .map(|p| p.mass)
+            .sum()
     }
 
     fn header(&self) -> String {
@@ -160,12 +188,14 @@ impl Snapshot {
                 p.id, p.pos.x, p.pos.y, p.pos.z, p.vel.x, p.vel.y, p.vel.z, p.radius, p.mass
             ));
         }
-        std::fs::write(path, s).with_context(|| format!("{}: cannot write the particle dump", path.display()))
+        std::fs::write(path, s)
+            .with_context(|| format!("{}: cannot write the particle dump", path.display()))
     }
 
     /// Writes the contact dump (see the module docs).
     pub fn write_contacts_csv(&self, path: &Path) -> anyhow::Result<()> {
-        let f = std::fs::File::create(path).with_context(|| format!("{}: cannot create the contact dump", path.display()))?;
+        let f = std::fs::File::create(path)
+            .with_context(|| format!("{}: cannot create the contact dump", path.display()))?;
         let mut w = std::io::BufWriter::new(f);
         w.write_all(self.header().as_bytes())?;
         writeln!(w, "kind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz")?;
@@ -173,17 +203,38 @@ impl Snapshot {
             writeln!(
                 w,
                 "pair,{},{},{},{},{},{},{},{},{},{},{}",
-                c.i, c.j, c.xi.x, c.xi.y, c.xi.z, c.xj.x, c.xj.y, c.xj.z, c.force.x, c.force.y, c.force.z
+                c.i,
+                c.j,
+                c.xi.x,
+                c.xi.y,
+                c.xi.z,
+                c.xj.x,
+                c.xj.y,
+                c.xj.z,
+                c.force.x,
+                c.force.y,
+                c.force.z
             )?;
         }
         for c in &self.walls {
             writeln!(
                 w,
                 "wall,{},{},{},{},{},{},{},{},{},{},{}",
-                c.id, c.wall, c.x.x, c.x.y, c.x.z, c.point.x, c.point.y, c.point.z, c.force.x, c.force.y, c.force.z
+                c.id,
+                c.wall,
+                c.x.x,
+                c.x.y,
+                c.x.z,
+                c.point.x,
+                c.point.y,
+                c.point.z,
+                c.force.x,
+                c.force.y,
+                c.force.z
             )?;
         }
-        w.flush().with_context(|| format!("{}: cannot write the contact dump", path.display()))
+        w.flush()
+            .with_context(|| format!("{}: cannot write the contact dump", path.display()))
     }
 
     /// Writes both dumps.
@@ -195,24 +246,62 @@ impl Snapshot {
     /// Reads a snapshot back from a particle dump and a contact dump written by
     /// [`write_csv`](Self::write_csv) (time and box from the particle dump).
     pub fn read_csv(particles: &Path, contacts: &Path) -> anyhow::Result<Self> {
-        let ptext = std::fs::read_to_string(particles).with_context(|| format!("{}: cannot read the particle dump", particles.display()))?;
-        let ctext = std::fs::read_to_string(contacts).with_context(|| format!("{}: cannot read the contact dump", contacts.display()))?;
+        let ptext = std::fs::read_to_string(particles)
+            .with_context(|| format!("{}: cannot read the particle dump", particles.display()))?;
+        let ctext = std::fs::read_to_string(contacts)
+            .with_context(|| format!("{}: cannot read the contact dump", contacts.display()))?;
         let (time, domain) = parse_header(&ptext, particles)?;
-        let mut snap = Snapshot { time, domain, particles: Vec::new(), pairs: Vec::new(), walls: Vec::new() };
+        let mut snap = Snapshot {
+            time,
+            domain,
+            particles: Vec::new(),
+            pairs: Vec::new(),
+            walls: Vec::new(),
+        };
         for (ln, f) in rows(&ptext, "id,x,y,z,vx,vy,vz,radius,mass", particles)? {
-            let n = Nums { f: &f, ln, path: particles };
+            let n = Nums {
+                f: &f,
+                ln,
+                path: particles,
+            };
             if f.len() != 9 {
-                bail!("{}:{}: expected 9 fields `id,x,y,z,vx,vy,vz,radius,mass`, found {}", particles.display(), ln, f.len());
+                bail!(
+                    "{}:{}: expected 9 fields `id,x,y,z,vx,vy,vz,radius,mass`, found {}",
+                    particles.display(),
+                    ln,
+                    f.len()
+                );
             }
-            snap.particles.push(ParticleRecord { id: n.int(0)?, pos: n.vec(1)?, vel: n.vec(4)?, radius: n.num(7)?, mass: n.num(8)? });
+            snap.particles.push(ParticleRecord {
+                id: n.int(0)?,
+                pos: n.vec(1)?,
+                vel: n.vec(4)?,
+                radius: n.num(7)?,
+                mass: n.num(8)?,
+            });
         }
         for (ln, f) in rows(&ctext, "kind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz", contacts)? {
-            let n = Nums { f: &f, ln, path: contacts };
+            let n = Nums {
+                f: &f,
+                ln,
+                path: contacts,
+            };
             if f.len() != 12 {
-                bail!("{}:{}: expected 12 fields `kind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz`, found {}", contacts.display(), ln, f.len());
+                bail!(
+                    "{}:{}: expected 12 fields `kind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz`, found {}",
+                    contacts.display(),
+                    ln,
+                    f.len()
+                );
             }
             match f[0] {
-                "pair" => snap.pairs.push(PairRecord { i: n.int(1)?, j: n.int(2)?, xi: n.vec(3)?, xj: n.vec(6)?, force: n.vec(9)? }),
+                "pair" => snap.pairs.push(PairRecord {
+                    i: n.int(1)?,
+                    j: n.int(2)?,
+                    xi: n.vec(3)?,
+                    xj: n.vec(6)?,
+                    force: n.vec(9)?,
+                }),
                 "wall" => snap.walls.push(WallRecord {
                     id: n.int(1)?,
                     wall: n.int(2)? as u32,
@@ -220,7 +309,11 @@ impl Snapshot {
                     point: n.vec(6)?,
                     force: n.vec(9)?,
                 }),
-                other => bail!("{}:{}: contact kind `{other}`; allowed: pair, wall", contacts.display(), ln),
+                other => bail!(
+                    "{}:{}: contact kind `{other}`; allowed: pair, wall",
+                    contacts.display(),
+                    ln
+                ),
             }
         }
         Ok(snap)
@@ -235,10 +328,24 @@ struct Nums<'a> {
 
 impl Nums<'_> {
     fn num(&self, k: usize) -> anyhow::Result<f64> {
-        self.f[k].trim().parse::<f64>().with_context(|| format!("{}:{}: `{}` is not a number", self.path.display(), self.ln, self.f[k]))
+        self.f[k].trim().parse::<f64>().with_context(|| {
+            format!(
+                "{}:{}: `{}` is not a number",
+                self.path.display(),
+                self.ln,
+                self.f[k]
+            )
+        })
     }
     fn int(&self, k: usize) -> anyhow::Result<u64> {
-        self.f[k].trim().parse::<u64>().with_context(|| format!("{}:{}: `{}` is not an id", self.path.display(), self.ln, self.f[k]))
+        self.f[k].trim().parse::<u64>().with_context(|| {
+            format!(
+                "{}:{}: `{}` is not an id",
+                self.path.display(),
+                self.ln,
+                self.f[k]
+            )
+        })
     }
     fn vec(&self, k: usize) -> anyhow::Result<Vec3> {
         Ok(Vec3::new(self.num(k)?, self.num(k + 1)?, self.num(k + 2)?))
@@ -246,7 +353,11 @@ impl Nums<'_> {
 }
 
 /// Data rows (1-based line number, fields) after the comment lines and the header row.
-fn rows<'a>(text: &'a str, header: &str, path: &Path) -> anyhow::Result<Vec<(usize, Vec<&'a str>)>> {
+fn rows<'a>(
+    text: &'a str,
+    header: &str,
+    path: &Path,
+) -> anyhow::Result<Vec<(usize, Vec<&'a str>)>> {
     let mut out = Vec::new();
     let mut seen_header = false;
     for (k, line) in text.lines().enumerate() {
@@ -256,7 +367,11 @@ fn rows<'a>(text: &'a str, header: &str, path: &Path) -> anyhow::Result<Vec<(usi
         }
         if !seen_header {
             if l != header {
-                bail!("{}:{}: expected the header `{header}`, found `{l}`", path.display(), k + 1);
+                bail!(
+                    "{}:{}: expected the header `{header}`, found `{l}`",
+                    path.display(),
+                    k + 1
+                );
             }
             seen_header = true;
             continue;
@@ -273,15 +388,26 @@ fn parse_header(text: &str, path: &Path) -> anyhow::Result<(f64, Domain)> {
     let mut time = None;
     let mut domain = None;
     for (k, line) in text.lines().enumerate() {
-        let Some(c) = line.trim().strip_prefix('#') else { break };
-        let Some((key, val)) = c.split_once('=') else { continue };
+        let Some(c) = line.trim().strip_prefix('#') else {
+            break;
+        };
+        let Some((key, val)) = c.split_once('=') else {
+            continue;
+        };
         let bad = || format!("{}:{}: bad `{}` line", path.display(), k + 1, key.trim());
         match key.trim() {
             "time" => time = Some(val.trim().parse::<f64>().with_context(bad)?),
             "domain" => {
-                let v: Vec<f64> = val.split_whitespace().map(|x| x.parse::<f64>()).collect::<Result<_, _>>().with_context(bad)?;
+                let v: Vec<f64> = val
+                    .split_whitespace()
+                    .map(|x| x.parse::<f64>())
+                    .collect::<Result<_, _>>()
+                    .with_context(bad)?;
                 if v.len() != 9 {
-                    bail!("{}: expected `# domain = lox loy loz hix hiy hiz px py pz`", bad());
+                    bail!(
+                        "{}: expected `# domain = lox loy loz hix hiy hiz px py pz`",
+                        bad()
+                    );
                 }
                 domain = Some(Domain::new(
                     Vec3::new(v[0], v[1], v[2]),
@@ -294,6 +420,9 @@ fn parse_header(text: &str, path: &Path) -> anyhow::Result<(f64, Domain)> {
     }
     match (time, domain) {
         (Some(t), Some(d)) => Ok((t, d)),
-        _ => bail!("{}: missing `# time = ...` or `# domain = ...` header line", path.display()),
+        _ => bail!(
+            "{}: missing `# time = ...` or `# domain = ...` header line",
+            path.display()
+        ),
     }
 }

@@ -4,12 +4,18 @@
 mod common;
 
 use common::{fro, random_snapshot};
-use dem_analysis::{compute_fields, time_averaged_fields, CgConfig, Kernel, ParticleRecord, Snapshot, WallRecord, PairRecord};
+use dem_analysis::{
+    compute_fields, time_averaged_fields, CgConfig, Kernel, PairRecord, ParticleRecord, Snapshot,
+    WallRecord,
+};
 use dem_core::{Domain, Vec3};
 
 fn kernels() -> Vec<Kernel> {
     vec![
-        Kernel::Gaussian { width: 0.6e-3, cutoff_factor: 3.0 },
+        Kernel::Gaussian {
+            width: 0.6e-3,
+            cutoff_factor: 3.0,
+        },
         Kernel::Lucy { cutoff: 1.5e-3 },
         Kernel::Heaviside { half_width: 0.8e-3 },
     ]
@@ -44,9 +50,22 @@ fn mass_and_contact_virial_are_conserved_exactly() {
             let f = compute_fields(&snap, &cfg).unwrap();
             let dm = (f.total_mass() - mass).abs() / mass;
             let dv = fro(&(f.integrated_contact_stress() - virial)) / fro(&virial);
-            println!("{k:?} cells {:?}: mass error {dm:.2e}, virial error {dv:.2e}", f.grid.cells);
-            assert!(dm < 1e-6, "{k:?} {:?}: mass {} vs {mass}", f.grid.cells, f.total_mass());
-            assert!(dv < 1e-10, "{k:?} {:?}: ∫σ dV = {} vs Σ f⊗b = {virial}", f.grid.cells, f.integrated_contact_stress());
+            println!(
+                "{k:?} cells {:?}: mass error {dm:.2e}, virial error {dv:.2e}",
+                f.grid.cells
+            );
+            assert!(
+                dm < 1e-6,
+                "{k:?} {:?}: mass {} vs {mass}",
+                f.grid.cells,
+                f.total_mass()
+            );
+            assert!(
+                dv < 1e-10,
+                "{k:?} {:?}: ∫σ dV = {} vs Σ f⊗b = {virial}",
+                f.grid.cells,
+                f.integrated_contact_stress()
+            );
             worst = (worst.0.max(dm), worst.1.max(dv));
         }
     }
@@ -64,8 +83,12 @@ fn non_periodic_box_with_a_grid_enclosing_the_support_conserves_mass() {
         cfg.hi = Some([0.013, 0.013, 0.013]);
         let f = compute_fields(&snap, &cfg).unwrap();
         let dm = (f.total_mass() - snap.total_mass()).abs() / snap.total_mass();
-        let dv = fro(&(f.integrated_contact_stress() - snap.contact_virial())) / fro(&snap.contact_virial());
-        assert!(dm < 1e-6 && dv < 1e-10, "{k:?}: mass error {dm:e}, virial error {dv:e}");
+        let dv = fro(&(f.integrated_contact_stress() - snap.contact_virial()))
+            / fro(&snap.contact_virial());
+        assert!(
+            dm < 1e-6 && dv < 1e-10,
+            "{k:?}: mass error {dm:e}, virial error {dv:e}"
+        );
     }
 }
 
@@ -73,8 +96,16 @@ fn non_periodic_box_with_a_grid_enclosing_the_support_conserves_mass() {
 fn fields_do_not_depend_on_thread_count() {
     let snap = random_snapshot(3000, 3);
     let cfg = &configs(Kernel::Lucy { cutoff: 1.5e-3 })[2];
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| compute_fields(&snap, cfg).unwrap());
-    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| compute_fields(&snap, cfg).unwrap());
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| compute_fields(&snap, cfg).unwrap());
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+        .install(|| compute_fields(&snap, cfg).unwrap());
     assert_eq!(one, two, "fields differ between 1 and 2 threads");
 }
 
@@ -87,7 +118,13 @@ fn static_column_stress_equals_weight_above() {
     let (lx, ly) = (2e-3, 2e-3);
     let domain = Domain::new(Vec3::zeros(), Vec3::new(lx, ly, 0.02), [true, true, false]);
     let particles: Vec<ParticleRecord> = (0..n)
-        .map(|k| ParticleRecord { id: k as u64, pos: Vec3::new(1e-3, 1e-3, r + 2.0 * r * k as f64), vel: Vec3::zeros(), radius: r, mass: m })
+        .map(|k| ParticleRecord {
+            id: k as u64,
+            pos: Vec3::new(1e-3, 1e-3, r + 2.0 * r * k as f64),
+            vel: Vec3::zeros(),
+            radius: r,
+            mass: m,
+        })
         .collect();
     // force on the lower particle k from the upper k + 1: −(weight of the particles above k)
     let pairs: Vec<PairRecord> = (0..n - 1)
@@ -99,8 +136,20 @@ fn static_column_stress_equals_weight_above() {
             force: Vec3::new(0.0, 0.0, -((n - 1 - k) as f64) * m * g),
         })
         .collect();
-    let walls = vec![WallRecord { wall: 0, id: 0, x: particles[0].pos, point: Vec3::new(1e-3, 1e-3, 0.0), force: Vec3::new(0.0, 0.0, n as f64 * m * g) }];
-    let snap = Snapshot { time: 0.0, domain, particles, pairs, walls };
+    let walls = vec![WallRecord {
+        wall: 0,
+        id: 0,
+        x: particles[0].pos,
+        point: Vec3::new(1e-3, 1e-3, 0.0),
+        force: Vec3::new(0.0, 0.0, n as f64 * m * g),
+    }];
+    let snap = Snapshot {
+        time: 0.0,
+        domain,
+        particles,
+        pairs,
+        walls,
+    };
     for k in kernels() {
         let mut cfg = CgConfig::new(k, [1, 1, 240]);
         cfg.average = [true, true, false];
@@ -120,7 +169,10 @@ fn static_column_stress_equals_weight_above() {
         }
         println!("{k:?}: max |σzz − weight| / σzz(floor) = {worst:.2e}");
         // residual: cell-average against midpoint weight, O(h²) with h = 0.1 mm
-        assert!(worst < 5e-3, "{k:?}: σzz departs from the weight by {worst:e} of the floor stress");
+        assert!(
+            worst < 5e-3,
+            "{k:?}: σzz departs from the weight by {worst:e} of the floor stress"
+        );
         // the floor's interaction force density integrates to the floor force
         let t: f64 = f.interaction_force.iter().map(|t| t.z).sum::<f64>() * f.grid.cell_volume();
         assert!((t - n as f64 * m * g).abs() < 1e-12 * t, "∫ t dV = {t}");
@@ -130,7 +182,13 @@ fn static_column_stress_equals_weight_above() {
 #[test]
 fn frame_offset_shifts_the_fields() {
     let snap = random_snapshot(400, 5);
-    let mut cfg = CgConfig::new(Kernel::Gaussian { width: 0.6e-3, cutoff_factor: 3.0 }, [10, 1, 16]);
+    let mut cfg = CgConfig::new(
+        Kernel::Gaussian {
+            width: 0.6e-3,
+            cutoff_factor: 3.0,
+        },
+        [10, 1, 16],
+    );
     cfg.average = [false, true, false];
     cfg.lo = Some([0.0, 0.0, -0.003]);
     cfg.hi = Some([0.01, 0.01, 0.013]);
@@ -138,7 +196,11 @@ fn frame_offset_shifts_the_fields() {
     // a frame moved by three cells in x (periodic): the same fields, three cells earlier
     cfg.frame_offset = [0.003, 0.0, 0.0];
     let f1 = compute_fields(&snap, &cfg).unwrap();
-    let smax = f0.contact_stress.iter().map(|s| s.norm()).fold(0.0, f64::max);
+    let smax = f0
+        .contact_stress
+        .iter()
+        .map(|s| s.norm())
+        .fold(0.0, f64::max);
     let rmax = f0.density.iter().cloned().fold(0.0, f64::max);
     let mut worst: f64 = 0.0;
     for k in 0..16 {
@@ -155,12 +217,22 @@ fn frame_offset_shifts_the_fields() {
 
 #[test]
 fn time_average_and_kinetic_stress() {
-    let domain = Domain::new(Vec3::zeros(), Vec3::new(0.01, 0.01, 0.01), [true, true, true]);
+    let domain = Domain::new(
+        Vec3::zeros(),
+        Vec3::new(0.01, 0.01, 0.01),
+        [true, true, true],
+    );
     let v = Vec3::new(0.3, -0.1, 0.2);
     let one = |vel: Vec3, t: f64| Snapshot {
         time: t,
         domain: domain.clone(),
-        particles: vec![ParticleRecord { id: 1, pos: Vec3::new(0.005, 0.005, 0.005), vel, radius: 1e-3, mass: 2e-6 }],
+        particles: vec![ParticleRecord {
+            id: 1,
+            pos: Vec3::new(0.005, 0.005, 0.005),
+            vel,
+            radius: 1e-3,
+            mass: 2e-6,
+        }],
         pairs: vec![],
         walls: vec![],
     };
@@ -173,12 +245,20 @@ fn time_average_and_kinetic_stress() {
     assert!((avg.time - 1.5).abs() < 1e-15);
     for c in 0..10 {
         // a single particle moving uniformly has no kinetic stress ...
-        assert!(a.kinetic_stress(c).norm() <= 1e-12 * (a.density[c] * v.norm_squared()).max(1e-300));
+        assert!(
+            a.kinetic_stress(c).norm() <= 1e-12 * (a.density[c] * v.norm_squared()).max(1e-300)
+        );
         // ... the time average of +v and −v has zero mean velocity and σᵏ = ρ v⊗v
-        assert!((avg.density[c] - 0.5 * (a.density[c] + b.density[c])).abs() <= 1e-15 * a.density[c].max(1e-300));
+        assert!(
+            (avg.density[c] - 0.5 * (a.density[c] + b.density[c])).abs()
+                <= 1e-15 * a.density[c].max(1e-300)
+        );
         assert!(avg.velocity(c).norm() <= 1e-15);
         let expect = v * v.transpose() * avg.density[c];
-        assert!((avg.kinetic_stress(c) - expect).norm() <= 1e-12 * expect.norm().max(1e-300), "cell {c}");
+        assert!(
+            (avg.kinetic_stress(c) - expect).norm() <= 1e-12 * expect.norm().max(1e-300),
+            "cell {c}"
+        );
     }
 }
 

@@ -10,8 +10,8 @@
 
 use dem_bond::{lock, Bonds, LocalDamping, Strength, TimoshenkoBond, TimoshenkoBondConfig};
 use dem_contact::HertzMindlinConfig;
-use dem_core::{Domain, Material, Simulation, SimulationBuilder, Vec3};
 use dem_core::wall::{Wall, WallLoad, WallPoint};
+use dem_core::{Domain, Material, Simulation, SimulationBuilder, Vec3};
 use std::io::Write;
 use std::time::Instant;
 
@@ -22,7 +22,12 @@ const RHO: f64 = 2500.0;
 /// last layer along `flat` are not jittered, so that the faces under the platens are flat.
 fn fcc(cells: [usize; 3], keep: &dyn Fn(&Vec3) -> bool, seed: u64, flat: usize) -> Vec<Vec3> {
     let a = 2.0 * std::f64::consts::SQRT_2 * R0;
-    let basis = [Vec3::zeros(), Vec3::new(0.5, 0.5, 0.0), Vec3::new(0.5, 0.0, 0.5), Vec3::new(0.0, 0.5, 0.5)];
+    let basis = [
+        Vec3::zeros(),
+        Vec3::new(0.5, 0.5, 0.0),
+        Vec3::new(0.5, 0.0, 0.5),
+        Vec3::new(0.0, 0.5, 0.5),
+    ];
     let mut out = Vec::new();
     let mut k = 0u64;
     for i in 0..cells[0] {
@@ -34,7 +39,11 @@ fn fcc(cells: [usize; 3], keep: &dyn Fn(&Vec3) -> bool, seed: u64, flat: usize) 
                     k += 1;
                     let jit = Vec3::new(g.uniform() - 0.5, g.uniform() - 0.5, g.uniform() - 0.5) * (0.1 * R0);
                     let top = (cells[flat] as f64 - 1.0) * a;
-                    let x = if x[flat] < 0.25 * a || x[flat] > top - 0.25 * a { x } else { x + jit };
+                    let x = if x[flat] < 0.25 * a || x[flat] > top - 0.25 * a {
+                        x
+                    } else {
+                        x + jit
+                    };
                     if keep(&x) {
                         out.push(x);
                     }
@@ -63,7 +72,11 @@ impl Wall for Platen {
         self.material
     }
     fn query(&self, x: &Vec3) -> WallPoint {
-        WallPoint { distance: (x - self.point).dot(&self.normal), normal: self.normal, velocity: self.v_now }
+        WallPoint {
+            distance: (x - self.point).dot(&self.normal),
+            normal: self.normal,
+            velocity: self.v_now,
+        }
     }
     fn reference_point(&self) -> Vec3 {
         self.point
@@ -125,16 +138,46 @@ fn specimen(sites: &[Vec3], axis: usize, speed: f64, platen_friction: f64) -> an
     for (k, x) in sites.iter().enumerate() {
         b.particles_mut().push_sphere(k as u64, *x, r, RHO, c);
     }
-    b.interaction("concrete", "concrete", Box::new(HertzMindlinConfig { restitution: 0.5, friction: 1.0, rolling: Default::default() }));
-    b.interaction("concrete", "steel", Box::new(HertzMindlinConfig { restitution: 0.5, friction: platen_friction, rolling: Default::default() }));
+    b.interaction(
+        "concrete",
+        "concrete",
+        Box::new(HertzMindlinConfig {
+            restitution: 0.5,
+            friction: 1.0,
+            rolling: Default::default(),
+        }),
+    );
+    b.interaction(
+        "concrete",
+        "steel",
+        Box::new(HertzMindlinConfig {
+            restitution: 0.5,
+            friction: platen_friction,
+            rolling: Default::default(),
+        }),
+    );
     let mut n = Vec3::zeros();
     n[axis] = 1.0;
     let mut p0 = Vec3::zeros();
     p0[axis] = lo[axis] - r;
     let mut p1 = Vec3::zeros();
     p1[axis] = hi[axis] + r;
-    b.wall(Box::new(Platen { point: p0, normal: n, velocity: n * (speed / 2.0), ramp: RAMP, material: steel, v_now: Vec3::zeros() }));
-    b.wall(Box::new(Platen { point: p1, normal: -n, velocity: -n * (speed / 2.0), ramp: RAMP, material: steel, v_now: Vec3::zeros() }));
+    b.wall(Box::new(Platen {
+        point: p0,
+        normal: n,
+        velocity: n * (speed / 2.0),
+        ramp: RAMP,
+        material: steel,
+        v_now: Vec3::zeros(),
+    }));
+    b.wall(Box::new(Platen {
+        point: p1,
+        normal: -n,
+        velocity: -n * (speed / 2.0),
+        ramp: RAMP,
+        material: steel,
+        v_now: Vec3::zeros(),
+    }));
     let bonds = bond_config().attach_to(&mut b)?;
     b.hook(Box::new(LocalDamping::new(0.1)?));
     let limit = lock(&bonds).time_step_limit(b.particles_mut());
@@ -162,11 +205,24 @@ fn compression(out: &std::path::Path) -> anyhow::Result<()> {
     let (mut sim, bonds, h0) = specimen(&sites, 2, speed, 0.0)?;
     let n = sim.particles.len();
     let nb = lock(&bonds).len();
-    println!("compression: {n} spheres, {nb} bonds, Z = {:.2}, h0 = {:.1} mm, section {:.1} × {:.1} mm, dt = {:.3e} s", 2.0 * nb as f64 / n as f64, h0 * 1e3, (w + 2.0 * R0) * 1e3, (w + 2.0 * R0) * 1e3, sim.dt);
+    println!(
+        "compression: {n} spheres, {nb} bonds, Z = {:.2}, h0 = {:.1} mm, section {:.1} × {:.1} mm, dt = {:.3e} s",
+        2.0 * nb as f64 / n as f64,
+        h0 * 1e3,
+        (w + 2.0 * R0) * 1e3,
+        (w + 2.0 * R0) * 1e3,
+        sim.dt
+    );
     // gauges: interior layers at 1/4 and 3/4 height; lateral: outer x-faces in the middle third
     let p = &sim.particles;
-    let (zmin, zmax) = (p.pos.iter().map(|x| x.z).fold(f64::INFINITY, f64::min), p.pos.iter().map(|x| x.z).fold(f64::NEG_INFINITY, f64::max));
-    let (xmin, xmax) = (p.pos.iter().map(|x| x.x).fold(f64::INFINITY, f64::min), p.pos.iter().map(|x| x.x).fold(f64::NEG_INFINITY, f64::max));
+    let (zmin, zmax) = (
+        p.pos.iter().map(|x| x.z).fold(f64::INFINITY, f64::min),
+        p.pos.iter().map(|x| x.z).fold(f64::NEG_INFINITY, f64::max),
+    );
+    let (xmin, xmax) = (
+        p.pos.iter().map(|x| x.x).fold(f64::INFINITY, f64::min),
+        p.pos.iter().map(|x| x.x).fold(f64::NEG_INFINITY, f64::max),
+    );
     let pick = |f: &dyn Fn(&Vec3) -> bool| -> Vec<u64> { (0..n).filter(|&k| f(&p.pos[k])).map(|k| p.id[k]).collect() };
     let zq1 = zmin + 0.25 * (zmax - zmin);
     let zq3 = zmin + 0.75 * (zmax - zmin);
@@ -197,7 +253,11 @@ fn compression(out: &std::path::Path) -> anyhow::Result<()> {
         let (st, sb) = (sim.wall_loads[1].force.z.abs() / area, sim.wall_loads[0].force.z.abs() / area);
         let s = 0.5 * (st + sb);
         let m = lock(&bonds).broken_by_mode();
-        writeln!(csv, "{:.6e},{eps:.6e},{eg:.6e},{el:.6e},{st:.6e},{sb:.6e},{s:.6e},{},{},{}", sim.time, m[0], m[1], m[2])?;
+        writeln!(
+            csv,
+            "{:.6e},{eps:.6e},{eg:.6e},{el:.6e},{st:.6e},{sb:.6e},{s:.6e},{},{},{}",
+            sim.time, m[0], m[1], m[2]
+        )?;
         rows.push((eps, eg, el, s));
         if s > peak.0 {
             peak = (s, rows.len() - 1);
@@ -219,7 +279,10 @@ fn compression(out: &std::path::Path) -> anyhow::Result<()> {
     let set = lock(&bonds);
     let broken_at_peak = {
         let eps_peak = pre[ip].0;
-        let t_peak = (1..=sim.step_count).map(|k| k as f64 * sim.dt).find(|t| 2.0 * platen_travel(speed / 2.0, RAMP, *t) / h0 >= eps_peak).unwrap_or(sim.time);
+        let t_peak = (1..=sim.step_count)
+            .map(|k| k as f64 * sim.dt)
+            .find(|t| 2.0 * platen_travel(speed / 2.0, RAMP, *t) / h0 >= eps_peak)
+            .unwrap_or(sim.time);
         set.events.iter().filter(|e| e.time <= t_peak).count()
     };
     let m = set.broken_by_mode();
@@ -244,7 +307,11 @@ fn compression(out: &std::path::Path) -> anyhow::Result<()> {
     let mut f = std::fs::File::create(out.join("compression_breaks.csv"))?;
     writeln!(f, "time_s,id_a,id_b,mode,end,x,y,z,axis_x,axis_y,axis_z")?;
     for e in &set.events {
-        writeln!(f, "{:.6e},{},{},{:?},{},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.4}", e.time, e.ids.0, e.ids.1, e.mode, e.end, e.position.x, e.position.y, e.position.z, e.axis.x, e.axis.y, e.axis.z)?;
+        writeln!(
+            f,
+            "{:.6e},{},{},{:?},{},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.4}",
+            e.time, e.ids.0, e.ids.1, e.mode, e.end, e.position.x, e.position.y, e.position.z, e.axis.x, e.axis.y, e.axis.z
+        )?;
     }
     Ok(())
 }
@@ -254,7 +321,12 @@ fn brazilian(out: &std::path::Path) -> anyhow::Result<()> {
     let d = 40e-3;
     let cells = [8usize, 8, 2];
     let c = Vec3::new(4.0 * a, 4.0 * a, 0.0);
-    let sites = fcc(cells, &|x| ((x.x - c.x).powi(2) + (x.y - c.y).powi(2)).sqrt() < d / 2.0 - R0 && x.z < 1.75 * a, 2, 1);
+    let sites = fcc(
+        cells,
+        &|x| ((x.x - c.x).powi(2) + (x.y - c.y).powi(2)).sqrt() < d / 2.0 - R0 && x.z < 1.75 * a,
+        2,
+        1,
+    );
     let t = {
         let zs: Vec<f64> = sites.iter().map(|x| x.z).collect();
         zs.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - zs.iter().cloned().fold(f64::INFINITY, f64::min) + 2.0 * R0
@@ -262,7 +334,13 @@ fn brazilian(out: &std::path::Path) -> anyhow::Result<()> {
     let speed = 0.05;
     let (mut sim, bonds, _) = specimen(&sites, 1, speed, 0.0)?;
     let n = sim.particles.len();
-    println!("brazilian: {n} spheres, {} bonds, D = {:.0} mm, t = {:.1} mm, dt = {:.3e} s", lock(&bonds).len(), d * 1e3, t * 1e3, sim.dt);
+    println!(
+        "brazilian: {n} spheres, {} bonds, D = {:.0} mm, t = {:.1} mm, dt = {:.3e} s",
+        lock(&bonds).len(),
+        d * 1e3,
+        t * 1e3,
+        sim.dt
+    );
     let mut csv = std::fs::File::create(out.join("brazilian.csv"))?;
     writeln!(csv, "time_s,platen_displacement_m,load_n,broken")?;
     let t0 = Instant::now();
@@ -273,7 +351,13 @@ fn brazilian(out: &std::path::Path) -> anyhow::Result<()> {
         sim.run(500)?;
         step += 500;
         let load = 0.5 * (sim.wall_loads[0].force.y.abs() + sim.wall_loads[1].force.y.abs());
-        writeln!(csv, "{:.6e},{:.6e},{load:.6e},{}", sim.time, 2.0 * platen_travel(speed / 2.0, RAMP, sim.time), lock(&bonds).n_broken())?;
+        writeln!(
+            csv,
+            "{:.6e},{:.6e},{load:.6e},{}",
+            sim.time,
+            2.0 * platen_travel(speed / 2.0, RAMP, sim.time),
+            lock(&bonds).n_broken()
+        )?;
         pmax = pmax.max(load);
         if pmax > 0.0 && load < 0.5 * pmax && lock(&bonds).n_broken() > 0 {
             break;

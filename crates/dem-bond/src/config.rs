@@ -72,21 +72,96 @@ pub struct TimoshenkoBondConfig {
 
 /// Parameters of `timoshenko`, for `dem models`.
 pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc { name: "youngs_modulus", unit: "Pa", default: "", doc: "bond Young's modulus E_b > 0" },
-    ParamDoc { name: "poisson_ratio", unit: "-", default: "", doc: "bond Poisson ratio, -1 < ν_b < 0.5" },
-    ParamDoc { name: "shear_coefficient", unit: "-", default: "0.9", doc: "Timoshenko shear coefficient κ, 0 < κ ≤ 2" },
-    ParamDoc { name: "radius_multiplier", unit: "-", default: "1", doc: "λ, bond radius λ·min(r_a, r_b), 0 < λ ≤ 2" },
-    ParamDoc { name: "damping", unit: "-", default: "0", doc: "viscous damping ratio per channel, 0 ≤ β ≤ 1" },
-    ParamDoc { name: "shear_stress_factor", unit: "-", default: "1.3333", doc: "c_V in τ = c_V V/A + T r_b/J, 0 ≤ c_V ≤ 2" },
-    ParamDoc { name: "time", unit: "s", default: "0", doc: "bond creation time ≥ 0 (0: at build)" },
-    ParamDoc { name: "materials", unit: "-", default: "[]", doc: "materials bonded (both ends); empty: all" },
-    ParamDoc { name: "contact_radius_multiplier", unit: "-", default: "1", doc: "bond if distance ≤ μ_c (r_a + r_b), 1 ≤ μ_c ≤ 2" },
-    ParamDoc { name: "gap", unit: "m", default: "", doc: "instead of μ_c: bond if distance − r_a − r_b ≤ gap, gap ≥ 0" },
-    ParamDoc { name: "tensile_strength", unit: "Pa", default: "{ law = \"unbreakable\" }", doc: "unbreakable | constant { value } | normal { mean, cov } | weibull { scale, modulus }" },
-    ParamDoc { name: "compressive_strength", unit: "Pa", default: "{ law = \"unbreakable\" }", doc: "as tensile_strength" },
-    ParamDoc { name: "shear_strength", unit: "Pa", default: "{ law = \"unbreakable\" }", doc: "as tensile_strength" },
-    ParamDoc { name: "correlated_strengths", unit: "-", default: "false", doc: "one random number for the three strengths of a bond" },
-    ParamDoc { name: "seed", unit: "-", default: "0", doc: "seed of the per-bond generators (hash of seed and the two ids)" },
+    ParamDoc {
+        name: "youngs_modulus",
+        unit: "Pa",
+        default: "",
+        doc: "bond Young's modulus E_b > 0",
+    },
+    ParamDoc {
+        name: "poisson_ratio",
+        unit: "-",
+        default: "",
+        doc: "bond Poisson ratio, -1 < ν_b < 0.5",
+    },
+    ParamDoc {
+        name: "shear_coefficient",
+        unit: "-",
+        default: "0.9",
+        doc: "Timoshenko shear coefficient κ, 0 < κ ≤ 2",
+    },
+    ParamDoc {
+        name: "radius_multiplier",
+        unit: "-",
+        default: "1",
+        doc: "λ, bond radius λ·min(r_a, r_b), 0 < λ ≤ 2",
+    },
+    ParamDoc {
+        name: "damping",
+        unit: "-",
+        default: "0",
+        doc: "viscous damping ratio per channel, 0 ≤ β ≤ 1",
+    },
+    ParamDoc {
+        name: "shear_stress_factor",
+        unit: "-",
+        default: "1.3333",
+        doc: "c_V in τ = c_V V/A + T r_b/J, 0 ≤ c_V ≤ 2",
+    },
+    ParamDoc {
+        name: "time",
+        unit: "s",
+        default: "0",
+        doc: "bond creation time ≥ 0 (0: at build)",
+    },
+    ParamDoc {
+        name: "materials",
+        unit: "-",
+        default: "[]",
+        doc: "materials bonded (both ends); empty: all",
+    },
+    ParamDoc {
+        name: "contact_radius_multiplier",
+        unit: "-",
+        default: "1",
+        doc: "bond if distance ≤ μ_c (r_a + r_b), 1 ≤ μ_c ≤ 2",
+    },
+    ParamDoc {
+        name: "gap",
+        unit: "m",
+        default: "",
+        doc: "instead of μ_c: bond if distance − r_a − r_b ≤ gap, gap ≥ 0",
+    },
+    ParamDoc {
+        name: "tensile_strength",
+        unit: "Pa",
+        default: "{ law = \"unbreakable\" }",
+        doc: "unbreakable | constant { value } | normal { mean, cov } | weibull { scale, modulus }",
+    },
+    ParamDoc {
+        name: "compressive_strength",
+        unit: "Pa",
+        default: "{ law = \"unbreakable\" }",
+        doc: "as tensile_strength",
+    },
+    ParamDoc {
+        name: "shear_strength",
+        unit: "Pa",
+        default: "{ law = \"unbreakable\" }",
+        doc: "as tensile_strength",
+    },
+    ParamDoc {
+        name: "correlated_strengths",
+        unit: "-",
+        default: "false",
+        doc: "one random number for the three strengths of a bond",
+    },
+    ParamDoc {
+        name: "seed",
+        unit: "-",
+        default: "0",
+        doc: "seed of the per-bond generators (hash of seed and the two ids)",
+    },
 ];
 
 /// Descriptor of `timoshenko`.
@@ -185,7 +260,14 @@ impl TimoshenkoBondConfig {
     /// `builder`, and returns the shared handle to the bonds.
     pub fn attach_to(&self, builder: &mut SimulationBuilder) -> anyhow::Result<Bonds<TimoshenkoBond>> {
         self.check()?;
-        attach(builder, self.model(), self.time, &self.materials, self.criterion(), self.strengths())
+        attach(
+            builder,
+            self.model(),
+            self.time,
+            &self.materials,
+            self.criterion(),
+            self.strengths(),
+        )
     }
 }
 

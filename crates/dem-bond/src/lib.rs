@@ -31,7 +31,15 @@ pub fn link() {
 /// Checks that `x` lies in `[lo, hi]`; the message names the key and the range.
 pub(crate) fn check_range(key: &str, x: f64, lo: f64, hi: f64, unit: &str) -> anyhow::Result<()> {
     if !(x >= lo && x <= hi) {
-        let fmt = |v: f64| if v == f64::MAX { "∞".to_string() } else if v == f64::MIN_POSITIVE { "0 (exclusive)".to_string() } else { format!("{v}") };
+        let fmt = |v: f64| {
+            if v == f64::MAX {
+                "∞".to_string()
+            } else if v == f64::MIN_POSITIVE {
+                "0 (exclusive)".to_string()
+            } else {
+                format!("{v}")
+            }
+        };
         anyhow::bail!("`{key}` = {x} {unit}; allowed: {} ≤ {key} ≤ {}", fmt(lo), fmt(hi));
     }
     Ok(())

@@ -281,7 +281,9 @@ impl<M: BondModel> BondSet<M> {
             if d.norm() <= 0.0 || !d.norm().is_finite() {
                 anyhow::bail!("bond between particles {} and {}: the centres coincide", key.0, key.1);
             }
-            let r = self.model.reference(d, p.radius[i], p.radius[j], &p.orientation[i], &p.orientation[j]);
+            let r = self
+                .model
+                .reference(d, p.radius[i], p.radius[j], &p.orientation[i], &p.orientation[j]);
             rows.push((key, r, self.strengths.draw(key.0, key.1)));
             new_keys.push(key);
         }
@@ -355,7 +357,9 @@ impl<M: BondModel> BondSet<M> {
             for pr in self.candidate_pairs(p, &dom).unwrap_or_default() {
                 let (i, j) = (pr[0] as usize, pr[1] as usize);
                 let d = p.pos[j] - p.pos[i];
-                let r = self.model.reference(d, p.radius[i], p.radius[j], &p.orientation[i], &p.orientation[j]);
+                let r = self
+                    .model
+                    .reference(d, p.radius[i], p.radius[j], &p.orientation[i], &p.orientation[j]);
                 add(i, j, &r);
             }
         }
@@ -427,7 +431,12 @@ impl<M: BondModel> BondSet<M> {
                     return;
                 }
                 let (i, j) = (ix[0] as usize, ix[1] as usize);
-                let s = BondState { d: domain.min_image(p.pos[j] - p.pos[i], &len, &inv_len), a: end(i), b: end(j), dt };
+                let s = BondState {
+                    d: domain.min_image(p.pos[j] - p.pos[i], &len, &inv_len),
+                    a: end(i),
+                    b: end(j),
+                    dt,
+                };
                 *f = model.forces(&s, r);
             });
         let p = &mut *ctx.particles;
@@ -513,7 +522,12 @@ impl<M: BondModel> BondSet<M> {
         for row in s[2..].chunks_exact(ROW) {
             self.id_a.push(row[0].to_bits());
             self.id_b.push(row[1].to_bits());
-            self.reference.push(BondReference { length: row[2], radius: row[3], frame_a: q(&row[4..8]), frame_b: q(&row[8..12]) });
+            self.reference.push(BondReference {
+                length: row[2],
+                radius: row[3],
+                frame_a: q(&row[4..8]),
+                frame_b: q(&row[8..12]),
+            });
             self.strength.push([row[12], row[13], row[14]]);
             self.broken.push(row[15] != 0.0);
         }
@@ -573,7 +587,15 @@ pub fn attach<M: BondModel>(
             None => anyhow::bail!("bond `materials`: unknown material `{m}`; define it before attaching the bonds"),
         }
     }
-    let mut set = BondSet::new(model, Creation { time, materials: mats, criterion }, strengths);
+    let mut set = BondSet::new(
+        model,
+        Creation {
+            time,
+            materials: mats,
+            criterion,
+        },
+        strengths,
+    );
     if time <= 0.0 {
         let p = builder.particles_mut();
         let r_max = p.radius.iter().cloned().fold(0.0, f64::max);
@@ -591,5 +613,8 @@ pub fn attach<M: BondModel>(
 
 /// The set of keys of the intact bonds (for checks against the simulation's excluded pairs).
 pub fn intact_keys<M: BondModel>(set: &BondSet<M>) -> BTreeSet<Key> {
-    (0..set.len()).filter(|&k| !set.broken[k]).map(|k| (set.id_a[k], set.id_b[k])).collect()
+    (0..set.len())
+        .filter(|&k| !set.broken[k])
+        .map(|k| (set.id_a[k], set.id_b[k]))
+        .collect()
 }

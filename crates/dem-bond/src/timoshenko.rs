@@ -37,7 +37,12 @@ impl Section {
     /// The solid circular section of radius `rb` (m).
     pub fn circle(rb: f64) -> Self {
         let r2 = rb * rb;
-        Self { radius: rb, area: PI * r2, inertia: PI * r2 * r2 / 4.0, polar: PI * r2 * r2 / 2.0 }
+        Self {
+            radius: rb,
+            area: PI * r2,
+            inertia: PI * r2 * r2 / 4.0,
+            polar: PI * r2 * r2 / 2.0,
+        }
     }
 }
 
@@ -92,7 +97,9 @@ impl Coefficients {
 /// The 12×12 local stiffness matrix of §1.3 (rows: end forces/moments applied to the beam,
 /// columns: local DOFs `[u_a, v_a, w_a, θx_a, θy_a, θz_a, u_b, v_b, w_b, θx_b, θy_b, θz_b]`).
 pub fn stiffness_matrix(c: &Coefficients) -> SMatrix<f64, 12, 12> {
-    let Coefficients { ka, kt, ks, kc, kb1, kb2, .. } = *c;
+    let Coefficients {
+        ka, kt, ks, kc, kb1, kb2, ..
+    } = *c;
     #[rustfmt::skip]
     let k = SMatrix::<f64, 12, 12>::from_row_slice(&[
         ka,  0.0, 0.0, 0.0, 0.0, 0.0, -ka, 0.0, 0.0, 0.0, 0.0, 0.0,
@@ -182,7 +189,13 @@ impl TimoshenkoBond {
 
     /// Stiffness coefficients of a bond with reference `r` (evaluated at L0).
     pub fn coefficients(&self, r: &BondReference) -> Coefficients {
-        Coefficients::new(self.youngs_modulus, self.poisson_ratio, self.shear_coefficient, &Section::circle(r.radius), r.length)
+        Coefficients::new(
+            self.youngs_modulus,
+            self.poisson_ratio,
+            self.shear_coefficient,
+            &Section::circle(r.radius),
+            r.length,
+        )
     }
 
     /// Local end rotations (θ_a, θ_b) relative to the chord frame, the chord frame itself and
@@ -277,12 +290,22 @@ impl BondModel for TimoshenkoBond {
                 torque_a -= md;
             }
         }
-        BondForces { force_a: -force_b, torque_a, force_b, torque_b, axial, stress }
+        BondForces {
+            force_a: -force_b,
+            torque_a,
+            force_b,
+            torque_b,
+            axial,
+            stress,
+        }
     }
 
     fn stiffness(&self, r: &BondReference) -> BondStiffness {
         let k = self.coefficients(r);
-        BondStiffness { translational: k.ka + k.ks, rotational: k.kb1 + k.kb2.abs() + k.kc * k.length * 0.5 }
+        BondStiffness {
+            translational: k.ka + k.ks,
+            rotational: k.kb1 + k.kb2.abs() + k.kc * k.length * 0.5,
+        }
     }
 
     fn damping_ratio(&self) -> f64 {

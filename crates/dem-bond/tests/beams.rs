@@ -18,9 +18,30 @@ struct Case {
 }
 
 const CANTILEVERS: [Case; 3] = [
-    Case { name: "S1", n: 11, lambda: 0.5, p: 0.1, delta: 7.770399e-5, theta: 2.910262e-3 },
-    Case { name: "S2", n: 3, lambda: 1.0, p: 1.0, delta: 4.365393e-7, theta: 7.275655e-5 },
-    Case { name: "S3", n: 21, lambda: 1.0, p: 1.0, delta: 3.885200e-4, theta: 7.275655e-3 },
+    Case {
+        name: "S1",
+        n: 11,
+        lambda: 0.5,
+        p: 0.1,
+        delta: 7.770399e-5,
+        theta: 2.910262e-3,
+    },
+    Case {
+        name: "S2",
+        n: 3,
+        lambda: 1.0,
+        p: 1.0,
+        delta: 4.365393e-7,
+        theta: 7.275655e-5,
+    },
+    Case {
+        name: "S3",
+        n: 21,
+        lambda: 1.0,
+        p: 1.0,
+        delta: 3.885200e-4,
+        theta: 7.275655e-3,
+    },
 ];
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -53,7 +74,14 @@ fn cantilevers_assembled_solve() {
         let model = bond(c.lambda).model();
         let tip = 6 * (c.n - 1);
         let u = assembled_solve(c.n, &model, &[0, 1, 2, 3, 4, 5], &[(tip + 1, c.p)]);
-        println!("{} assembled: δ = {:.6e} (expected {:.6e}), θ = {:.6e} (expected {:.6e})", c.name, u[tip + 1], c.delta, u[tip + 5], c.theta);
+        println!(
+            "{} assembled: δ = {:.6e} (expected {:.6e}), θ = {:.6e} (expected {:.6e})",
+            c.name,
+            u[tip + 1],
+            c.delta,
+            u[tip + 5],
+            c.theta
+        );
         assert!(rel(u[tip + 1], c.delta) < 1e-6, "{}: δ = {:e}", c.name, u[tip + 1]);
         assert!(rel(u[tip + 5], c.theta) < 1e-6, "{}: θ = {:e}", c.name, u[tip + 5]);
     }
@@ -73,19 +101,32 @@ fn cantilevers_dynamic_relaxation() {
         );
         assert!(rel(u.y, c.delta) < 1e-3, "{}: δ = {:e}, expected {:e}", c.name, u.y, c.delta);
         assert!(rel(th.z, c.theta) < 1e-3, "{}: θ = {:e}, expected {:e}", c.name, th.z, c.theta);
-        assert!(u.z.abs() < 1e-9 * c.delta && th.x.abs() < 1e-9 && th.y.abs() < 1e-9, "{}: out-of-plane motion", c.name);
+        assert!(
+            u.z.abs() < 1e-9 * c.delta && th.x.abs() < 1e-9 && th.y.abs() < 1e-9,
+            "{}: out-of-plane motion",
+            c.name
+        );
     }
 }
 
 #[test]
 fn axial_and_torsion() {
     // (set, n, λ, δ_ax for 1 N, θ_x for 1 mN·m)
-    let cases = [("S1", 11, 0.5, 3.637827e-7, 1.746157e-3), ("S2", 3, 1.0, 1.818914e-8, 2.182696e-5), ("S3", 21, 1.0, 1.818914e-7, 2.182696e-4)];
+    let cases = [
+        ("S1", 11, 0.5, 3.637827e-7, 1.746157e-3),
+        ("S2", 3, 1.0, 1.818914e-8, 2.182696e-5),
+        ("S3", 21, 1.0, 1.818914e-7, 2.182696e-4),
+    ];
     for (name, n, lambda, dax, thx) in cases {
         let model = bond(lambda).model();
         let tip = 6 * (n - 1);
         let u = assembled_solve(n, &model, &[0, 1, 2, 3, 4, 5], &[(tip, 1.0), (tip + 3, 1e-3)]);
-        assert!(rel(u[tip], dax) < 1e-6 && rel(u[tip + 3], thx) < 1e-6, "{name} assembled: {:e} {:e}", u[tip], u[tip + 3]);
+        assert!(
+            rel(u[tip], dax) < 1e-6 && rel(u[tip + 3], thx) < 1e-6,
+            "{name} assembled: {:e} {:e}",
+            u[tip],
+            u[tip + 3]
+        );
         let (ua, _, s1) = relaxed_tip(n, lambda, Vec3::new(1.0, 0.0, 0.0), Vec3::zeros());
         let (_, tt, s2) = relaxed_tip(n, lambda, Vec3::zeros(), Vec3::new(1e-3, 0.0, 0.0));
         println!(
@@ -115,10 +156,17 @@ fn simply_supported_beam() {
         assert!(rel(u[5], theta_end) < 1e-6, "assembled θ_end = {:e}", u[5]);
 
         let (mut b, bonds) = chain(n, &bond(lambda), false);
-        b.hook(Box::new(PointLoad { id: mid as u64, force: Vec3::new(0.0, 1.0, 0.0), torque: Vec3::zeros() }));
+        b.hook(Box::new(PointLoad {
+            id: mid as u64,
+            force: Vec3::new(0.0, 1.0, 0.0),
+            torque: Vec3::zeros(),
+        }));
         damping(&mut b);
         b.hook(Box::new(Support {
-            fixed: vec![(0, [true, true, true, true, false, false]), ((n - 1) as u64, [false, true, true, false, false, false])],
+            fixed: vec![
+                (0, [true, true, true, true, false, false]),
+                ((n - 1) as u64, [false, true, true, false, false, false]),
+            ],
         }));
         let limit = lock(&bonds).time_step_limit(b.particles_mut());
         b.dt(0.5 * limit);
@@ -175,7 +223,10 @@ fn critical_time_step() {
         let (b, _) = chain(n, &bond(lambda), true);
         let sim = b.build().unwrap();
         let bound = sim.hooks[0].max_time_step(&sim.particles);
-        println!("{name}: bound {bound:.4e} s = {:.3} of Δt_crit {crit:.4e}; max |u| at 0.9: {stable:.3e} m, at 1.1: {unstable:.3e} m", bound / crit);
+        println!(
+            "{name}: bound {bound:.4e} s = {:.3} of Δt_crit {crit:.4e}; max |u| at 0.9: {stable:.3e} m, at 1.1: {unstable:.3e} m",
+            bound / crit
+        );
         assert!(stable < 1e-8, "{name}: unstable at 0.9 Δt_crit (max |u| = {stable:e})");
         assert!(unstable > 1e-3, "{name}: stable at 1.1 Δt_crit (max |u| = {unstable:e})");
         assert!(bound < crit && bound > 0.5 * crit, "{name}: bound {bound:e} vs critical {crit:e}");

@@ -17,7 +17,17 @@ fn rel(a: f64, b: f64) -> f64 {
 /// and a linear contact law (k_n = 1e6 N/m, e = 1) for the pair after failure.
 fn driven(cfg: TimoshenkoBondConfig, vel: Vec3, dt: f64) -> (dem_core::Simulation, dem_bond::Bonds<dem_bond::TimoshenkoBond>) {
     let (mut b, bonds) = chain(2, &cfg, false);
-    b.interaction("steel", "steel", Box::new(dem_contact::LinearConfig { kn: 1e6, kt_ratio: 2.0 / 7.0, restitution: 1.0, friction: 0.0, rolling: Default::default() }));
+    b.interaction(
+        "steel",
+        "steel",
+        Box::new(dem_contact::LinearConfig {
+            kn: 1e6,
+            kt_ratio: 2.0 / 7.0,
+            restitution: 1.0,
+            friction: 0.0,
+            rolling: Default::default(),
+        }),
+    );
     let p = b.particles_mut();
     for k in 0..2 {
         p.inv_mass[k] = 0.0;
@@ -55,10 +65,17 @@ fn tensile_failure_at_the_strength() {
     assert_eq!((e.mode, e.ids), (FailureMode::Tensile, (0, 1)));
     assert!((e.position - Vec3::new(R + 0.5 * v * t, 0.0, 0.0)).norm() < 1e-12 && (e.axis - Vec3::x()).norm() < 1e-12);
     assert_eq!(set.broken_by_mode(), [1, 0, 0]);
-    assert!(!sim.excluded.contains(&(0, 1)) && sim.force_rebuild, "the pair must go back to the contact law");
+    assert!(
+        !sim.excluded.contains(&(0, 1)) && sim.force_rebuild,
+        "the pair must go back to the contact law"
+    );
     drop(set);
     sim.step().unwrap();
-    assert_eq!(sim.particles.force[0].norm(), 0.0, "a broken bond carries no force (gap: no contact)");
+    assert_eq!(
+        sim.particles.force[0].norm(),
+        0.0,
+        "a broken bond carries no force (gap: no contact)"
+    );
     assert_eq!(lock(&bonds).n_broken(), 1);
 }
 
@@ -89,7 +106,12 @@ fn shear_and_bending_failure() {
     let dt = 1e-9;
     let v = 0.1;
     let model = bond(0.5).model();
-    let r = dem_core::bond::BondReference { length: 4e-3, radius: 1e-3, frame_a: Default::default(), frame_b: Default::default() };
+    let r = dem_core::bond::BondReference {
+        length: 4e-3,
+        radius: 1e-3,
+        frame_a: Default::default(),
+        frame_b: Default::default(),
+    };
     let k = model.coefficients(&r);
     let s = Section::circle(1e-3);
     // shear only
@@ -121,7 +143,11 @@ fn stats(x: &[f64]) -> (f64, f64) {
 
 #[test]
 fn strength_distributions() {
-    let draw = |s: Strength, ch: u64| -> Vec<f64> { (0..40_000u64).map(|k| s.sample(&mut SplitMix64::for_bond(11, k, k + 7, ch))).collect() };
+    let draw = |s: Strength, ch: u64| -> Vec<f64> {
+        (0..40_000u64)
+            .map(|k| s.sample(&mut SplitMix64::for_bond(11, k, k + 7, ch)))
+            .collect()
+    };
     // the generator depends on the pair, not its order
     let a = Strength::Normal { mean: 1.0, cov: 0.3 }.sample(&mut SplitMix64::for_bond(3, 5, 9, 0));
     let b = Strength::Normal { mean: 1.0, cov: 0.3 }.sample(&mut SplitMix64::for_bond(3, 9, 5, 0));
@@ -133,7 +159,10 @@ fn strength_distributions() {
     assert!(x.iter().all(|s| *s > 0.0), "truncated normal gave a non-positive strength");
     // Weibull: mean σ0 Γ(1 + 1/m), CoV from §1.9
     let (m, cv) = stats(&draw(Strength::Weibull { scale: 10e6, modulus: 2.0 }, 2));
-    println!("Weibull(σ0 = 10 MPa, m = 2): mean {m:.4e} (expected {:.4e}), CoV {cv:.4} (expected 0.523)", 10e6 * 0.886227);
+    println!(
+        "Weibull(σ0 = 10 MPa, m = 2): mean {m:.4e} (expected {:.4e}), CoV {cv:.4} (expected 0.523)",
+        10e6 * 0.886227
+    );
     assert!(rel(m, 10e6 * 0.886227) < 0.01 && rel(cv, 0.523) < 0.03);
     let (_, cv) = stats(&draw(Strength::Weibull { scale: 10e6, modulus: 5.0 }, 2));
     assert!(rel(cv, 0.229) < 0.03, "CoV(m = 5) = {cv}");
@@ -152,7 +181,8 @@ fn breakage_is_independent_of_thread_count() {
             for i in 0..n {
                 for j in 0..n {
                     for k in 0..n {
-                        b.particles_mut().push_sphere(id * 7 + 3, Vec3::new(i as f64, j as f64, k as f64) * (2.0 * R), R, RHO, m);
+                        b.particles_mut()
+                            .push_sphere(id * 7 + 3, Vec3::new(i as f64, j as f64, k as f64) * (2.0 * R), R, RHO, m);
                         id += 1;
                     }
                 }
@@ -166,7 +196,15 @@ fn breakage_is_independent_of_thread_count() {
                     p.vel[k] = Vec3::new(if x < R { -0.5 } else { 0.5 }, 0.0, 0.0);
                 }
             }
-            b.interaction("c", "c", Box::new(dem_contact::HertzMindlinConfig { restitution: 0.5, friction: 0.5, rolling: Default::default() }));
+            b.interaction(
+                "c",
+                "c",
+                Box::new(dem_contact::HertzMindlinConfig {
+                    restitution: 0.5,
+                    friction: 0.5,
+                    rolling: Default::default(),
+                }),
+            );
             let mut cfg = bond(0.8);
             cfg.gap = Some(1e-6);
             cfg.tensile_strength = Strength::Weibull { scale: 20e6, modulus: 3.0 };
@@ -196,7 +234,8 @@ fn creation_later_by_material_and_periodic() {
     let a = b.material(Material::new("A", RHO, 40e9, 0.25));
     let bm = b.material(Material::new("B", RHO, 40e9, 0.25));
     for (id, m) in [(0u64, a), (1, a), (2, bm)] {
-        b.particles_mut().push_sphere(id, Vec3::new(2.0 * R * id as f64, 0.0, 0.0), R, RHO, m);
+        b.particles_mut()
+            .push_sphere(id, Vec3::new(2.0 * R * id as f64, 0.0, 0.0), R, RHO, m);
     }
     let mut cfg = bond(1.0);
     cfg.time = 5e-9;
@@ -240,7 +279,9 @@ fn creation_later_by_material_and_periodic() {
 #[test]
 fn configuration_and_registration() {
     dem_bond::link();
-    let d = dem_core::law::registered().into_iter().find(|d| d.kind == "bond model" && d.name == "timoshenko");
+    let d = dem_core::law::registered()
+        .into_iter()
+        .find(|d| d.kind == "bond model" && d.name == "timoshenko");
     assert!(d.is_some_and(|d| d.params.len() == 15), "descriptor missing");
     let json = r#"{"type": "timoshenko", "youngs_modulus": 35e9, "poisson_ratio": 0.2, "radius_multiplier": 0.5,
                    "gap": 1e-6, "tensile_strength": {"law": "normal", "mean": 50e6, "cov": 0.3}, "seed": 3}"#;
@@ -248,7 +289,9 @@ fn configuration_and_registration() {
     cfg.validate().unwrap();
     let c: TimoshenkoBondConfig = serde_json::from_str(json.replace("\"type\": \"timoshenko\",", "").as_str()).unwrap();
     assert_eq!((c.shear_coefficient, c.radius_multiplier, c.seed), (0.9, 0.5, 3));
-    let err = serde_json::from_str::<TimoshenkoBondConfig>(r#"{"youngs_modulus": 1e9, "poisson_ratio": 0.2, "lamda": 1}"#).err().unwrap();
+    let err = serde_json::from_str::<TimoshenkoBondConfig>(r#"{"youngs_modulus": 1e9, "poisson_ratio": 0.2, "lamda": 1}"#)
+        .err()
+        .unwrap();
     assert!(err.to_string().contains("unknown field `lamda`"), "{err}");
     let bad = |f: &dyn Fn(&mut TimoshenkoBondConfig), key: &str| {
         let mut c = bond(1.0);
@@ -263,8 +306,14 @@ fn configuration_and_registration() {
     bad(&|c| c.damping = 1.5, "damping");
     bad(&|c| c.contact_radius_multiplier = Some(0.9), "contact_radius_multiplier");
     bad(&|c| c.gap = Some(-1.0), "gap");
-    bad(&|c| c.tensile_strength = Strength::Normal { mean: 1e6, cov: 2.0 }, "tensile_strength.cov");
-    bad(&|c| c.shear_strength = Strength::Weibull { scale: 1e6, modulus: 0.1 }, "shear_strength.modulus");
+    bad(
+        &|c| c.tensile_strength = Strength::Normal { mean: 1e6, cov: 2.0 },
+        "tensile_strength.cov",
+    );
+    bad(
+        &|c| c.shear_strength = Strength::Weibull { scale: 1e6, modulus: 0.1 },
+        "shear_strength.modulus",
+    );
     let mut c = bond(1.0);
     c.gap = Some(0.0);
     c.contact_radius_multiplier = Some(1.1);
@@ -282,7 +331,15 @@ fn checkpoint_state_round_trip() {
     let mut o = lock(&other);
     o.set_state(&s).unwrap();
     let set = lock(&bonds);
-    assert_eq!((&o.id_a, &o.id_b, &o.strength, &o.broken), (&set.id_a, &set.id_b, &set.strength, &set.broken));
+    assert_eq!(
+        (&o.id_a, &o.id_b, &o.strength, &o.broken),
+        (&set.id_a, &set.id_b, &set.strength, &set.broken)
+    );
     assert_eq!(o.reference, set.reference);
-    assert!(o.set_state(&s[..s.len() - 1]).err().unwrap().to_string().contains("bond checkpoint"));
+    assert!(o
+        .set_state(&s[..s.len() - 1])
+        .err()
+        .unwrap()
+        .to_string()
+        .contains("bond checkpoint"));
 }

@@ -57,7 +57,10 @@ fn preload(sim: &mut Simulation, axis: Vec3) -> ([Vec3; 2], [UnitQuaternion<f64>
     for s in 1..=200 {
         let f = s as f64 / 200.0;
         x = [start[0].0, start[1].0 + (t1 * 1e-6 + axis * 0.5e-6) * f];
-        q = [UnitQuaternion::from_scaled_axis(axis * 0.5e-3 * f) * start[0].1, UnitQuaternion::from_scaled_axis(t2 * 1e-3 * f) * start[1].1];
+        q = [
+            UnitQuaternion::from_scaled_axis(axis * 0.5e-3 * f) * start[0].1,
+            UnitQuaternion::from_scaled_axis(t2 * 1e-3 * f) * start[1].1,
+        ];
         place(sim, &x, &q, &UnitQuaternion::identity());
     }
     (x, q)
@@ -77,7 +80,11 @@ fn max_err(now: &[Vec3; 4], before: &[Vec3; 4], rot: &UnitQuaternion<f64>) -> f6
 #[test]
 fn rigid_rotations_keep_the_bond_forces() {
     let axis = Vec3::x();
-    for (name, about) in [("transverse", Vec3::z()), ("bond axis", Vec3::x()), ("oblique", Vec3::new(1.0, 2.0, -1.5).normalize())] {
+    for (name, about) in [
+        ("transverse", Vec3::z()),
+        ("bond axis", Vec3::x()),
+        ("oblique", Vec3::new(1.0, 2.0, -1.5).normalize()),
+    ] {
         let mut sim = driven_pair(axis);
         let (x, q) = preload(&mut sim, axis);
         let f0 = loads(&sim);

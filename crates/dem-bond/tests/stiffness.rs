@@ -112,7 +112,14 @@ fn euler_bernoulli_limit() {
 }
 
 fn end(q: UnitQuaternion<f64>) -> BondEnd {
-    BondEnd { vel: Vec3::zeros(), omega: Vec3::zeros(), orientation: q, radius: 2e-3, inv_mass: 1.0, inv_inertia: 1.0 }
+    BondEnd {
+        vel: Vec3::zeros(),
+        omega: Vec3::zeros(),
+        orientation: q,
+        radius: 2e-3,
+        inv_mass: 1.0,
+        inv_inertia: 1.0,
+    }
 }
 
 /// Small local displacements applied through positions and orientations give −E·K·d on the
@@ -133,7 +140,12 @@ fn model_linearises_to_the_stiffness_matrix() {
     let ub = to_g(Vec3::new(d[6], d[7], d[8])) * L;
     let qa = UnitQuaternion::from_scaled_axis(to_g(Vec3::new(d[3], d[4], d[5]))) * qa0;
     let qb = UnitQuaternion::from_scaled_axis(to_g(Vec3::new(d[9], d[10], d[11]))) * qb0;
-    let s = BondState { d: axis * L + ub - ua, a: end(qa), b: end(qb), dt: 1e-6 };
+    let s = BondState {
+        d: axis * L + ub - ua,
+        a: end(qa),
+        b: end(qb),
+        dt: 1e-6,
+    };
     let f = model.forces(&s, &r);
     let mut dl = d;
     for i in [0, 1, 2, 6, 7, 8] {
@@ -192,13 +204,21 @@ fn damping_is_objective_and_dissipative() {
     let r = model.reference(axis * L, 2e-3, 2e-3, &UnitQuaternion::identity(), &UnitQuaternion::identity());
     // rigid motion: translation + rotation about the centre of a
     let w = Vec3::new(3.0, -7.0, 11.0);
-    let mut s = BondState { d: axis * L, a: end(UnitQuaternion::identity()), b: end(UnitQuaternion::identity()), dt: 1e-7 };
+    let mut s = BondState {
+        d: axis * L,
+        a: end(UnitQuaternion::identity()),
+        b: end(UnitQuaternion::identity()),
+        dt: 1e-7,
+    };
     s.a.vel = Vec3::new(0.4, 0.2, -0.1);
     s.b.vel = s.a.vel + w.cross(&s.d);
     s.a.omega = w;
     s.b.omega = w;
     let f = model.forces(&s, &r);
-    assert!(f.force_b.norm() < 1e-12 && f.torque_a.norm() < 1e-15 && f.torque_b.norm() < 1e-15, "rigid motion is damped: {f:?}");
+    assert!(
+        f.force_b.norm() < 1e-12 && f.torque_a.norm() < 1e-15 && f.torque_b.norm() < 1e-15,
+        "rigid motion is damped: {f:?}"
+    );
     // a deforming motion: the damping power is negative
     s.b.vel = s.a.vel + Vec3::new(0.01, 0.02, -0.03);
     s.b.omega = Vec3::new(-2.0, 5.0, 1.0);

@@ -45,6 +45,34 @@ enum Command {
     },
     /// Time the step on the shared benchmark bed; prints one JSON line.
     Bench(BenchCmd),
+    /// Simulate the Edinburgh Powder Tester for a material: fill, confined consolidation,
+    /// unloading, die removal and unconfined compression for every consolidation stress and
+    /// seed; writes flow_function.csv, PNG plots, per-run CSVs, VTU snapshots and summary.json.
+    Ept(EptArgs),
+    /// Coarse-grain snapshot files (particles and contacts CSV) into continuum fields (VTI, CSV,
+    /// PNG profiles), as described by a TOML file.
+    Cg {
+        /// The coarse-graining description (TOML).
+        config: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+struct EptArgs {
+    /// The material and test description (TOML), e.g. examples/ept/material.toml.
+    material: PathBuf,
+    /// Output folder (default: `<material name>_ept` in the current folder).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: all cores); runs of the sweep go in parallel.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress output.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Write into a non-empty output folder that holds something else.
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Args, Debug)]
@@ -126,8 +154,13 @@ fn main() -> ExitCode {
     dem_geometry::link();
     dem::link();
     let cli = Cli::parse();
-    let quiet = matches!(&cli.command, Command::Run(RunArgs { quiet: true, .. }) | Command::Resume(ResumeArgs { quiet: true, .. }));
-    let filter = std::env::var("RUST_LOG").unwrap_or_else(|_| if quiet { "warn".into() } else { "info".into() });
+    let quiet = matches!(
+        &cli.command,
+        Command::Run(RunArgs { quiet: true, .. }) | Command::Resume(ResumeArgs { quiet: true, .. })
+    );
+    let filter =
+        std::env::var("RUST_LOG")
+            .unwrap_or_else(|_| if quiet { "warn".into() } else { "info".into() });
     let _ = tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::new(filter))
         .with_writer(std::io::stderr)
@@ -153,7 +186,20 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Check { scenario } => cmd_check(&scenario),
         Command::Resume(a) => cmd_resume(a),
         Command::Models { markdown } => {
-            print!("{}", if markdown { dem_io::models::markdown() } else { dem_io::models::text() });
+            print!(
+                "{}",
+                if markdown {
+                    dem_io::models::markdown()
+                } else {
+                    dem_io::models::text()
+                }
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Ept(a) => cmd_ept(a),
+        Command::Cg { config } => {
+            dem_analysis::cg_from_config_file(&config)?;
+            println!("coarse-grained fields written as described in {}", config.display());
             Ok(ExitCode::SUCCESS)
         }
         Command::Bench(b) => {
@@ -173,18 +219,132 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     }
 }
 
+/// Output-folder rule of `dem ept`: a missing or empty folder, or one holding the output of the
+/// same material file (its `material.toml` copy is identical), is written; anything else needs
+/// `--force`.
+fn check_ept_out(dir: &Path, text: &str, force: bool) -> anyhow::Result<()> {
+    if !dir.exists() || force {
+        return Ok(());
+    }
+    if !dir.is_dir() {
+        return Err(OutDirError(format!("output folder {}: exists and is not a folder", dir.display())).into());
+    }
+    let empty = std::fs::read_dir(dir).map(|mut d| d.next().is_none()).unwrap_or(false);
+    let same = std::fs::read_to_string(dir.join("material.toml")).map(|t| t == text).unwrap_or(false);
+    if empty || same {
+        return Ok(());
+    }
+    Err(OutDirError(format!(
+        "output folder {}: not empty and not the output of this material file; choose another --out or pass --force",
+        dir.display()
+    ))
+    .into())
+}
+
+struct EptBar {
+    bar: indicatif::ProgressBar,
+    t0: Instant,
+    steps: std::sync::Mutex<f64>,
+}
+
+impl dem_lab::ept::Progress for EptBar {
+    fn start(&self, fills: usize, runs: usize) {
+        self.bar.set_length((fills + runs) as u64);
+    }
+    fn fill_done(&self, seed: u64, steps: u64, particles: usize, _seconds: f64) {
+        self.add(steps as f64 * particles as f64);
+        self.bar.println(format!("fill of seed {seed} settled ({particles} particles, {steps} steps)"));
+    }
+    fn run_done(&self, r: &dem_lab::RunResult) {
+        self.add(r.steps as f64 * r.particles as f64);
+        self.bar.println(format!(
+            "σc = {:>8.1} Pa, seed {}: σu = {:>8.1} Pa at {:.2} % strain, K0 = {:.2}, fill porosity {:.3}",
+            r.sigma_c,
+            r.seed,
+            r.sigma_u,
+            100.0 * r.strain_at_peak,
+            r.k0,
+            r.fill_porosity
+        ));
+    }
+}
+
+impl EptBar {
+    fn add(&self, ps: f64) {
+        if let Ok(mut s) = self.steps.lock() {
+            *s += ps;
+            let rate = *s / self.t0.elapsed().as_secs_f64().max(1e-9);
+            self.bar.set_message(format!("{rate:.3e} particle-steps/s"));
+        }
+        self.bar.inc(1);
+    }
+}
+
+fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
+    set_threads(a.threads)?;
+    let text = std::fs::read_to_string(&a.material)
+        .map_err(|e| InputError(format!("{}: cannot read the material file: {e}", a.material.display())))?;
+    let m = dem_lab::EptMaterial::from_str_named(&text, &a.material.display().to_string())
+        .map_err(|e| InputError(format!("{e:#}")))?;
+    let out = a.out.clone().unwrap_or_else(|| {
+        let stem = a.material.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "material".into());
+        PathBuf::from(format!("{stem}_ept"))
+    });
+    check_ept_out(&out, &text, a.force)?;
+    std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    dem_lab::ept::write_atomic(&out.join("material.toml"), text.as_bytes())?;
+    let bar = indicatif::ProgressBar::new(1);
+    if a.quiet || !std::io::stderr().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} fills+runs, ETA {eta} ({msg})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.enable_steady_tick(Duration::from_millis(500));
+    let eb = EptBar { bar, t0: Instant::now(), steps: std::sync::Mutex::new(0.0) };
+    let lines = dem_lab::ept::LineProgress;
+    let progress: Option<&dyn dem_lab::ept::Progress> = if a.quiet {
+        None
+    } else if std::io::stderr().is_terminal() {
+        Some(&eb)
+    } else {
+        Some(&lines)
+    };
+    let sweep = dem_lab::ept::run_sweep(&m, Some(&out), progress)?;
+    eb.bar.finish_and_clear();
+    if !a.quiet {
+        println!("flow function ({}):", out.join("flow_function.csv").display());
+        println!("{:>12} {:>12} {:>8} {:>10}", "sigma_c/Pa", "sigma_u/Pa", "ffc", "spread/Pa");
+        for f in &sweep.flow_function {
+            println!("{:>12.1} {:>12.1} {:>8.2} {:>10.1}", f.sigma_c, f.sigma_u, f.ffc, f.sigma_u_std);
+        }
+        println!(
+            "slope dσu/dσc = {:.4}; σu d²/f_atp vs (1-η)Z: R² = {:.3}; plots: flow_function.png, unconfined_stress_strain.png; {:.1} s",
+            sweep.slope, sweep.micro_fit.2, sweep.wall_seconds
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn set_threads(n: Option<usize>) -> anyhow::Result<()> {
     if let Some(n) = n {
         if n == 0 {
             return Err(InputError("--threads 0: allowed: ≥ 1".into()).into());
         }
-        rayon::ThreadPoolBuilder::new().num_threads(n).build_global().context("cannot start the thread pool")?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("cannot start the thread pool")?;
     }
     Ok(())
 }
 
 fn default_out(scenario: &Path) -> PathBuf {
-    let stem = scenario.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "dem".into());
+    let stem = scenario
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "dem".into());
     PathBuf::from(format!("{stem}_out"))
 }
 
@@ -213,13 +373,31 @@ fn cmd_check(path: &Path) -> anyhow::Result<ExitCode> {
     for &m in &sim.particles.material {
         per_mat[m as usize] += 1;
     }
-    let mats: Vec<String> = sim.materials.iter().zip(&per_mat).filter(|(_, n)| **n > 0).map(|(m, n)| format!("{} {n}", m.name)).collect();
+    let mats: Vec<String> = sim
+        .materials
+        .iter()
+        .zip(&per_mat)
+        .filter(|(_, n)| **n > 0)
+        .map(|(m, n)| format!("{} {n}", m.name))
+        .collect();
     println!("particles: {} ({})", sim.particles.len(), mats.join(", "));
-    println!("walls: {}, contact laws: {}", sim.walls.len(), sim.laws.len());
+    println!(
+        "walls: {}, contact laws: {}",
+        sim.walls.len(),
+        sim.laws.len()
+    );
     if limit.is_finite() {
-        println!("time step: {:.4e} s = {:.3} × the stability limit {:.4e} s (set by {by})", sim.dt, sim.dt / limit, limit);
+        println!(
+            "time step: {:.4e} s = {:.3} × the stability limit {:.4e} s (set by {by})",
+            sim.dt,
+            sim.dt / limit,
+            limit
+        );
     } else {
-        println!("time step: {:.4e} s (no contact law sets a stability limit)", sim.dt);
+        println!(
+            "time step: {:.4e} s (no contact law sets a stability limit)",
+            sim.dt
+        );
     }
     let mut total = 0u64;
     for (i, s) in sc.stages.iter().enumerate() {
@@ -238,7 +416,12 @@ fn cmd_check(path: &Path) -> anyhow::Result<ExitCode> {
         if let Some(r) = s.ke_ratio_below {
             until.push(format!("kinetic energy < {r:e} × peak"));
         }
-        println!("stage {}: `{}` until {} (at most {n} steps)", i + 1, s.name, until.join(" or "));
+        println!(
+            "stage {}: `{}` until {} (at most {n} steps)",
+            i + 1,
+            s.name,
+            until.join(" or ")
+        );
     }
     let cost = total as f64 * sim.particles.len() as f64;
     println!(
@@ -277,7 +460,12 @@ fn cmd_resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
     let ck = dem_io::checkpoint::read(&a.checkpoint).map_err(|e| InputError(format!("{e:#}")))?;
     let out = match &a.out {
         Some(o) => o.clone(),
-        None => a.checkpoint.parent().map(Path::to_path_buf).filter(|p| !p.as_os_str().is_empty()).unwrap_or_else(|| PathBuf::from(".")),
+        None => a
+            .checkpoint
+            .parent()
+            .map(Path::to_path_buf)
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or_else(|| PathBuf::from(".")),
     };
     check_out_dir(&out, &ck.scenario_text, a.force)?;
     let stop = install_signals()?;
@@ -289,7 +477,8 @@ fn cmd_resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
         a.checkpoint.display(),
         out.display()
     );
-    let runner = Runner::resume(ck, &out).map_err(|e| InputError(format!("{}: {e:#}", a.checkpoint.display())))?;
+    let runner = Runner::resume(ck, &out)
+        .map_err(|e| InputError(format!("{}: {e:#}", a.checkpoint.display())))?;
     drive(runner, &stop, a.quiet)
 }
 
@@ -312,8 +501,10 @@ fn drive(mut runner: Runner, stop: &AtomicUsize, quiet: bool) -> anyhow::Result<
     } else {
         let b = indicatif::ProgressBar::new(runner.planned_steps());
         b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} steps, ETA {eta} | {msg}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            indicatif::ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} steps, ETA {eta} | {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         b.set_position(runner.scenario.sim.step_count);
         b.enable_steady_tick(Duration::from_millis(200));
@@ -325,7 +516,12 @@ fn drive(mut runner: Runner, stop: &AtomicUsize, quiet: bool) -> anyhow::Result<
     let mut progress = |p: &Progress<'_>| {
         let secs = start.elapsed().as_secs_f64().max(1e-9);
         let rate = (p.step - p.first_step) as f64 * p.particles as f64 / secs;
-        let msg = format!("t = {:.5} s | {} particle-steps/s | stage {}", p.time, human(rate), p.stage);
+        let msg = format!(
+            "t = {:.5} s | {} particle-steps/s | stage {}",
+            p.time,
+            human(rate),
+            p.stage
+        );
         if !bar.is_hidden() {
             bar.set_length(p.planned_steps);
             bar.set_position(p.step);
@@ -335,7 +531,13 @@ fn drive(mut runner: Runner, stop: &AtomicUsize, quiet: bool) -> anyhow::Result<
             let done = (p.step - p.first_step) as f64;
             let left = p.planned_steps.saturating_sub(p.step) as f64;
             let eta = if done > 0.0 { left * secs / done } else { 0.0 };
-            eprintln!("step {}/{} ({:.1} %), {msg}, ETA {:.0} s", p.step, p.planned_steps, 100.0 * p.step as f64 / p.planned_steps.max(1) as f64, eta);
+            eprintln!(
+                "step {}/{} ({:.1} %), {msg}, ETA {:.0} s",
+                p.step,
+                p.planned_steps,
+                100.0 * p.step as f64 / p.planned_steps.max(1) as f64,
+                eta
+            );
         }
     };
     let outcome = runner.run(stop, &mut progress)?;
@@ -354,11 +556,15 @@ fn drive(mut runner: Runner, stop: &AtomicUsize, quiet: bool) -> anyhow::Result<
                     s["state_hash"].as_str().unwrap_or("")
                 );
                 print!("{}", runner.scenario.sim.timers.report());
-                println!("output: {out}/ (particles.pvd, series.csv, summary.json, checkpoint.ckpt)");
+                println!(
+                    "output: {out}/ (particles.pvd, series.csv, summary.json, checkpoint.ckpt)"
+                );
             }
             Ok(ExitCode::SUCCESS)
         }
-        Outcome::Interrupted { signal, checkpoint, .. } => {
+        Outcome::Interrupted {
+            signal, checkpoint, ..
+        } => {
             let sim = &runner.scenario.sim;
             eprintln!(
                 "interrupted by signal {signal} at step {} (t = {:.6} s); checkpoint written to {}\ncontinue with: dem resume {}",

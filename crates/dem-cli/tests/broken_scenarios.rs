@@ -64,8 +64,18 @@ struct Case {
     at: Loc,
 }
 
-const fn case(name: &'static str, edits: &'static [(&'static str, &'static str)], expect: &'static [&'static str]) -> Case {
-    Case { name, edits, files: &[], expect, at: Loc::Marker }
+const fn case(
+    name: &'static str,
+    edits: &'static [(&'static str, &'static str)],
+    expect: &'static [&'static str],
+) -> Case {
+    Case {
+        name,
+        edits,
+        files: &[],
+        expect,
+        at: Loc::Marker,
+    }
 }
 
 fn cases() -> Vec<Case> {
@@ -155,7 +165,11 @@ fn cases() -> Vec<Case> {
 }
 
 fn dem(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dem")).args(args).env("RUST_LOG", "warn").output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_dem"))
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap()
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -170,7 +184,10 @@ fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
         .unwrap()
         .map(|e| {
             let e = e.unwrap();
-            (e.file_name().to_string_lossy().to_string(), std::fs::read(e.path()).unwrap())
+            (
+                e.file_name().to_string_lossy().to_string(),
+                std::fs::read(e.path()).unwrap(),
+            )
         })
         .collect()
 }
@@ -184,7 +201,11 @@ fn every_broken_scenario_is_refused_with_file_line_and_key() {
         let dir = tmp(c.name);
         let mut text = BASE.to_string();
         for (from, to) in c.edits {
-            assert!(text.contains(from), "case {}: edit target `{from}` not in the base scenario", c.name);
+            assert!(
+                text.contains(from),
+                "case {}: edit target `{from}` not in the base scenario",
+                c.name
+            );
             text = text.replacen(from, to, 1);
         }
         for (f, content) in c.files {
@@ -195,7 +216,11 @@ fn every_broken_scenario_is_refused_with_file_line_and_key() {
         let p = path.display().to_string();
         let loc = match c.at {
             Loc::Marker => {
-                let line = text.lines().position(|l| l.contains("#!")).unwrap_or_else(|| panic!("case {}: no marker", c.name)) + 1;
+                let line = text
+                    .lines()
+                    .position(|l| l.contains("#!"))
+                    .unwrap_or_else(|| panic!("case {}: no marker", c.name))
+                    + 1;
                 format!("{p}:{line}:")
             }
             Loc::File(f, line) => format!("{}:{line}:", dir.join(f).display()),
@@ -229,22 +254,41 @@ fn every_broken_scenario_is_refused_with_file_line_and_key() {
         std::fs::write(out_dir.join("particles_000000.vtu"), "old snapshot").unwrap();
         std::fs::write(out_dir.join("notes.txt"), "keep me").unwrap();
         let before = snapshot(&out_dir);
-        let run = dem(&["run", &p, "--out", &out_dir.display().to_string(), "--quiet"]);
+        let run = dem(&[
+            "run",
+            &p,
+            "--out",
+            &out_dir.display().to_string(),
+            "--quiet",
+        ]);
         let run_err = String::from_utf8_lossy(&run.stderr).to_string();
         if run.status.code() != Some(2) || run_err.contains("panicked") {
-            bad.push(format!("dem run: exit code {:?}: {run_err}", run.status.code()));
+            bad.push(format!(
+                "dem run: exit code {:?}: {run_err}",
+                run.status.code()
+            ));
         }
         if snapshot(&out_dir) != before {
             bad.push("dem run changed the existing output folder".into());
         }
         if !bad.is_empty() {
-            failures.push(format!("case {}: {}\n--- scenario ---\n{text}\n--- stderr ---\n{stderr}", c.name, bad.join("; ")));
+            failures.push(format!(
+                "case {}: {}\n--- scenario ---\n{text}\n--- stderr ---\n{stderr}",
+                c.name,
+                bad.join("; ")
+            ));
         } else {
             println!("{}: {first}", c.name);
             let _ = std::fs::remove_dir_all(&dir);
         }
     }
-    assert!(failures.is_empty(), "{} of {} cases failed:\n{}", failures.len(), cases.len(), failures.join("\n\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n\n")
+    );
 }
 
 #[test]
@@ -254,7 +298,11 @@ fn the_base_scenario_is_valid() {
     std::fs::write(&path, BASE).unwrap();
     let out = dem(&["check", &path.display().to_string()]);
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(stdout.contains("particles: 32"), "{stdout}");
     assert!(stdout.contains("stability limit"), "{stdout}");
     assert!(stdout.contains("particle-steps"), "{stdout}");
@@ -276,7 +324,10 @@ fn a_foreign_output_folder_is_refused_unless_forced() {
     let r = dem(&["run", &p, "--out", &o, "--quiet"]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
-    assert!(err.contains("different scenario") && err.contains("--force"), "{err}");
+    assert!(
+        err.contains("different scenario") && err.contains("--force"),
+        "{err}"
+    );
     assert_eq!(snapshot(&out_dir), before);
     // the same scenario's own folder may be rerun; --force takes a foreign one
     let r = dem(&["run", &p, "--out", &o, "--quiet", "--force"]);
@@ -284,10 +335,21 @@ fn a_foreign_output_folder_is_refused_unless_forced() {
     let after = snapshot(&out_dir);
     assert_eq!(after["notes.txt"], b"keep me");
     assert_eq!(after["scenario.toml"], BASE.as_bytes());
-    for f in ["particles.pvd", "particles_000000.vtu", "walls.pvd", "series.csv", "summary.json", "checkpoint.ckpt"] {
+    for f in [
+        "particles.pvd",
+        "particles_000000.vtu",
+        "walls.pvd",
+        "series.csv",
+        "summary.json",
+        "checkpoint.ckpt",
+    ] {
         assert!(after.contains_key(f), "{f} missing");
     }
     let r = dem(&["run", &p, "--out", &o, "--quiet"]);
-    assert!(r.status.success(), "rerun into its own folder: {}", String::from_utf8_lossy(&r.stderr));
+    assert!(
+        r.status.success(),
+        "rerun into its own folder: {}",
+        String::from_utf8_lossy(&r.stderr)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -61,7 +61,10 @@ checkpoint_every = 25000
 "#;
 
 fn dem(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dem")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_dem"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -88,12 +91,27 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
     let (reference, cut) = (dir.join("ref"), dir.join("cut"));
 
     let t0 = Instant::now();
-    let r = dem(&["run", &s, "--out", &reference.display().to_string(), "--quiet", "--threads", "1"]);
+    let r = dem(&[
+        "run",
+        &s,
+        "--out",
+        &reference.display().to_string(),
+        "--quiet",
+        "--threads",
+        "1",
+    ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let t_ref = t0.elapsed();
 
-    let mut child = Command::new(env!("CARGO_BIN_EXE_dem"))
-        .args(["run", &s, "--out", &cut.display().to_string(), "--threads", "1"])
+    let child = Command::new(env!("CARGO_BIN_EXE_dem"))
+        .args([
+            "run",
+            &s,
+            "--out",
+            &cut.display().to_string(),
+            "--threads",
+            "1",
+        ])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -101,26 +119,56 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
     // the step-0 CSV row is written after the signal handlers are installed
     let started = Instant::now();
     while !cut.join("series.csv").exists() {
-        assert!(started.elapsed() < Duration::from_secs(120), "the run did not start");
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "the run did not start"
+        );
         std::thread::sleep(Duration::from_millis(5));
     }
     std::thread::sleep(t_ref.mul_f64(0.4));
-    let k = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
+    let k = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(k.success(), "kill -TERM failed");
     let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    assert_ne!(out.status.code(), Some(0), "the run finished before SIGTERM arrived (reference took {t_ref:?}); make it longer");
-    assert_eq!(out.status.code(), Some(128 + 15), "exit code after SIGTERM: {stderr}");
-    assert!(stderr.contains("interrupted by signal 15") && stderr.contains("checkpoint written"), "{stderr}");
+    assert_ne!(
+        out.status.code(),
+        Some(0),
+        "the run finished before SIGTERM arrived (reference took {t_ref:?}); make it longer"
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(128 + 15),
+        "exit code after SIGTERM: {stderr}"
+    );
+    assert!(
+        stderr.contains("interrupted by signal 15") && stderr.contains("checkpoint written"),
+        "{stderr}"
+    );
     assert!(!stderr.contains("panicked"), "{stderr}");
     let ck_path = cut.join("checkpoint.ckpt");
     let ck = dem_io::checkpoint::read(&ck_path).unwrap();
-    assert!(ck.step_count > 0 && ck.step_count < 80000, "stopped at step {}", ck.step_count);
+    assert!(
+        ck.step_count > 0 && ck.step_count < 80000,
+        "stopped at step {}",
+        ck.step_count
+    );
     assert_eq!(summary(&cut)["interrupted"], true);
-    println!("reference {t_ref:?}; SIGTERM at step {} (stage {})", ck.step_count, ck.run.stage);
+    println!(
+        "reference {t_ref:?}; SIGTERM at step {} (stage {})",
+        ck.step_count, ck.run.stage
+    );
 
     // resume with another thread count: results do not depend on it
-    let r = dem(&["resume", &ck_path.display().to_string(), "--quiet", "--threads", "2"]);
+    let r = dem(&[
+        "resume",
+        &ck_path.display().to_string(),
+        "--quiet",
+        "--threads",
+        "2",
+    ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 
     let (a, b) = (summary(&reference), summary(&cut));
@@ -132,8 +180,16 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
     let cb = dem_io::checkpoint::read(&ck_path).unwrap();
     assert_eq!(ca.step_count, cb.step_count);
     assert_eq!(ca.time.to_bits(), cb.time.to_bits());
-    assert_eq!(bits(&ca.particles), bits(&cb.particles), "every particle array");
-    assert_eq!(bits(&ca.neighbours), bits(&cb.neighbours), "neighbour lists and every history array");
+    assert_eq!(
+        bits(&ca.particles),
+        bits(&cb.particles),
+        "every particle array"
+    );
+    assert_eq!(
+        bits(&ca.neighbours),
+        bits(&cb.neighbours),
+        "neighbour lists and every history array"
+    );
     assert_eq!(bits(&ca.wall_states), bits(&cb.wall_states));
     assert_eq!(bits(&ca.wall_loads), bits(&cb.wall_loads));
     assert_eq!(ca.run, cb.run, "stage and output progress");
@@ -143,12 +199,24 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
         .laws
         .iter()
         .flat_map(|l| [&l.pairs, &l.walls])
-        .map(|st| (0..st.len()).filter(|&k| st.hist[k * st.stride..k * st.stride + 3].iter().any(|x| *x != 0.0)).count())
+        .map(|st| {
+            (0..st.len())
+                .filter(|&k| {
+                    st.hist[k * st.stride..k * st.stride + 3]
+                        .iter()
+                        .any(|x| *x != 0.0)
+                })
+                .count()
+        })
         .sum();
     assert!(live > 0);
     // the outputs are the same files
     for f in ["series.csv", "particles.pvd", "walls.pvd"] {
-        assert_eq!(std::fs::read(reference.join(f)).unwrap(), std::fs::read(cut.join(f)).unwrap(), "{f}");
+        assert_eq!(
+            std::fs::read(reference.join(f)).unwrap(),
+            std::fs::read(cut.join(f)).unwrap(),
+            "{f}"
+        );
     }
     let vtus: Vec<_> = std::fs::read_dir(&reference)
         .unwrap()
@@ -157,7 +225,11 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
         .collect();
     assert!(vtus.len() >= 16, "{vtus:?}");
     for f in &vtus {
-        assert_eq!(std::fs::read(reference.join(f)).unwrap(), std::fs::read(cut.join(f)).unwrap(), "{f}");
+        assert_eq!(
+            std::fs::read(reference.join(f)).unwrap(),
+            std::fs::read(cut.join(f)).unwrap(),
+            "{f}"
+        );
     }
 
     // an incompatible checkpoint format version is refused
@@ -165,11 +237,22 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
     bytes[8..12].copy_from_slice(&7u32.to_le_bytes());
     let old = dir.join("old.ckpt");
     std::fs::write(&old, &bytes).unwrap();
-    let r = dem(&["resume", &old.display().to_string(), "--out", &dir.join("old").display().to_string()]);
+    let r = dem(&[
+        "resume",
+        &old.display().to_string(),
+        "--out",
+        &dir.join("old").display().to_string(),
+    ]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
-    assert!(err.contains("checkpoint format version 7") && err.contains("reads version 1"), "{err}");
-    assert!(!dir.join("old").exists(), "nothing written for a refused checkpoint");
+    assert!(
+        err.contains("checkpoint format version 7") && err.contains("reads version 1"),
+        "{err}"
+    );
+    assert!(
+        !dir.join("old").exists(),
+        "nothing written for a refused checkpoint"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -178,10 +261,23 @@ fn models_lists_every_plugin_crate() {
     let r = dem(&["models"]);
     let out = String::from_utf8_lossy(&r.stdout);
     assert!(r.status.success());
-    for name in ["hertz_mindlin", "linear", "plane", "Contact laws:", "Walls:", "Bond models:"] {
-        assert!(out.contains(name), "`dem models` lacks `{name}`: a plugin crate is not linked into the binary\n{out}");
+    for name in [
+        "hertz_mindlin",
+        "linear",
+        "plane",
+        "Contact laws:",
+        "Walls:",
+        "Bond models:",
+    ] {
+        assert!(
+            out.contains(name),
+            "`dem models` lacks `{name}`: a plugin crate is not linked into the binary\n{out}"
+        );
     }
-    assert!(out.contains("restitution") && out.contains("[m]"), "parameters with units\n{out}");
+    assert!(
+        out.contains("restitution") && out.contains("[m]"),
+        "parameters with units\n{out}"
+    );
 }
 
 #[test]

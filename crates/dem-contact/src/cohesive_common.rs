@@ -144,8 +144,11 @@ mod tests {
                 if d > 0.0 {
                     assert!((p.pow_minus_one(d) - d.powf(e - 1.0)).abs() <= 1e-14 * d.powf(e - 1.0), "pm1");
                     assert!((p.pow_two_minus(d) - d.powf(2.0 - e)).abs() <= 1e-14 * d.powf(2.0 - e), "p2m");
-                    let r = p.root(p.pow(d));
-                    assert!((r - d).abs() <= 1e-13 * d, "root e={e} d={d}: {r}");
+                    if p.pow(d) > 1e-290 {
+                        // (below, dᵉ underflows and the root cannot recover d)
+                        let r = p.root(p.pow(d));
+                        assert!((r - d).abs() <= 1e-13 * d, "root e={e} d={d}: {r}");
+                    }
                 }
             }
         }

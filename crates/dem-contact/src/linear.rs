@@ -1,7 +1,8 @@
 //! Linear spring-dashpot (contact-models.md §3.2): F_n = k_n δ − γ_n v_n with
 //! γ_n = 2√(m* k_n)(−ln e)/√(π² + ln² e), tangential spring k_t = κ k_n (κ = 2/7 by default,
 //! equal normal and tangential periods for solid spheres) with the same damping form, Coulomb
-//! limit μ max(F_n, 0) with reset on slip, optional rolling resistance.
+//! limit μ k_n δ (the elastic normal force, as for Hertz-Mindlin) with reset on slip, optional
+//! rolling resistance.
 
 use crate::damping::{beta, linear_coefficient};
 use crate::rolling::{rolling_torque, RollingConfig};
@@ -118,7 +119,7 @@ impl PairLaw for LinearSpringDashpot {
         let f_n = f_el - linear_coefficient(self.beta, self.kn, c.mstar) * c.vn;
         let ct = linear_coefficient(self.beta, self.kt, c.mstar);
         let mut xi = Vec3::from(h.xi);
-        let ft = spring_coulomb(&mut xi, &c.n, self.kt, ct, &c.vt, c.dt, self.friction * f_n.max(0.0));
+        let ft = spring_coulomb(&mut xi, &c.n, self.kt, ct, &c.vt, c.dt, self.friction * f_el);
         h.xi = xi.into();
         let torque = if matches!(self.rolling, RollingConfig::None) {
             Vec3::zeros()

@@ -41,7 +41,7 @@ impl Material {
                 self.density
             );
         }
-        if !(self.youngs_modulus > 0.0) {
+        if self.youngs_modulus.is_nan() || self.youngs_modulus <= 0.0 {
             anyhow::bail!(
                 "material `{}`: youngs_modulus = {} Pa; allowed: > 0 (inf for rigid)",
                 self.name,

@@ -456,8 +456,8 @@ impl Simulation {
         self.csr.clear();
         self.csr.resize(2 * self.pairs.len(), 0);
         for (e, pr) in self.pairs.iter().enumerate() {
-            for side in 0..2 {
-                let k = pr[side] as usize;
+            for (side, &k) in pr.iter().enumerate() {
+                let k = k as usize;
                 self.csr[fill[k] as usize] = ((e as u32) << 1) | side as u32;
                 fill[k] += 1;
             }
@@ -488,7 +488,7 @@ impl Simulation {
             if !(r > 0.0 && r.is_finite()) {
                 bail!("add_particles: particle id {}: radius = {r} m; allowed: a finite value > 0", p.id[k]);
             }
-            if !(p.mass[k] > 0.0) {
+            if p.mass[k].is_nan() || p.mass[k] <= 0.0 {
                 bail!("add_particles: particle id {}: mass = {} kg; allowed: > 0", p.id[k], p.mass[k]);
             }
             if p.material[k] as usize >= nm {
@@ -872,7 +872,7 @@ impl SimulationBuilder {
             if !(r > 0.0 && r.is_finite()) {
                 bail!("particle id {}: radius = {r} m; allowed: a finite value > 0", p.id[k]);
             }
-            if !(p.mass[k] > 0.0) {
+            if p.mass[k].is_nan() || p.mass[k] <= 0.0 {
                 bail!("particle id {}: mass = {} kg; allowed: > 0", p.id[k], p.mass[k]);
             }
             if p.material[k] as usize >= nm {

@@ -10,13 +10,22 @@ use dem_geometry::SizeDistribution;
 fn main() -> anyhow::Result<()> {
     let scale: f64 = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(1.0);
     let cfg = PackingConfig::new(
-        Container::Cylinder { radius: 0.05 * scale, height: 0.2 * scale },
-        SizeDistribution::Uniform { min: 1.28e-3, max: 3.02e-3 },
+        Container::Cylinder {
+            radius: 0.05 * scale,
+            height: 0.2 * scale,
+        },
+        SizeDistribution::Uniform {
+            min: 1.28e-3,
+            max: 3.02e-3,
+        },
         0.37,
     );
     let (p, r) = pack(&cfg)?;
     println!("particles         {}", p.len());
-    println!("porosity          {:.4} interior (target 0.37 ± 0.01), {:.4} global", r.porosity, r.global_porosity);
+    println!(
+        "porosity          {:.4} interior (target 0.37 ± 0.01), {:.4} global",
+        r.porosity, r.global_porosity
+    );
     println!("friction stages   {:?}", r.friction_stages);
     println!("locked-in stress  {:.4e} Pa (limit {:.1e})", r.mean_stress, cfg.max_stress);
     println!("rattlers          {:.4}", r.rattler_fraction);

@@ -49,14 +49,54 @@ pub struct CylinderConfig {
 
 /// Parameters of `cylinder`.
 pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc { name: "material", unit: "-", default: "", doc: "material name" },
-    ParamDoc { name: "centre", unit: "m", default: "", doc: "centre of the base circle" },
-    ParamDoc { name: "axis", unit: "-", default: "", doc: "axis direction, non-zero" },
-    ParamDoc { name: "radius", unit: "m", default: "", doc: "radius > 0" },
-    ParamDoc { name: "length", unit: "m", default: "", doc: "length along the axis > 0" },
-    ParamDoc { name: "side", unit: "-", default: "\"inside\"", doc: "inside | outside: where the particles are" },
-    ParamDoc { name: "motion", unit: "-", default: "{ kind = \"fixed\" }", doc: "fixed | velocity | velocity_table | position_table | rotation | servo | withdraw" },
-    ParamDoc { name: "remove_at", unit: "s", default: "none", doc: "time from which the wall is inactive" },
+    ParamDoc {
+        name: "material",
+        unit: "-",
+        default: "",
+        doc: "material name",
+    },
+    ParamDoc {
+        name: "centre",
+        unit: "m",
+        default: "",
+        doc: "centre of the base circle",
+    },
+    ParamDoc {
+        name: "axis",
+        unit: "-",
+        default: "",
+        doc: "axis direction, non-zero",
+    },
+    ParamDoc {
+        name: "radius",
+        unit: "m",
+        default: "",
+        doc: "radius > 0",
+    },
+    ParamDoc {
+        name: "length",
+        unit: "m",
+        default: "",
+        doc: "length along the axis > 0",
+    },
+    ParamDoc {
+        name: "side",
+        unit: "-",
+        default: "\"inside\"",
+        doc: "inside | outside: where the particles are",
+    },
+    ParamDoc {
+        name: "motion",
+        unit: "-",
+        default: "{ kind = \"fixed\" }",
+        doc: "fixed | velocity | velocity_table | position_table | rotation | servo | withdraw",
+    },
+    ParamDoc {
+        name: "remove_at",
+        unit: "s",
+        default: "none",
+        doc: "time from which the wall is inactive",
+    },
 ];
 
 /// Descriptor of `cylinder`.
@@ -74,7 +114,14 @@ impl WallConfig for CylinderConfig {
         &self.material
     }
     fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
-        let w = CylinderWall::new(Vec3::from(self.centre), Vec3::from(self.axis), self.radius, self.length, self.side, material)?;
+        let w = CylinderWall::new(
+            Vec3::from(self.centre),
+            Vec3::from(self.axis),
+            self.radius,
+            self.length,
+            self.side,
+            material,
+        )?;
         Ok(Box::new(w.with_motion(self.motion.clone(), self.remove_at)?))
     }
 }
@@ -184,7 +231,11 @@ impl Wall for CylinderWall {
         let (distance, nb) = self.nearest_body(&xb);
         let normal = self.kin.dir_to_world(&nb);
         let q = x - normal * distance;
-        WallPoint { distance, normal, velocity: self.kin.velocity_at(&q) }
+        WallPoint {
+            distance,
+            normal,
+            velocity: self.kin.velocity_at(&q),
+        }
     }
     fn reference_point(&self) -> Vec3 {
         self.kin.reference_point()
@@ -256,7 +307,14 @@ mod tests {
     fn withdrawn_die_moves_down() {
         let c = CylinderWall::new(Vec3::zeros(), Vec3::z(), 1.0, 2.0, CylinderSide::Inside, 0)
             .unwrap()
-            .with_motion(Motion::Withdraw { start: 1.0, velocity: [0.0, 0.0, -1.0], stop: None }, None)
+            .with_motion(
+                Motion::Withdraw {
+                    start: 1.0,
+                    velocity: [0.0, 0.0, -1.0],
+                    stop: None,
+                },
+                None,
+            )
             .unwrap();
         let mut c = c;
         let mut t = 0.0;

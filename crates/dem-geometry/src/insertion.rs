@@ -113,7 +113,8 @@ pub fn normal_cdf(x: f64) -> f64 {
             + t * (1.00002368
                 + t * (0.37409196
                     + t * (0.09678418
-                        + t * (-0.18628806 + t * (0.27886807 + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
+                        + t * (-0.18628806
+                            + t * (0.27886807 + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
             .exp();
     if x >= 0.0 {
         1.0 - 0.5 * r
@@ -125,9 +126,29 @@ pub fn normal_cdf(x: f64) -> f64 {
 /// Inverse standard normal CDF Φ⁻¹(p) for p in (0, 1) (Acklam's rational approximation with
 /// one Newton step on [`normal_cdf`], consistent with it to ~1e-9).
 pub fn normal_quantile(p: f64) -> f64 {
-    const A: [f64; 6] = [-3.969683028665376e1, 2.209460984245205e2, -2.759285104469687e2, 1.383577518672690e2, -3.066479806614716e1, 2.506628277459239];
-    const B: [f64; 5] = [-5.447609879822406e1, 1.615858368580409e2, -1.556989798598866e2, 6.680131188771972e1, -1.328068155288572e1];
-    const C: [f64; 6] = [-7.784894002430293e-3, -3.223964580411365e-1, -2.400758277161838, -2.549732539343734, 4.374664141464968, 2.938163982698783];
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.38357751867269e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
     const D: [f64; 4] = [7.784695709041462e-3, 3.224671290700398e-1, 2.445134137142996, 3.754408661907416];
     let p = p.clamp(1e-300, 1.0 - 1e-16);
     let pl = 0.02425;
@@ -137,7 +158,8 @@ pub fn normal_quantile(p: f64) -> f64 {
     } else if p <= 1.0 - pl {
         let q = p - 0.5;
         let r = q * q;
-        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
     } else {
         let q = (-2.0 * (1.0 - p).ln()).sqrt();
         -(((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5]) / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
@@ -196,7 +218,13 @@ fn bad(key: &str, v: impl std::fmt::Debug, allowed: &str) -> anyhow::Error {
 impl SizeDistribution {
     /// Checks the parameters; the message names the key and its allowed range.
     pub fn validate(&self) -> anyhow::Result<()> {
-        let pos = |k: &str, x: f64| if x > 0.0 && x.is_finite() { Ok(()) } else { Err(bad(k, x, "a finite value > 0")) };
+        let pos = |k: &str, x: f64| {
+            if x > 0.0 && x.is_finite() {
+                Ok(())
+            } else {
+                Err(bad(k, x, "a finite value > 0"))
+            }
+        };
         match self {
             Self::Constant { radius } => pos("radius", *radius)?,
             Self::Uniform { min, max } => {
@@ -269,7 +297,16 @@ impl SizeDistribution {
                     .map(|(r, w)| if *basis == Basis::Mass { w / r.powi(3) } else { *w })
                     .collect();
                 let s: f64 = w.iter().sum();
-                radii.iter().zip(w).map(|(r, w)| Piece { lo: *r, hi: *r, w: w / s, inv_cube: false }).collect()
+                radii
+                    .iter()
+                    .zip(w)
+                    .map(|(r, w)| Piece {
+                        lo: *r,
+                        hi: *r,
+                        w: w / s,
+                        inv_cube: false,
+                    })
+                    .collect()
             }
             Self::CumulativePassing { radii, passing, basis } => {
                 let mut v: Vec<Piece> = radii
@@ -281,7 +318,12 @@ impl SizeDistribution {
                             Basis::Number => dp,
                             Basis::Mass => dp / (r[1] - r[0]) * 0.5 * (r[0].powi(-2) - r[1].powi(-2)),
                         };
-                        Piece { lo: r[0], hi: r[1], w, inv_cube: *basis == Basis::Mass }
+                        Piece {
+                            lo: r[0],
+                            hi: r[1],
+                            w,
+                            inv_cube: *basis == Basis::Mass,
+                        }
                     })
                     .collect();
                 let s: f64 = v.iter().map(|p| p.w).sum();
@@ -414,7 +456,12 @@ impl Region {
                     anyhow::bail!("region box: `lo` = {lo:?}, `hi` = {hi:?}; allowed: finite with hi > lo on every axis");
                 }
             }
-            Region::Cylinder { centre, axis, radius, height } => {
+            Region::Cylinder {
+                centre,
+                axis,
+                radius,
+                height,
+            } => {
                 if !centre.iter().all(|c| c.is_finite()) {
                     anyhow::bail!("region cylinder: `centre` = {centre:?}; allowed: finite numbers");
                 }
@@ -445,7 +492,12 @@ impl Region {
     pub fn bounds(&self) -> (Vec3, Vec3) {
         match self {
             Region::Box { lo, hi } => (Vec3::from(*lo), Vec3::from(*hi)),
-            Region::Cylinder { centre, axis, radius, height } => {
+            Region::Cylinder {
+                centre,
+                axis,
+                radius,
+                height,
+            } => {
                 let a = Vec3::from(*axis).normalize();
                 let c0 = Vec3::from(*centre);
                 let c1 = c0 + a * *height;
@@ -470,7 +522,12 @@ impl Region {
                 }
                 Some(x)
             }
-            Region::Cylinder { centre, axis, radius, height } => {
+            Region::Cylinder {
+                centre,
+                axis,
+                radius,
+                height,
+            } => {
                 let (rr, hh) = (radius - r, height - 2.0 * r);
                 if rr < 0.0 || hh < 0.0 {
                     return None;
@@ -606,9 +663,16 @@ impl Grid {
         let n = [0, 1, 2].map(|a| (((hi[a] - lo[a]) / h).ceil() as usize).max(1));
         let total = n[0].saturating_mul(n[1]).saturating_mul(n[2]);
         if total > 1 << 26 {
-            anyhow::bail!("insertion: the region needs {total} grid cells of {h:.3e} m; allowed: ≤ 2^26 (use a smaller region or larger particles)");
+            anyhow::bail!(
+                "insertion: the region needs {total} grid cells of {h:.3e} m; allowed: ≤ 2^26 (use a smaller region or larger particles)"
+            );
         }
-        Ok(Self { lo, h, n, cells: vec![Vec::new(); total] })
+        Ok(Self {
+            lo,
+            h,
+            n,
+            cells: vec![Vec::new(); total],
+        })
     }
     fn cell(&self, x: &Vec3) -> [usize; 3] {
         [0, 1, 2].map(|a| (((x[a] - self.lo[a]) / self.h).floor().max(0.0) as usize).min(self.n[a] - 1))
@@ -706,7 +770,16 @@ pub fn push_spheres(p: &mut Particles, spheres: &[Sphere], first_id: u64, densit
     let mut id = first_id;
     for s in spheres {
         let m = density * sphere_volume(s.radius);
-        p.push(id, s.pos, velocity, Vec3::zeros(), s.radius, m, 0.4 * m * s.radius * s.radius, material);
+        p.push(
+            id,
+            s.pos,
+            velocity,
+            Vec3::zeros(),
+            s.radius,
+            m,
+            0.4 * m * s.radius * s.radius,
+            material,
+        );
         id += 1;
     }
     id
@@ -779,7 +852,13 @@ impl Pourer {
             anyhow::bail!("pour: `max_attempts` = 0; allowed: ≥ 1");
         }
         let rng = Rng::new(config.seed);
-        Ok(Self { config, rng, drawn: 0, placed: 0, pending: Vec::new() })
+        Ok(Self {
+            config,
+            rng,
+            drawn: 0,
+            placed: 0,
+            pending: Vec::new(),
+        })
     }
 
     /// Particles placed so far.
@@ -835,10 +914,28 @@ mod tests {
     fn quantile_inverts_cdf() {
         let ds = [
             SizeDistribution::Uniform { min: 1.0, max: 2.0 },
-            SizeDistribution::Normal { mean: 1.5, std: 0.2, min: 1.0, max: 1.8 },
-            SizeDistribution::LogNormal { median: 1.0, sigma: 0.3, min: Some(0.5), max: None },
-            SizeDistribution::CumulativePassing { radii: vec![1.0, 2.0, 3.0], passing: vec![0.0, 0.3, 1.0], basis: Basis::Mass },
-            SizeDistribution::CumulativePassing { radii: vec![1.0, 2.0, 3.0], passing: vec![0.0, 0.3, 1.0], basis: Basis::Number },
+            SizeDistribution::Normal {
+                mean: 1.5,
+                std: 0.2,
+                min: 1.0,
+                max: 1.8,
+            },
+            SizeDistribution::LogNormal {
+                median: 1.0,
+                sigma: 0.3,
+                min: Some(0.5),
+                max: None,
+            },
+            SizeDistribution::CumulativePassing {
+                radii: vec![1.0, 2.0, 3.0],
+                passing: vec![0.0, 0.3, 1.0],
+                basis: Basis::Mass,
+            },
+            SizeDistribution::CumulativePassing {
+                radii: vec![1.0, 2.0, 3.0],
+                passing: vec![0.0, 0.3, 1.0],
+                basis: Basis::Number,
+            },
         ];
         for d in &ds {
             d.validate().unwrap();
@@ -853,7 +950,11 @@ mod tests {
     #[test]
     fn mass_basis_table_gives_mass_fractions() {
         // 30 % of the mass at radius ≤ 2 m
-        let d = SizeDistribution::CumulativePassing { radii: vec![1.0, 2.0, 3.0], passing: vec![0.0, 0.3, 1.0], basis: Basis::Mass };
+        let d = SizeDistribution::CumulativePassing {
+            radii: vec![1.0, 2.0, 3.0],
+            passing: vec![0.0, 0.3, 1.0],
+            basis: Basis::Mass,
+        };
         let mut rng = Rng::new(7);
         let (mut small, mut all) = (0.0, 0.0);
         for _ in 0..200_000 {
@@ -865,7 +966,11 @@ mod tests {
             }
         }
         assert!((small / all - 0.3).abs() < 0.005, "{}", small / all);
-        let d = SizeDistribution::Discrete { radii: vec![1.0, 2.0], weights: vec![1.0, 8.0], basis: Basis::Mass };
+        let d = SizeDistribution::Discrete {
+            radii: vec![1.0, 2.0],
+            weights: vec![1.0, 8.0],
+            basis: Basis::Mass,
+        };
         // equal numbers
         assert!((d.cdf(1.5) - 0.5).abs() < 1e-12);
     }
@@ -875,7 +980,10 @@ mod tests {
         let e = SizeDistribution::Uniform { min: 2.0, max: 1.0 }.validate().unwrap_err();
         assert!(format!("{e}").contains("`max`"));
         let c = InsertionConfig {
-            region: Region::Box { lo: [0.0; 3], hi: [1.0; 3] },
+            region: Region::Box {
+                lo: [0.0; 3],
+                hi: [1.0; 3],
+            },
             distribution: SizeDistribution::Constant { radius: 0.1 },
             count: Some(3),
             mass: Some(1.0),

@@ -14,6 +14,9 @@
 //!
 //! Units are SI. A wall's `normal` always points from the wall towards the particles.
 
+// Parameter checks write `!(x > 0.0)` on purpose: the negation also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod cylinder;
 pub mod insertion;
 pub mod load;
@@ -58,8 +61,8 @@ mod tests {
     #![allow(clippy::unwrap_used)]
     use dem_core::wall::WallConfig;
 
-    /// The walls and the pour block of `examples/die_compaction.toml` deserialise into this
-    /// crate's config structs and build.
+    /// The walls of `examples/die_compaction.toml` deserialise into this crate's config structs
+    /// and build (the whole scenario is loaded by the root package's `tests/scenarios.rs`).
     #[test]
     fn die_compaction_example_parses() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/die_compaction.toml");
@@ -72,7 +75,5 @@ mod tests {
             let built = cfg.build(1).unwrap();
             assert_eq!(built.type_name(), ["cylinder", "plane", "disc"][k]);
         }
-        let pour: crate::PourConfig = v["particles"]["pour"].clone().try_into().unwrap();
-        crate::Pourer::new(pour).unwrap();
     }
 }

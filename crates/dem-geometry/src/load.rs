@@ -44,7 +44,12 @@ impl WallSeries {
         if !(l > 0.0 && l.is_finite()) {
             anyhow::bail!("wall series: `normal` = {normal:?}; allowed: a non-zero finite vector");
         }
-        Ok(Self { wall, normal: normal / l, area, ..Default::default() })
+        Ok(Self {
+            wall,
+            normal: normal / l,
+            area,
+            ..Default::default()
+        })
     }
 
     /// Appends the current load of the wall (the last force pass) at the simulation time.
@@ -63,7 +68,13 @@ impl WallSeries {
     /// Mean and largest absolute deviation from `target` of the stress samples with
     /// `time ≥ t0` (Pa); `None` when there is none.
     pub fn stress_stats(&self, t0: f64, target: f64) -> Option<(f64, f64)> {
-        let v: Vec<f64> = self.time.iter().zip(&self.stress).filter(|(t, _)| **t >= t0).map(|(_, s)| *s).collect();
+        let v: Vec<f64> = self
+            .time
+            .iter()
+            .zip(&self.stress)
+            .filter(|(t, _)| **t >= t0)
+            .map(|(_, s)| *s)
+            .collect();
         if v.is_empty() {
             return None;
         }
@@ -77,7 +88,10 @@ impl WallSeries {
         let mut s = String::from("time,fx,fy,fz,tx,ty,tz,stress\n");
         for k in 0..self.time.len() {
             let (f, t) = (self.force[k], self.torque[k]);
-            s += &format!("{},{},{},{},{},{},{},{}\n", self.time[k], f.x, f.y, f.z, t.x, t.y, t.z, self.stress[k]);
+            s += &format!(
+                "{},{},{},{},{},{},{},{}\n",
+                self.time[k], f.x, f.y, f.z, t.x, t.y, t.z, self.stress[k]
+            );
         }
         s
     }

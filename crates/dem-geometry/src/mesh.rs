@@ -52,12 +52,42 @@ fn one() -> f64 {
 
 /// Parameters of `mesh`.
 pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc { name: "material", unit: "-", default: "", doc: "material name" },
-    ParamDoc { name: "file", unit: "-", default: "", doc: "STL file (binary or ASCII)" },
-    ParamDoc { name: "scale", unit: "m/unit", default: "1", doc: "scale from file units to m, > 0" },
-    ParamDoc { name: "translate", unit: "m", default: "[0, 0, 0]", doc: "translation after scaling" },
-    ParamDoc { name: "motion", unit: "-", default: "{ kind = \"fixed\" }", doc: "fixed | velocity | velocity_table | position_table | rotation | servo | withdraw" },
-    ParamDoc { name: "remove_at", unit: "s", default: "none", doc: "time from which the wall is inactive" },
+    ParamDoc {
+        name: "material",
+        unit: "-",
+        default: "",
+        doc: "material name",
+    },
+    ParamDoc {
+        name: "file",
+        unit: "-",
+        default: "",
+        doc: "STL file (binary or ASCII)",
+    },
+    ParamDoc {
+        name: "scale",
+        unit: "m/unit",
+        default: "1",
+        doc: "scale from file units to m, > 0",
+    },
+    ParamDoc {
+        name: "translate",
+        unit: "m",
+        default: "[0, 0, 0]",
+        doc: "translation after scaling",
+    },
+    ParamDoc {
+        name: "motion",
+        unit: "-",
+        default: "{ kind = \"fixed\" }",
+        doc: "fixed | velocity | velocity_table | position_table | rotation | servo | withdraw",
+    },
+    ParamDoc {
+        name: "remove_at",
+        unit: "s",
+        default: "none",
+        doc: "time from which the wall is inactive",
+    },
 ];
 
 /// Descriptor of `mesh`.
@@ -83,10 +113,7 @@ impl WallConfig for MeshConfig {
         if !t.iter().all(|c| c.is_finite()) {
             anyhow::bail!("mesh: `translate` = {:?}; allowed: finite numbers", self.translate);
         }
-        let tris: Vec<[Vec3; 3]> = read_stl(&self.file)?
-            .into_iter()
-            .map(|tr| tr.map(|p| p * self.scale + t))
-            .collect();
+        let tris: Vec<[Vec3; 3]> = read_stl(&self.file)?.into_iter().map(|tr| tr.map(|p| p * self.scale + t)).collect();
         let w = MeshWall::new(tris, material)?;
         Ok(Box::new(w.with_motion(self.motion.clone(), self.remove_at)?))
     }
@@ -113,7 +140,10 @@ pub fn write_stl(path: &str, tris: &[[Vec3; 3]]) -> anyhow::Result<()> {
         .map(|t| {
             let n = (t[1] - t[0]).cross(&(t[2] - t[0]));
             let n = if n.norm() > 0.0 { n.normalize() } else { n };
-            stl_io::Triangle { normal: f32v(&n), vertices: [f32v(&t[0]), f32v(&t[1]), f32v(&t[2])] }
+            stl_io::Triangle {
+                normal: f32v(&n),
+                vertices: [f32v(&t[0]), f32v(&t[1]), f32v(&t[2])],
+            }
         })
         .collect();
     let mut f = std::fs::File::create(path).map_err(|e| anyhow::anyhow!("cannot create {path:?}: {e}"))?;
@@ -167,18 +197,44 @@ fn bounds(t: &[Tri]) -> (Vec3, Vec3) {
 fn build_node(tris: &mut [Tri], offset: usize, nodes: &mut Vec<Node>, me: usize) {
     let (lo, hi) = bounds(tris);
     if tris.len() <= LEAF {
-        nodes[me] = Node { lo, hi, first: offset as u32, count: tris.len() as u32 };
+        nodes[me] = Node {
+            lo,
+            hi,
+            first: offset as u32,
+            count: tris.len() as u32,
+        };
         return;
     }
     let ext = hi - lo;
-    let axis = if ext.x >= ext.y && ext.x >= ext.z { 0 } else if ext.y >= ext.z { 1 } else { 2 };
+    let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
     let key = |t: &Tri| t.a[axis] + t.b[axis] + t.c[axis];
     let mid = tris.len() / 2;
     tris.select_nth_unstable_by(mid, |p, q| key(p).total_cmp(&key(q)));
     let left = nodes.len();
-    nodes.push(Node { lo, hi, first: 0, count: 0 });
-    nodes.push(Node { lo, hi, first: 0, count: 0 });
-    nodes[me] = Node { lo, hi, first: left as u32, count: 0 };
+    nodes.push(Node {
+        lo,
+        hi,
+        first: 0,
+        count: 0,
+    });
+    nodes.push(Node {
+        lo,
+        hi,
+        first: 0,
+        count: 0,
+    });
+    nodes[me] = Node {
+        lo,
+        hi,
+        first: left as u32,
+        count: 0,
+    };
     let (l, r) = tris.split_at_mut(mid);
     build_node(l, offset, nodes, left);
     build_node(r, offset + mid, nodes, left + 1);
@@ -265,18 +321,33 @@ impl MeshWall {
             let l = n.norm();
             let scale = (t[1] - t[0]).norm_squared().max((t[2] - t[0]).norm_squared());
             if l > 1e-14 * scale {
-                tris.push(Tri { a: t[0], b: t[1], c: t[2], n: n / l });
+                tris.push(Tri {
+                    a: t[0],
+                    b: t[1],
+                    c: t[2],
+                    n: n / l,
+                });
             }
         }
         if tris.is_empty() {
             anyhow::bail!("mesh: none of the {n_in} triangles has a non-zero area; allowed: at least one");
         }
-        let mut nodes = vec![Node { lo: Vec3::zeros(), hi: Vec3::zeros(), first: 0, count: 0 }];
+        let mut nodes = vec![Node {
+            lo: Vec3::zeros(),
+            hi: Vec3::zeros(),
+            first: 0,
+            count: 0,
+        }];
         build_node(&mut tris, 0, &mut nodes, 0);
         let (lo, hi) = (nodes[0].lo, nodes[0].hi);
         let centre = (lo + hi) * 0.5;
         let extent = (hi - lo).norm() * 0.5;
-        Ok(Self { tris, nodes, material, kin: Kinematics::new(Motion::Fixed, centre, extent, None) })
+        Ok(Self {
+            tris,
+            nodes,
+            material,
+            kin: Kinematics::new(Motion::Fixed, centre, extent, None),
+        })
     }
 
     /// Replaces the motion and sets an optional removal time (s).
@@ -344,7 +415,11 @@ impl Wall for MeshWall {
         let (distance, nb) = self.nearest_body(&xb);
         let normal = self.kin.dir_to_world(&nb);
         let q = x - normal * distance;
-        WallPoint { distance, normal, velocity: self.kin.velocity_at(&q) }
+        WallPoint {
+            distance,
+            normal,
+            velocity: self.kin.velocity_at(&q),
+        }
     }
     fn reference_point(&self) -> Vec3 {
         self.kin.reference_point()
@@ -385,7 +460,10 @@ mod tests {
     fn cube() -> Vec<[Vec3; 3]> {
         let v = |i: u8| Vec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64);
         let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
-        quads.iter().flat_map(|q| [[v(q[0]), v(q[1]), v(q[2])], [v(q[0]), v(q[2]), v(q[3])]]).collect()
+        quads
+            .iter()
+            .flat_map(|q| [[v(q[0]), v(q[1]), v(q[2])], [v(q[0]), v(q[2]), v(q[3])]])
+            .collect()
     }
 
     #[test]

@@ -76,7 +76,8 @@ pub enum Motion {
 /// `area`. With the error `e = target − measured`, the commanded speed along `direction` is
 /// `u = gain · (e + ∫e dt / integral_time)`, clipped to `±v_max`, where
 /// `v_max = min(max_velocity, skin_fraction · skin / dt)`. Anti-windup: the integral is frozen
-/// while the output is clipped and the error drives it further into the limit.
+/// while the output is clipped and the error drives it further into the limit, and while the
+/// wall carries no load at all (the approach before first contact).
 ///
 /// Choosing the gain: for a bed of normal stiffness `K` (N/m) under a platen of area `A`,
 /// the closed loop has the time constant `τ = A / (gain · K)` (stress target) or
@@ -139,7 +140,10 @@ fn check_table(name: &str, times: &[f64], n_values: usize) -> anyhow::Result<()>
         anyhow::bail!("motion `{name}`: `times` is empty; allowed: at least one time");
     }
     if times.len() != n_values {
-        anyhow::bail!("motion `{name}`: `times` has {} entries but the values have {n_values}; allowed: equal lengths", times.len());
+        anyhow::bail!(
+            "motion `{name}`: `times` has {} entries but the values have {n_values}; allowed: equal lengths",
+            times.len()
+        );
     }
     if !times.iter().all(|t| t.is_finite()) || times.windows(2).any(|w| w[1] <= w[0]) {
         anyhow::bail!("motion `{name}`: `times` = {times:?}; allowed: finite and strictly increasing");
@@ -311,9 +315,11 @@ impl Kinematics {
             _ => extent,
         };
         let (centre, omega, velocity) = match &motion {
-            Motion::Rotation { axis, angular_velocity, centre: c } => {
-                (Vec3::from(*c), Vec3::from(*axis).normalize() * *angular_velocity, Vec3::zeros())
-            }
+            Motion::Rotation {
+                axis,
+                angular_velocity,
+                centre: c,
+            } => (Vec3::from(*c), Vec3::from(*axis).normalize() * *angular_velocity, Vec3::zeros()),
             Motion::Velocity { velocity } => (centre, Vec3::zeros(), Vec3::from(*velocity)),
             _ => (centre, Vec3::zeros(), Vec3::zeros()),
         };
@@ -444,9 +450,15 @@ impl Kinematics {
                     return 0.0;
                 }
                 let dir = Vec3::from(s.direction).normalize();
-                let e = s.target() - s.measure(load);
+                let measured = s.measure(load);
+                let e = s.target() - measured;
                 let inv_ti = s.integral_time.map_or(0.0, |ti| 1.0 / ti);
-                let i_new = self.integral + e * dt;
+                // no integration before first contact: the approach would wind it up
+                let i_new = if load.force == Vec3::zeros() {
+                    self.integral
+                } else {
+                    self.integral + e * dt
+                };
                 let u = s.gain * (e + i_new * inv_ti);
                 let v = if u.abs() > vlim {
                     // clipped: freeze the integral when the error drives further into the limit
@@ -519,7 +531,10 @@ mod tests {
     #[test]
     fn tables_interpolate_and_hold() {
         let mut k = Kinematics::new(
-            Motion::PositionTable { times: vec![0.0, 1.0, 2.0], positions: vec![[0.0; 3], [1.0, 0.0, 0.0], [1.0, 2.0, 0.0]] },
+            Motion::PositionTable {
+                times: vec![0.0, 1.0, 2.0],
+                positions: vec![[0.0; 3], [1.0, 0.0, 0.0], [1.0, 2.0, 0.0]],
+            },
             Vec3::zeros(),
             1.0,
             None,
@@ -533,7 +548,10 @@ mod tests {
         assert!((k.offset - Vec3::new(1.0, 1.0, 0.0)).norm() < 1e-12);
         assert!((k.velocity - Vec3::new(0.0, 2.0, 0.0)).norm() < 1e-12);
         let mut k = Kinematics::new(
-            Motion::VelocityTable { times: vec![0.0, 1.0], velocities: vec![[0.0; 3], [2.0, 0.0, 0.0]] },
+            Motion::VelocityTable {
+                times: vec![0.0, 1.0],
+                velocities: vec![[0.0; 3], [2.0, 0.0, 0.0]],
+            },
             Vec3::zeros(),
             1.0,
             None,
@@ -550,7 +568,11 @@ mod tests {
     #[test]
     fn rotation_and_removal() {
         let mut k = Kinematics::new(
-            Motion::Rotation { axis: [0.0, 0.0, 2.0], angular_velocity: std::f64::consts::TAU, centre: [1.0, 0.0, 0.0] },
+            Motion::Rotation {
+                axis: [0.0, 0.0, 2.0],
+                angular_velocity: std::f64::consts::TAU,
+                centre: [1.0, 0.0, 0.0],
+            },
             Vec3::zeros(),
             1.0,
             Some(0.75),
@@ -570,7 +592,12 @@ mod tests {
         let st = k.state();
         let mut k2 = Kinematics::new(Motion::Fixed, Vec3::zeros(), 1.0, None);
         k2.set_state("w", &st).unwrap();
-        assert_eq!(k2.state(), st);
+        assert!(
+            k2.state().iter().zip(&st).all(|(a, b)| (a - b).abs() < 1e-12),
+            "{:?} vs {st:?}",
+            k2.state()
+        );
+        assert!(k2.set_state("w", &st[1..]).is_err());
     }
 
     #[test]
@@ -596,7 +623,10 @@ mod tests {
         assert!((k.velocity.z + 0.1).abs() < 1e-15);
         assert_eq!(k.integral, 0.0, "integral wound up while clipped");
         // a load above target reverses it (force on the wall along +z)
-        let load = WallLoad { force: Vec3::new(0.0, 0.0, 10.05), torque: Vec3::zeros() };
+        let load = WallLoad {
+            force: Vec3::new(0.0, 0.0, 10.05),
+            torque: Vec3::zeros(),
+        };
         k.advance(0.1, 1e-3, &load);
         assert!(k.velocity.z > 0.0 && k.velocity.z < 0.1);
     }
@@ -616,10 +646,17 @@ mod tests {
         });
         let e = format!("{:#}", m.validate("disc", true).unwrap_err());
         assert!(e.contains("servo.area"), "{e}");
-        let m = Motion::VelocityTable { times: vec![0.0, 0.0], velocities: vec![[0.0; 3]; 2] };
+        let m = Motion::VelocityTable {
+            times: vec![0.0, 0.0],
+            velocities: vec![[0.0; 3]; 2],
+        };
         let e = format!("{:#}", m.validate("plane", false).unwrap_err());
         assert!(e.contains("strictly increasing"), "{e}");
-        let m = Motion::Rotation { axis: [0.0; 3], angular_velocity: 1.0, centre: [0.0; 3] };
+        let m = Motion::Rotation {
+            axis: [0.0; 3],
+            angular_velocity: 1.0,
+            centre: [0.0; 3],
+        };
         assert!(format!("{:#}", m.validate("plane", false).unwrap_err()).contains("not allowed"));
     }
 }

@@ -70,7 +70,12 @@ impl Container {
     /// The container as an insertion region.
     pub fn region(&self) -> Region {
         match self {
-            Container::Cylinder { radius, height } => Region::Cylinder { centre: [0.0; 3], axis: [0.0, 0.0, 1.0], radius: *radius, height: *height },
+            Container::Cylinder { radius, height } => Region::Cylinder {
+                centre: [0.0; 3],
+                axis: [0.0, 0.0, 1.0],
+                radius: *radius,
+                height: *height,
+            },
             Container::Box { size } => Region::Box { lo: [0.0; 3], hi: *size },
         }
     }
@@ -367,11 +372,11 @@ impl Packer {
             }
         }
         for w in &self.sim.walls {
-            for k in 0..p.len() {
+            for (k, c) in contacts.iter_mut().enumerate() {
                 let q = w.query(&p.pos[k]);
                 let delta = p.radius[k] - q.distance;
                 if delta > 0.0 {
-                    contacts[k] += 1;
+                    *c += 1;
                     let f = 4.0 / 3.0 * self.estar_wall * (p.radius[k] * delta).sqrt() * delta;
                     virial += f * q.distance.max(0.0);
                 }
@@ -383,7 +388,6 @@ impl Packer {
     fn kinetic_per_particle(&self) -> f64 {
         self.sim.particles.kinetic_energy() / self.sim.particles.len().max(1) as f64
     }
-
 }
 
 /// Packs spheres by radius expansion; returns the particles (at rest, ids 0..n, masses for the
@@ -425,7 +429,10 @@ pub fn pack(cfg: &PackingConfig) -> anyhow::Result<(Particles, PackingReport)> {
     let small: Vec<f64> = radii.iter().map(|r| r * s0).collect();
     let (placed, failed) = place_spheres(&cfg.container.region(), &small, &[], &mut rng, 100_000)?;
     if !failed.is_empty() {
-        anyhow::bail!("packing: {} of {n} particles found no initial place at `initial_scale` = {s0}; allowed: a smaller initial_scale", failed.len());
+        anyhow::bail!(
+            "packing: {} of {n} particles found no initial place at `initial_scale` = {s0}; allowed: a smaller initial_scale",
+            failed.len()
+        );
     }
     // particles: masses for the full size; radius 1.1 × full so that the core's search
     // range covers all later growth (set to the initial size right after the build)
@@ -448,14 +455,32 @@ pub fn pack(cfg: &PackingConfig) -> anyhow::Result<(Particles, PackingReport)> {
     let estar_wall = effective_youngs(&grain, &vessel);
     b.material(grain.clone());
     let vm = b.material(vessel);
-    let law = || Box::new(HertzMindlinConfig { restitution: cfg.restitution, friction: 0.0, rolling: Default::default() });
+    let law = || {
+        Box::new(HertzMindlinConfig {
+            restitution: cfg.restitution,
+            friction: 0.0,
+            rolling: Default::default(),
+        })
+    };
     b.interaction("grain", "grain", law());
     b.interaction("grain", "vessel", law());
     match &cfg.container {
         Container::Cylinder { radius, height } => {
-            b.wall(Box::new(CylinderWall::new(Vec3::zeros(), Vec3::z(), *radius, *height, CylinderSide::Inside, vm)?));
+            b.wall(Box::new(CylinderWall::new(
+                Vec3::zeros(),
+                Vec3::z(),
+                *radius,
+                *height,
+                CylinderSide::Inside,
+                vm,
+            )?));
             b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), vm)?));
-            b.wall(Box::new(PlaneWall::new(Vec3::new(0.0, 0.0, *height), -Vec3::z(), Vec3::zeros(), vm)?));
+            b.wall(Box::new(PlaneWall::new(
+                Vec3::new(0.0, 0.0, *height),
+                -Vec3::z(),
+                Vec3::zeros(),
+                vm,
+            )?));
         }
         Container::Box { size } => {
             for a in 0..3 {
@@ -472,7 +497,14 @@ pub fn pack(cfg: &PackingConfig) -> anyhow::Result<(Particles, PackingReport)> {
     b.dt(0.25 * t_r).skin(0.1 * r_mean).track_orientation(false).set_particles(p);
     b.hook(Box::new(LocalDamping { alpha: cfg.local_damping }));
     let sim = b.build()?;
-    let mut pk = Packer { sim, base, scale: vec![s0; n], volume: vol, estar_wall, steps: 0 };
+    let mut pk = Packer {
+        sim,
+        base,
+        scale: vec![s0; n],
+        volume: vol,
+        estar_wall,
+        steps: 0,
+    };
     pk.set_radii();
     pk.sim.rebuild()?;
     pk.sim.compute_forces()?;
@@ -484,11 +516,18 @@ pub fn pack(cfg: &PackingConfig) -> anyhow::Result<(Particles, PackingReport)> {
     let delta_t = (3.0 * f_t / (4.0 * effective_youngs(&grain, &grain) * (0.5 * r_mean).sqrt())).powf(2.0 / 3.0);
     let eps_t = delta_t / r_mean;
     let ke_tol = f_t * delta_t;
-    let inner = inner_region(&cfg.container, 2.0 * cfg.distribution.max_radius().min(radii.iter().copied().fold(0.0, f64::max)));
+    let inner = inner_region(
+        &cfg.container,
+        2.0 * cfg.distribution.max_radius().min(radii.iter().copied().fold(0.0, f64::max)),
+    );
     let mut mu = cfg.initial_friction;
     let mut friction_used = Vec::new();
     loop {
-        let law = HertzMindlinConfig { restitution: cfg.restitution, friction: mu, rolling: Default::default() };
+        let law = HertzMindlinConfig {
+            restitution: cfg.restitution,
+            friction: mu,
+            rolling: Default::default(),
+        };
         pk.sim.laws[0].model = dem_core::ContactLawConfig::build(&law, &grain, &grain)?;
         friction_used.push(mu);
         // stress-controlled expansion: log-proportional growth towards p_t, until the stress
@@ -602,7 +641,7 @@ pub fn interior_porosity(p: &Particles, region: &Region, seed: u64, points: usiz
             for dy in 0..3usize {
                 for dx in 0..3usize {
                     let q = [c[0] + dx, c[1] + dy, c[2] + dz];
-                    if q.iter().any(|v| *v == 0) || (0..3).any(|a| q[a] - 1 >= n[a]) {
+                    if q.contains(&0) || (0..3).any(|a| q[a] > n[a]) {
                         continue;
                     }
                     for &k in &cells[((q[2] - 1) * n[1] + q[1] - 1) * n[0] + q[0] - 1] {

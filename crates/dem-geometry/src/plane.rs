@@ -33,12 +33,42 @@ pub struct PlaneConfig {
 
 /// Parameters of `plane`.
 pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc { name: "material", unit: "-", default: "", doc: "material name" },
-    ParamDoc { name: "point", unit: "m", default: "", doc: "a point of the plane [x, y, z]" },
-    ParamDoc { name: "normal", unit: "-", default: "", doc: "normal pointing towards the particles, non-zero" },
-    ParamDoc { name: "velocity", unit: "m/s", default: "[0, 0, 0]", doc: "constant translation velocity (shorthand; zero when `motion` is given)" },
-    ParamDoc { name: "motion", unit: "-", default: "{ kind = \"fixed\" }", doc: "fixed | velocity | velocity_table | position_table | servo | withdraw (no rotation)" },
-    ParamDoc { name: "remove_at", unit: "s", default: "none", doc: "time from which the wall is inactive" },
+    ParamDoc {
+        name: "material",
+        unit: "-",
+        default: "",
+        doc: "material name",
+    },
+    ParamDoc {
+        name: "point",
+        unit: "m",
+        default: "",
+        doc: "a point of the plane [x, y, z]",
+    },
+    ParamDoc {
+        name: "normal",
+        unit: "-",
+        default: "",
+        doc: "normal pointing towards the particles, non-zero",
+    },
+    ParamDoc {
+        name: "velocity",
+        unit: "m/s",
+        default: "[0, 0, 0]",
+        doc: "constant translation velocity (shorthand; zero when `motion` is given)",
+    },
+    ParamDoc {
+        name: "motion",
+        unit: "-",
+        default: "{ kind = \"fixed\" }",
+        doc: "fixed | velocity | velocity_table | position_table | servo | withdraw (no rotation)",
+    },
+    ParamDoc {
+        name: "remove_at",
+        unit: "s",
+        default: "none",
+        doc: "time from which the wall is inactive",
+    },
 ];
 
 /// Descriptor of `plane`.
@@ -58,7 +88,10 @@ impl WallConfig for PlaneConfig {
     fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
         let v = Vec3::from(self.velocity);
         if v != Vec3::zeros() && self.motion != Motion::Fixed {
-            anyhow::bail!("plane: `velocity` = {:?} and `motion` are both given; allowed: one of them", self.velocity);
+            anyhow::bail!(
+                "plane: `velocity` = {:?} and `motion` are both given; allowed: one of them",
+                self.velocity
+            );
         }
         let mut w = PlaneWall::new(Vec3::from(self.point), Vec3::from(self.normal), v, material)?;
         if self.motion != Motion::Fixed || self.remove_at.is_some() {
@@ -102,7 +135,12 @@ impl PlaneWall {
         } else {
             Motion::Velocity { velocity: velocity.into() }
         };
-        Ok(Self { point0: point, normal: normal / l, material, kin: Kinematics::new(motion, point, 0.0, None) })
+        Ok(Self {
+            point0: point,
+            normal: normal / l,
+            material,
+            kin: Kinematics::new(motion, point, 0.0, None),
+        })
     }
 
     /// Replaces the motion (no rotation) and sets an optional removal time (s).
@@ -136,7 +174,11 @@ impl Wall for PlaneWall {
     }
     #[inline]
     fn query(&self, x: &Vec3) -> WallPoint {
-        WallPoint { distance: (x - self.point()).dot(&self.normal), normal: self.normal, velocity: self.kin.velocity }
+        WallPoint {
+            distance: (x - self.point()).dot(&self.normal),
+            normal: self.normal,
+            velocity: self.kin.velocity,
+        }
     }
     fn reference_point(&self) -> Vec3 {
         self.point()

@@ -75,23 +75,88 @@ const MOTION_DOC: &str = "fixed | velocity | velocity_table | position_table | r
 
 /// Parameters of `disc`.
 pub const DISC_PARAMS: &[ParamDoc] = &[
-    ParamDoc { name: "material", unit: "-", default: "", doc: "material name" },
-    ParamDoc { name: "centre", unit: "m", default: "", doc: "centre of the disc" },
-    ParamDoc { name: "normal", unit: "-", default: "", doc: "normal towards the particles, non-zero" },
-    ParamDoc { name: "radius", unit: "m", default: "", doc: "radius > 0" },
-    ParamDoc { name: "motion", unit: "-", default: "{ kind = \"fixed\" }", doc: MOTION_DOC },
-    ParamDoc { name: "remove_at", unit: "s", default: "none", doc: "time from which the wall is inactive" },
+    ParamDoc {
+        name: "material",
+        unit: "-",
+        default: "",
+        doc: "material name",
+    },
+    ParamDoc {
+        name: "centre",
+        unit: "m",
+        default: "",
+        doc: "centre of the disc",
+    },
+    ParamDoc {
+        name: "normal",
+        unit: "-",
+        default: "",
+        doc: "normal towards the particles, non-zero",
+    },
+    ParamDoc {
+        name: "radius",
+        unit: "m",
+        default: "",
+        doc: "radius > 0",
+    },
+    ParamDoc {
+        name: "motion",
+        unit: "-",
+        default: "{ kind = \"fixed\" }",
+        doc: MOTION_DOC,
+    },
+    ParamDoc {
+        name: "remove_at",
+        unit: "s",
+        default: "none",
+        doc: "time from which the wall is inactive",
+    },
 ];
 
 /// Parameters of `rectangle`.
 pub const RECT_PARAMS: &[ParamDoc] = &[
-    ParamDoc { name: "material", unit: "-", default: "", doc: "material name" },
-    ParamDoc { name: "centre", unit: "m", default: "", doc: "centre of the rectangle" },
-    ParamDoc { name: "normal", unit: "-", default: "", doc: "normal towards the particles, non-zero" },
-    ParamDoc { name: "u_axis", unit: "-", default: "", doc: "direction of the first side, not parallel to the normal" },
-    ParamDoc { name: "size", unit: "m", default: "", doc: "side lengths [along u, along normal × u], > 0" },
-    ParamDoc { name: "motion", unit: "-", default: "{ kind = \"fixed\" }", doc: MOTION_DOC },
-    ParamDoc { name: "remove_at", unit: "s", default: "none", doc: "time from which the wall is inactive" },
+    ParamDoc {
+        name: "material",
+        unit: "-",
+        default: "",
+        doc: "material name",
+    },
+    ParamDoc {
+        name: "centre",
+        unit: "m",
+        default: "",
+        doc: "centre of the rectangle",
+    },
+    ParamDoc {
+        name: "normal",
+        unit: "-",
+        default: "",
+        doc: "normal towards the particles, non-zero",
+    },
+    ParamDoc {
+        name: "u_axis",
+        unit: "-",
+        default: "",
+        doc: "direction of the first side, not parallel to the normal",
+    },
+    ParamDoc {
+        name: "size",
+        unit: "m",
+        default: "",
+        doc: "side lengths [along u, along normal × u], > 0",
+    },
+    ParamDoc {
+        name: "motion",
+        unit: "-",
+        default: "{ kind = \"fixed\" }",
+        doc: MOTION_DOC,
+    },
+    ParamDoc {
+        name: "remove_at",
+        unit: "s",
+        default: "none",
+        doc: "time from which the wall is inactive",
+    },
 ];
 
 /// Descriptor of `disc`.
@@ -180,7 +245,17 @@ impl PlatenWall {
         if !size.iter().all(|s| *s > 0.0 && s.is_finite()) {
             anyhow::bail!("rectangle: `size` = {size:?} m; allowed: two finite values > 0");
         }
-        Self::make("rectangle", PlatenShape::Rect { half_u: 0.5 * size[0], half_v: 0.5 * size[1] }, centre, normal, Some(u_axis), material)
+        Self::make(
+            "rectangle",
+            PlatenShape::Rect {
+                half_u: 0.5 * size[0],
+                half_v: 0.5 * size[1],
+            },
+            centre,
+            normal,
+            Some(u_axis),
+            material,
+        )
     }
 
     fn make(name: &str, shape: PlatenShape, centre: Vec3, normal: Vec3, u_axis: Option<Vec3>, material: u16) -> anyhow::Result<Self> {
@@ -207,7 +282,15 @@ impl PlatenWall {
             PlatenShape::Disc { radius } => radius,
             PlatenShape::Rect { half_u, half_v } => half_u.hypot(half_v),
         };
-        Ok(Self { shape, centre, normal: n, u, v, material, kin: Kinematics::new(Motion::Fixed, centre, extent, None) })
+        Ok(Self {
+            shape,
+            centre,
+            normal: n,
+            u,
+            v,
+            material,
+            kin: Kinematics::new(Motion::Fixed, centre, extent, None),
+        })
     }
 
     /// Replaces the motion and sets an optional removal time (s).
@@ -296,7 +379,11 @@ impl Wall for PlatenWall {
         let (distance, nb) = self.nearest_body(&xb);
         let normal = self.kin.dir_to_world(&nb);
         let q = x - normal * distance;
-        WallPoint { distance, normal, velocity: self.kin.velocity_at(&q) }
+        WallPoint {
+            distance,
+            normal,
+            velocity: self.kin.velocity_at(&q),
+        }
     }
     fn reference_point(&self) -> Vec3 {
         self.kin.reference_point()
@@ -385,7 +472,14 @@ mod tests {
     fn rotating_rectangle_surface_velocity() {
         let r = PlatenWall::rectangle(Vec3::zeros(), Vec3::z(), Vec3::x(), [2.0, 2.0], 0)
             .unwrap()
-            .with_motion(Motion::Rotation { axis: [0.0, 0.0, 1.0], angular_velocity: 2.0, centre: [0.0; 3] }, None)
+            .with_motion(
+                Motion::Rotation {
+                    axis: [0.0, 0.0, 1.0],
+                    angular_velocity: 2.0,
+                    centre: [0.0; 3],
+                },
+                None,
+            )
             .unwrap();
         let q = r.query(&Vec3::new(0.5, 0.0, 0.1));
         assert!((q.velocity - Vec3::new(0.0, 1.0, 0.0)).norm() < 1e-14);

@@ -96,7 +96,15 @@ pub struct Checkpoint {
 
 impl Checkpoint {
     /// Captures the state of `sim` with the run's progress.
-    pub fn capture(sim: &Simulation, scenario_name: &str, scenario_dir: &str, scenario_text: &str, run: &RunState, rng_state: u64, wall_seconds: f64) -> Self {
+    pub fn capture(
+        sim: &Simulation,
+        scenario_name: &str,
+        scenario_dir: &str,
+        scenario_text: &str,
+        run: &RunState,
+        rng_state: u64,
+        wall_seconds: f64,
+    ) -> Self {
         Self {
             writer: env!("CARGO_PKG_VERSION").to_string(),
             scenario_name: scenario_name.to_string(),
@@ -112,7 +120,11 @@ impl Checkpoint {
             wall_loads: sim
                 .wall_loads
                 .iter()
-                .map(|l| [l.force.x, l.force.y, l.force.z, l.torque.x, l.torque.y, l.torque.z])
+                .map(|l| {
+                    [
+                        l.force.x, l.force.y, l.force.z, l.torque.x, l.torque.y, l.torque.z,
+                    ]
+                })
                 .collect(),
             hook_states: sim.hooks.iter().map(|h| h.state()).collect(),
             excluded: sim.excluded.iter().copied().collect(),
@@ -146,7 +158,10 @@ impl Checkpoint {
             w.set_state(s)?;
         }
         for (l, s) in sim.wall_loads.iter_mut().zip(&self.wall_loads) {
-            *l = WallLoad { force: Vec3::new(s[0], s[1], s[2]), torque: Vec3::new(s[3], s[4], s[5]) };
+            *l = WallLoad {
+                force: Vec3::new(s[0], s[1], s[2]),
+                torque: Vec3::new(s[3], s[4], s[5]),
+            };
         }
         for (h, s) in sim.hooks.iter_mut().zip(&self.hook_states) {
             h.set_state(s)?;
@@ -193,7 +208,8 @@ pub fn to_bytes(c: &Checkpoint) -> anyhow::Result<Vec<u8>> {
 /// Writes a checkpoint atomically (temporary file, then rename).
 pub fn write(path: &Path, c: &Checkpoint) -> anyhow::Result<()> {
     let bytes = to_bytes(c)?;
-    write_atomic(path, &bytes).map_err(|e| anyhow::anyhow!("cannot write the checkpoint {}: {e}", path.display()))
+    write_atomic(path, &bytes)
+        .map_err(|e| anyhow::anyhow!("cannot write the checkpoint {}: {e}", path.display()))
 }
 
 /// Parses a checkpoint file's bytes; `name` is used in messages.
@@ -216,19 +232,25 @@ pub fn from_bytes(name: &str, b: &[u8]) -> anyhow::Result<Checkpoint> {
     }
     let len = u64::from_le_bytes(word(16..24)) as usize;
     if b.len() != 24 + len + 8 {
-        anyhow::bail!("{name}: truncated or padded checkpoint ({} bytes, expected {})", b.len(), 24 + len + 8);
+        anyhow::bail!(
+            "{name}: truncated or padded checkpoint ({} bytes, expected {})",
+            b.len(),
+            24 + len + 8
+        );
     }
     let payload = &b[24..24 + len];
     let sum = u64::from_le_bytes(word(24 + len..32 + len));
     if sum != fnv(payload) {
         anyhow::bail!("{name}: checkpoint checksum mismatch (the file is corrupt)");
     }
-    bincode::deserialize(payload).map_err(|e| anyhow::anyhow!("{name}: cannot decode the checkpoint: {e}"))
+    bincode::deserialize(payload)
+        .map_err(|e| anyhow::anyhow!("{name}: cannot decode the checkpoint: {e}"))
 }
 
 /// Reads a checkpoint file.
 pub fn read(path: &Path) -> anyhow::Result<Checkpoint> {
     let name = path.display().to_string();
-    let b = std::fs::read(path).map_err(|e| anyhow::anyhow!("{name}: cannot read the checkpoint: {e}"))?;
+    let b = std::fs::read(path)
+        .map_err(|e| anyhow::anyhow!("{name}: cannot read the checkpoint: {e}"))?;
     from_bytes(&name, &b)
 }

@@ -75,7 +75,13 @@ pub struct ScenarioError {
 impl ScenarioError {
     /// An error about a whole file (no line).
     pub fn file_level(file: &str, message: impl Into<String>) -> Self {
-        Self { file: file.to_string(), line: 0, column: 0, message: message.into(), snippet: None }
+        Self {
+            file: file.to_string(),
+            line: 0,
+            column: 0,
+            message: message.into(),
+            snippet: None,
+        }
     }
 }
 
@@ -84,7 +90,11 @@ impl fmt::Display for ScenarioError {
         if self.line == 0 {
             write!(f, "{}: {}", self.file, self.message)?;
         } else {
-            write!(f, "{}:{}:{}: {}", self.file, self.line, self.column, self.message)?;
+            write!(
+                f,
+                "{}:{}:{}: {}",
+                self.file, self.line, self.column, self.message
+            )?;
         }
         if let Some(s) = &self.snippet {
             write!(f, "\n{s}")?;
@@ -178,7 +188,11 @@ impl<'a> Node<'a> {
 impl Source {
     /// Wraps `text`, read from the file `name`.
     pub fn new(name: &str, text: &str) -> Self {
-        Self { name: name.to_string(), text: text.to_string(), doc: ImDocument::parse(text.to_string()).ok() }
+        Self {
+            name: name.to_string(),
+            text: text.to_string(),
+            doc: ImDocument::parse(text.to_string()).ok(),
+        }
     }
 
     /// 1-based line and column (in characters) of a byte offset.
@@ -195,8 +209,17 @@ impl Source {
         let (line, column) = self.line_col(offset);
         let src_line = self.text.lines().nth(line - 1).unwrap_or("");
         let pad = " ".repeat(format!("{line}").len());
-        let snippet = format!("{line} | {src_line}\n{pad} | {}^", " ".repeat(column.saturating_sub(1)));
-        ScenarioError { file: self.name.clone(), line, column, message: message.into(), snippet: Some(snippet) }
+        let snippet = format!(
+            "{line} | {src_line}\n{pad} | {}^",
+            " ".repeat(column.saturating_sub(1))
+        );
+        ScenarioError {
+            file: self.name.clone(),
+            line,
+            column,
+            message: message.into(),
+            snippet: Some(snippet),
+        }
     }
 
     fn root(&self) -> Option<Node<'_>> {
@@ -252,12 +275,23 @@ impl Source {
 
     /// The key named `key` whose position lies inside `within` (a span from a `toml` error that
     /// points at the enclosing table), with its full path.
-    pub fn find_key_in_span(&self, key: &str, within: &Range<usize>) -> Option<(Vec<Seg>, Range<usize>)> {
-        fn walk(n: Node<'_>, path: &mut Vec<Seg>, key: &str, within: &Range<usize>, best: &mut Option<(Vec<Seg>, Range<usize>)>) {
+    pub fn find_key_in_span(
+        &self,
+        key: &str,
+        within: &Range<usize>,
+    ) -> Option<(Vec<Seg>, Range<usize>)> {
+        fn walk(
+            n: Node<'_>,
+            path: &mut Vec<Seg>,
+            key: &str,
+            within: &Range<usize>,
+            best: &mut Option<(Vec<Seg>, Range<usize>)>,
+        ) {
             for (ks, seg, c) in n.children() {
                 path.push(seg.clone());
                 if let (Seg::Key(k), Some(s)) = (&seg, &ks) {
-                    if k == key && s.start >= within.start && s.end <= within.end && best.is_none() {
+                    if k == key && s.start >= within.start && s.end <= within.end && best.is_none()
+                    {
                         *best = Some((path.clone(), s.clone()));
                     }
                 }
@@ -273,12 +307,27 @@ impl Source {
     /// The first key inside `within` whose value is written exactly as `literal` (e.g. `"high"`
     /// or `1.5`), with its full path: locates type errors inside tables that `toml` reports as
     /// a whole.
-    pub fn find_value_in_span(&self, literal: &str, within: &Range<usize>) -> Option<(Vec<Seg>, Range<usize>)> {
-        fn walk(src: &str, n: Node<'_>, path: &mut Vec<Seg>, lit: &str, within: &Range<usize>, best: &mut Option<(Vec<Seg>, Range<usize>)>) {
+    pub fn find_value_in_span(
+        &self,
+        literal: &str,
+        within: &Range<usize>,
+    ) -> Option<(Vec<Seg>, Range<usize>)> {
+        fn walk(
+            src: &str,
+            n: Node<'_>,
+            path: &mut Vec<Seg>,
+            lit: &str,
+            within: &Range<usize>,
+            best: &mut Option<(Vec<Seg>, Range<usize>)>,
+        ) {
             for (ks, seg, c) in n.children() {
                 path.push(seg.clone());
                 if let (Some(k), Some(v)) = (&ks, c.span()) {
-                    if best.is_none() && k.start >= within.start && v.end <= within.end && src.get(v.clone()).map(str::trim) == Some(lit) {
+                    if best.is_none()
+                        && k.start >= within.start
+                        && v.end <= within.end
+                        && src.get(v.clone()).map(str::trim) == Some(lit)
+                    {
                         *best = Some((path.clone(), k.clone()));
                     }
                 }
@@ -287,13 +336,25 @@ impl Source {
             }
         }
         let mut best = None;
-        walk(&self.text, self.root()?, &mut Vec::new(), literal, within, &mut best);
+        walk(
+            &self.text,
+            self.root()?,
+            &mut Vec::new(),
+            literal,
+            within,
+            &mut best,
+        );
         best
     }
 
     /// The innermost key whose `key = value` text contains the byte `offset`, as a path.
     pub fn key_at(&self, offset: usize) -> Option<Vec<Seg>> {
-        fn walk(n: Node<'_>, path: &mut Vec<Seg>, offset: usize, best: &mut Option<(usize, Vec<Seg>)>) {
+        fn walk(
+            n: Node<'_>,
+            path: &mut Vec<Seg>,
+            offset: usize,
+            best: &mut Option<(usize, Vec<Seg>)>,
+        ) {
             for (ks, seg, c) in n.children() {
                 path.push(seg.clone());
                 let vs = c.span();

@@ -4,10 +4,17 @@
 use dem_core::law::{registered, LawDescriptor};
 
 /// Plugin kinds in the order they are listed, with their section titles.
-const KINDS: &[(&str, &str)] = &[("contact law", "Contact laws"), ("bond model", "Bond models"), ("wall", "Walls")];
+const KINDS: &[(&str, &str)] = &[
+    ("contact law", "Contact laws"),
+    ("bond model", "Bond models"),
+    ("wall", "Walls"),
+];
 
 fn of_kind(kind: &str) -> Vec<&'static LawDescriptor> {
-    registered().into_iter().filter(|d| d.kind == kind).collect()
+    registered()
+        .into_iter()
+        .filter(|d| d.kind == kind)
+        .collect()
 }
 
 /// Every registered plugin with its parameters, units and defaults, as plain text.
@@ -31,7 +38,11 @@ pub fn text() -> String {
                 s += &format!("    {line}\n");
             }
             for p in d.params {
-                let def = if p.default.is_empty() { "required".to_string() } else { format!("default {}", p.default) };
+                let def = if p.default.is_empty() {
+                    "required".to_string()
+                } else {
+                    format!("default {}", p.default)
+                };
                 s += &format!("    {:<14} [{}] {}; {}\n", p.name, p.unit, def, p.doc);
             }
         }
@@ -79,15 +90,29 @@ pub fn markdown() -> String {
             s += "None registered yet.\n\n";
         }
         for d in ds {
-            s += &format!("### `{}`\n\n{}\n\n", d.name, d.summary.split_whitespace().collect::<Vec<_>>().join(" "));
+            s += &format!(
+                "### `{}`\n\n{}\n\n",
+                d.name,
+                d.summary.split_whitespace().collect::<Vec<_>>().join(" ")
+            );
             if d.params.is_empty() {
                 s += "No parameters.\n\n";
                 continue;
             }
             s += "| parameter | unit | default | meaning |\n|---|---|---|---|\n";
             for p in d.params {
-                let def = if p.default.is_empty() { "required".to_string() } else { format!("`{}`", p.default) };
-                s += &format!("| `{}` | {} | {} | {} |\n", p.name, md_escape(p.unit), md_escape(&def), md_escape(p.doc));
+                let def = if p.default.is_empty() {
+                    "required".to_string()
+                } else {
+                    format!("`{}`", p.default)
+                };
+                s += &format!(
+                    "| `{}` | {} | {} | {} |\n",
+                    p.name,
+                    md_escape(p.unit),
+                    md_escape(&def),
+                    md_escape(p.doc)
+                );
             }
             s += "\n";
         }
@@ -96,7 +121,14 @@ pub fn markdown() -> String {
           Every table rejects unknown keys. Errors name the file, line, column and key.\n\n\
           | table | key | unit | default | meaning |\n|---|---|---|---|---|\n";
     for (t, k, u, d, m) in crate::scenario::KEYS {
-        s += &format!("| `{}` | `{}` | {} | {} | {} |\n", t, k, md_escape(u), md_escape(d), md_escape(m));
+        s += &format!(
+            "| `{}` | `{}` | {} | {} | {} |\n",
+            t,
+            k,
+            md_escape(u),
+            md_escape(d),
+            md_escape(m)
+        );
     }
     s
 }

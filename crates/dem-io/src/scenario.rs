@@ -56,7 +56,9 @@
 use crate::at;
 use crate::locate::{backticked, path_string, suggest, ScenarioError, Seg, Source};
 use crate::rng::SplitMix64;
-use dem_core::{ContactLawConfig, Domain, Material, Particles, Simulation, SimulationBuilder, Vec3, WallConfig};
+use dem_core::{
+    ContactLawConfig, Domain, Material, Particles, Simulation, SimulationBuilder, Vec3, WallConfig,
+};
 use serde::Deserialize;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -309,8 +311,14 @@ pub struct OutputPlan {
 /// Where a particle came from, for error messages.
 #[derive(Clone, Debug)]
 enum Origin {
-    Csv { file: String, line: usize, source: usize },
-    Generated { source: usize },
+    Csv {
+        file: String,
+        line: usize,
+        source: usize,
+    },
+    Generated {
+        source: usize,
+    },
 }
 
 impl Origin {
@@ -349,15 +357,19 @@ pub struct Scenario {
 
 impl std::fmt::Debug for Scenario {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Scenario").field("name", &self.name).field("particles", &self.sim.particles.len()).finish()
+        f.debug_struct("Scenario")
+            .field("name", &self.name)
+            .field("particles", &self.sim.particles.len())
+            .finish()
     }
 }
 
 /// Reads and validates a scenario file and builds its simulation. Nothing is written anywhere.
 pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ScenarioError::file_level(&name, format!("cannot read the scenario file: {e}")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        ScenarioError::file_level(&name, format!("cannot read the scenario file: {e}"))
+    })?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     from_text(&name, &text, &base, None)
 }
@@ -374,13 +386,18 @@ fn toml_error(src: &Source, e: &toml::de::Error) -> ScenarioError {
     let mut out = msg.clone();
     let words = backticked(&msg);
     let mut path: Option<Vec<Seg>> = None;
-    if (msg.starts_with("unknown field") || msg.starts_with("unknown variant")) && !words.is_empty() {
+    if (msg.starts_with("unknown field") || msg.starts_with("unknown variant")) && !words.is_empty()
+    {
         let bad = words[0];
         let candidates: Vec<&str> = words[1..].to_vec();
         if let Some(s) = suggest(bad, candidates.iter().copied()) {
             out.push_str(&format!("; did you mean `{s}`?"));
         }
-        let key = if msg.starts_with("unknown field") { Some(bad) } else { None };
+        let key = if msg.starts_with("unknown field") {
+            Some(bad)
+        } else {
+            None
+        };
         let found = match key {
             Some(k) => src.find_key_in_span(k, &span),
             None => src
@@ -397,7 +414,11 @@ fn toml_error(src: &Source, e: &toml::de::Error) -> ScenarioError {
         let lit = msg
             .split_once(": ")
             .and_then(|(_, rest)| rest.split_once(", expected").map(|(a, _)| a))
-            .map(|a| a.trim_start_matches(|c: char| c.is_alphabetic() || c == ' ').trim_matches('`').to_string());
+            .map(|a| {
+                a.trim_start_matches(|c: char| c.is_alphabetic() || c == ' ')
+                    .trim_matches('`')
+                    .to_string()
+            });
         if let Some((p, s)) = lit.and_then(|l| src.find_value_in_span(&l, &span)) {
             offset = s.start;
             path = Some(p);
@@ -409,7 +430,12 @@ fn toml_error(src: &Source, e: &toml::de::Error) -> ScenarioError {
         None => {
             // unparsable text: name what stands left of `=` on the line
             let (line, _) = src.line_col(offset);
-            if let Some((k, _)) = src.text.lines().nth(line - 1).and_then(|l| l.split_once('=')) {
+            if let Some((k, _)) = src
+                .text
+                .lines()
+                .nth(line - 1)
+                .and_then(|l| l.split_once('='))
+            {
                 let k = k.trim();
                 if !k.is_empty() && !k.starts_with('[') {
                     out = format!("key `{k}`: {out}");
@@ -423,7 +449,12 @@ fn toml_error(src: &Source, e: &toml::de::Error) -> ScenarioError {
 /// Validates `text` (the scenario file `name`, whose relative paths start at `base`) and builds
 /// the simulation. With `particles` given (resuming a checkpoint) the particle sources are not
 /// read or generated.
-pub fn from_text(name: &str, text: &str, base: &Path, particles: Option<Particles>) -> Result<Scenario, ScenarioError> {
+pub fn from_text(
+    name: &str,
+    text: &str,
+    base: &Path,
+    particles: Option<Particles>,
+) -> Result<Scenario, ScenarioError> {
     let src = Source::new(name, text);
     let spec = parse(&src)?;
     build(&src, spec, base, particles)
@@ -437,13 +468,21 @@ fn fmt3(v: &[f64; 3]) -> String {
     format!("[{}, {}, {}]", v[0], v[1], v[2])
 }
 
-fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Particles>) -> Result<Scenario, ScenarioError> {
+fn build(
+    src: &Source,
+    spec: ScenarioFile,
+    base: &Path,
+    particles: Option<Particles>,
+) -> Result<Scenario, ScenarioError> {
     let e = |p: Vec<Seg>, m: String| src.error_at(&p, m);
     // domain
     let d = &spec.domain;
     for (key, v) in [("lo", &d.lo), ("hi", &d.hi)] {
         if !finite3(v) {
-            return Err(e(at!["domain", key], format!("key `{key}` = {}; allowed: finite coordinates (m)", fmt3(v))));
+            return Err(e(
+                at!["domain", key],
+                format!("key `{key}` = {}; allowed: finite coordinates (m)", fmt3(v)),
+            ));
         }
     }
     for a in 0..3 {
@@ -462,7 +501,13 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     }
     let domain = Domain::new(Vec3::from(d.lo), Vec3::from(d.hi), d.periodic);
     if !finite3(&spec.gravity) {
-        return Err(e(at!["gravity"], format!("key `gravity` = {}; allowed: finite (m/s²)", fmt3(&spec.gravity))));
+        return Err(e(
+            at!["gravity"],
+            format!(
+                "key `gravity` = {}; allowed: finite (m/s²)",
+                fmt3(&spec.gravity)
+            ),
+        ));
     }
     if let Some(dt) = spec.dt {
         if !(dt > 0.0 && dt.is_finite()) {
@@ -471,21 +516,39 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     }
     if let Some(s) = spec.skin {
         if !(s >= 0.0 && s.is_finite()) {
-            return Err(e(at!["skin"], format!("key `skin` = {s} m; allowed: a finite value ≥ 0")));
+            return Err(e(
+                at!["skin"],
+                format!("key `skin` = {s} m; allowed: a finite value ≥ 0"),
+            ));
         }
     }
     // materials
     if spec.materials.is_empty() {
-        return Err(src.error_at_offset(0, "no [[material]] table: at least one material is required"));
+        return Err(src.error_at_offset(
+            0,
+            "no [[material]] table: at least one material is required",
+        ));
     }
     let mut mat_index: HashMap<String, u16> = HashMap::new();
     for (i, m) in spec.materials.iter().enumerate() {
         let p = |k: &str| at!["material", i, k];
         if mat_index.insert(m.name.clone(), i as u16).is_some() {
-            return Err(e(p("name"), format!("key `name` = \"{}\": this material is defined twice", m.name)));
+            return Err(e(
+                p("name"),
+                format!(
+                    "key `name` = \"{}\": this material is defined twice",
+                    m.name
+                ),
+            ));
         }
         if !(m.density > 0.0 && m.density.is_finite()) {
-            return Err(e(p("density"), format!("key `density` = {} kg/m³ (material `{}`); allowed: a finite value > 0", m.density, m.name)));
+            return Err(e(
+                p("density"),
+                format!(
+                    "key `density` = {} kg/m³ (material `{}`); allowed: a finite value > 0",
+                    m.density, m.name
+                ),
+            ));
         }
         if m.youngs_modulus.is_nan() || m.youngs_modulus <= 0.0 {
             return Err(e(
@@ -496,25 +559,45 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5) {
             return Err(e(
                 p("poisson_ratio"),
-                format!("key `poisson_ratio` = {} (material `{}`); allowed: -1 < ν < 0.5", m.poisson_ratio, m.name),
+                format!(
+                    "key `poisson_ratio` = {} (material `{}`); allowed: -1 < ν < 0.5",
+                    m.poisson_ratio, m.name
+                ),
             ));
         }
     }
     let names: Vec<&str> = spec.materials.iter().map(|m| m.name.as_str()).collect();
     let lookup = |name: &str, p: Vec<Seg>, key: &str| -> Result<u16, ScenarioError> {
         mat_index.get(name).copied().ok_or_else(|| {
-            let hint = suggest(name, names.iter().copied()).map(|s| format!("; did you mean `{s}`?")).unwrap_or_default();
+            let hint = suggest(name, names.iter().copied())
+                .map(|s| format!("; did you mean `{s}`?"))
+                .unwrap_or_default();
             src.error_at(
                 &p,
-                format!("key `{key}`: unknown material `{name}`; defined materials: {}{hint}", names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")),
+                format!(
+                    "key `{key}`: unknown material `{name}`; defined materials: {}{hint}",
+                    names
+                        .iter()
+                        .map(|n| format!("`{n}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
             )
         })
     };
     // interactions
     let mut seen_pairs = HashMap::new();
     for (i, it) in spec.interactions.iter().enumerate() {
-        let ia = lookup(&it.materials[0], at!["interaction", i, "materials", 0], "materials")?;
-        let ib = lookup(&it.materials[1], at!["interaction", i, "materials", 1], "materials")?;
+        let ia = lookup(
+            &it.materials[0],
+            at!["interaction", i, "materials", 0],
+            "materials",
+        )?;
+        let ib = lookup(
+            &it.materials[1],
+            at!["interaction", i, "materials", 1],
+            "materials",
+        )?;
         if let Some(j) = seen_pairs.insert((ia.min(ib), ia.max(ib)), i) {
             return Err(e(
                 at!["interaction", i, "materials"],
@@ -530,7 +613,12 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
             let located = backticked(&msg)
                 .into_iter()
                 .find_map(|w| src.find_key_under(&lp, w.rsplit('.').next().unwrap_or(w)));
-            let m = format!("{} (interaction `{}`-`{}`)", plugin_message(&msg, &located, "law"), it.materials[0], it.materials[1]);
+            let m = format!(
+                "{} (interaction `{}`-`{}`)",
+                plugin_message(&msg, &located, "law"),
+                it.materials[0],
+                it.materials[1]
+            );
             src.error_at(&located.map(|x| x.0).unwrap_or(lp), m)
         };
         it.law.validate().map_err(law_err)?;
@@ -545,7 +633,9 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         let wall = w.build(m).map_err(|err| {
             let msg = format!("{err:#}");
             let wp = at!["wall", i];
-            let located = backticked(&msg).into_iter().find_map(|k| src.find_key_under(&wp, k));
+            let located = backticked(&msg)
+                .into_iter()
+                .find_map(|k| src.find_key_under(&wp, k));
             let m = format!("{} (wall[{i}])", plugin_message(&msg, &located, "type"));
             src.error_at(&located.map(|x| x.0).unwrap_or(wp), m)
         })?;
@@ -553,7 +643,10 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     }
     // stages
     if spec.stages.is_empty() {
-        return Err(src.error_at_offset(0, "no [[stage]] table: at least one stage (with `time` or `steps`) is required"));
+        return Err(src.error_at_offset(
+            0,
+            "no [[stage]] table: at least one stage (with `time` or `steps`) is required",
+        ));
     }
     let mut stages = Vec::new();
     for (i, s) in spec.stages.iter().enumerate() {
@@ -567,11 +660,17 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         }
         if let Some(t) = s.time {
             if !(t > 0.0 && t.is_finite()) {
-                return Err(e(p("time"), format!("key `time` = {t} s (stage `{name}`); allowed: a finite value > 0")));
+                return Err(e(
+                    p("time"),
+                    format!("key `time` = {t} s (stage `{name}`); allowed: a finite value > 0"),
+                ));
             }
         }
         if s.steps == Some(0) {
-            return Err(e(p("steps"), format!("key `steps` = 0 (stage `{name}`); allowed: ≥ 1")));
+            return Err(e(
+                p("steps"),
+                format!("key `steps` = 0 (stage `{name}`); allowed: ≥ 1"),
+            ));
         }
         if let Some(k) = s.kinetic_energy_below {
             if !(k >= 0.0 && k.is_finite()) {
@@ -584,10 +683,19 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
             }
         }
         if !(s.min_time >= 0.0 && s.min_time.is_finite()) {
-            return Err(e(p("min_time"), format!("key `min_time` = {} s (stage `{name}`); allowed: a finite value ≥ 0", s.min_time)));
+            return Err(e(
+                p("min_time"),
+                format!(
+                    "key `min_time` = {} s (stage `{name}`); allowed: a finite value ≥ 0",
+                    s.min_time
+                ),
+            ));
         }
         if s.check_every == Some(0) {
-            return Err(e(p("check_every"), format!("key `check_every` = 0 (stage `{name}`); allowed: ≥ 1")));
+            return Err(e(
+                p("check_every"),
+                format!("key `check_every` = 0 (stage `{name}`); allowed: ≥ 1"),
+            ));
         }
         stages.push(Stage {
             name,
@@ -601,22 +709,52 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     }
     // output
     let o = &spec.output;
-    let every = |steps: Option<u64>, interval: Option<f64>, ks: &str, ki: &str, default: Every| -> Result<Every, ScenarioError> {
+    let every = |steps: Option<u64>,
+                 interval: Option<f64>,
+                 ks: &str,
+                 ki: &str,
+                 default: Every|
+     -> Result<Every, ScenarioError> {
         match (steps, interval) {
-            (Some(_), Some(_)) => Err(e(at!["output", ki], format!("keys `{ks}` and `{ki}` are both given; allowed: one of them"))),
-            (Some(0), None) => Err(e(at!["output", ks], format!("key `{ks}` = 0; allowed: ≥ 1 (steps)"))),
+            (Some(_), Some(_)) => Err(e(
+                at!["output", ki],
+                format!("keys `{ks}` and `{ki}` are both given; allowed: one of them"),
+            )),
+            (Some(0), None) => Err(e(
+                at!["output", ks],
+                format!("key `{ks}` = 0; allowed: ≥ 1 (steps)"),
+            )),
             (Some(n), None) => Ok(Every::Steps(n)),
-            (None, Some(t)) if !(t > 0.0 && t.is_finite()) => {
-                Err(e(at!["output", ki], format!("key `{ki}` = {t} s; allowed: a finite value > 0")))
-            }
+            (None, Some(t)) if !(t > 0.0 && t.is_finite()) => Err(e(
+                at!["output", ki],
+                format!("key `{ki}` = {t} s; allowed: a finite value > 0"),
+            )),
             (None, Some(t)) => Ok(Every::Interval(t)),
             (None, None) => Ok(default),
         }
     };
     let output = OutputPlan {
-        vtu: every(o.vtu_every, o.vtu_interval, "vtu_every", "vtu_interval", Every::Never)?,
-        csv: every(o.csv_every, o.csv_interval, "csv_every", "csv_interval", Every::Steps(100))?,
-        checkpoint: every(o.checkpoint_every, o.checkpoint_interval, "checkpoint_every", "checkpoint_interval", Every::Never)?,
+        vtu: every(
+            o.vtu_every,
+            o.vtu_interval,
+            "vtu_every",
+            "vtu_interval",
+            Every::Never,
+        )?,
+        csv: every(
+            o.csv_every,
+            o.csv_interval,
+            "csv_every",
+            "csv_interval",
+            Every::Steps(100),
+        )?,
+        checkpoint: every(
+            o.checkpoint_every,
+            o.checkpoint_interval,
+            "checkpoint_every",
+            "checkpoint_interval",
+            Every::Never,
+        )?,
     };
     // particles
     let mut rng_state = spec.seed;
@@ -629,14 +767,25 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         }
     };
     if particles.is_empty() {
-        return Err(src.error_at_offset(0, "the scenario has no particles: add a [[particles]] table"));
+        return Err(src.error_at_offset(
+            0,
+            "the scenario has no particles: add a [[particles]] table",
+        ));
     }
     // build
     let mut b = SimulationBuilder::new(domain);
     for m in &spec.materials {
         b.material(m.clone());
     }
-    let ScenarioFile { interactions, dt, skin, force_dt, gravity, description, .. } = spec;
+    let ScenarioFile {
+        interactions,
+        dt,
+        skin,
+        force_dt,
+        gravity,
+        description,
+        ..
+    } = spec;
     let has_dt = dt.is_some();
     for it in interactions {
         let [a, c] = it.materials;
@@ -645,7 +794,9 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     for w in walls {
         b.wall(w);
     }
-    b.set_particles(particles).gravity(Vec3::from(gravity)).force_dt(force_dt);
+    b.set_particles(particles)
+        .gravity(Vec3::from(gravity))
+        .force_dt(force_dt);
     if let Some(dt) = dt {
         b.dt(dt);
     }
@@ -655,7 +806,10 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     let sim = b.build().map_err(|err| {
         let msg = format!("{err:#}");
         if let (Some(rest), true) = (msg.strip_prefix("dt "), has_dt) {
-            src.error_at(&at!["dt"], format!("key `dt` {rest}; set `force_dt = true` to run it anyway"))
+            src.error_at(
+                &at!["dt"],
+                format!("key `dt` {rest}; set `force_dt = true` to run it anyway"),
+            )
         } else if msg.starts_with("domain: periodic") {
             src.error_at(&at!["domain", "periodic"], format!("key `periodic`: {msg}"))
         } else if let Some(rest) = msg.strip_prefix("skin ") {
@@ -665,7 +819,10 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         }
     })?;
     if sim.laws.is_empty() {
-        tracing::warn!("{}: no [[interaction]]: particles will not touch each other or the walls", src.name);
+        tracing::warn!(
+            "{}: no [[interaction]]: particles will not touch each other or the walls",
+            src.name
+        );
     }
     let stability_limit = sim.stability_limit();
     if sim.dt > stability_limit.0 {
@@ -675,11 +832,24 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
             stability_limit.0
         );
     }
-    Ok(Scenario { name: src.name.clone(), text: src.text.clone(), sim, stages, output, rng_state, stability_limit, description })
+    Ok(Scenario {
+        name: src.name.clone(),
+        text: src.text.clone(),
+        sim,
+        stages,
+        output,
+        rng_state,
+        stability_limit,
+        description,
+    })
 }
 
 /// A plugin's validation message as "key `k`: ..." when the key it names was found.
-fn plugin_message(msg: &str, located: &Option<(Vec<Seg>, std::ops::Range<usize>)>, fallback: &str) -> String {
+fn plugin_message(
+    msg: &str,
+    located: &Option<(Vec<Seg>, std::ops::Range<usize>)>,
+    fallback: &str,
+) -> String {
     let key = match located.as_ref().and_then(|(p, _)| p.last()) {
         Some(Seg::Key(k)) => k.clone(),
         _ => return format!("key `{fallback}`: {msg}"),
@@ -692,35 +862,65 @@ fn plugin_message(msg: &str, located: &Option<(Vec<Seg>, std::ops::Range<usize>)
 }
 
 /// Radius distribution of a source: (r_min, r_max), validated.
-fn radii(src: &Source, s: &ParticleSource, i: usize, needed: bool) -> Result<Option<(f64, f64)>, ScenarioError> {
+fn radii(
+    src: &Source,
+    s: &ParticleSource,
+    i: usize,
+    needed: bool,
+) -> Result<Option<(f64, f64)>, ScenarioError> {
     let p = |k: &str| at!["particles", i, k];
     match (s.radius, s.radius_range) {
-        (Some(_), Some(_)) => Err(src.error_at(&p("radius_range"), "keys `radius` and `radius_range` are both given; allowed: one of them")),
+        (Some(_), Some(_)) => Err(src.error_at(
+            &p("radius_range"),
+            "keys `radius` and `radius_range` are both given; allowed: one of them",
+        )),
         (Some(r), None) => {
             if !(r > 0.0 && r.is_finite()) {
-                return Err(src.error_at(&p("radius"), format!("key `radius` = {r} m; allowed: a finite value > 0")));
+                return Err(src.error_at(
+                    &p("radius"),
+                    format!("key `radius` = {r} m; allowed: a finite value > 0"),
+                ));
             }
             Ok(Some((r, r)))
         }
         (None, Some([a, b])) => {
             if !(a > 0.0 && a.is_finite() && b.is_finite()) {
-                return Err(src.error_at(&p("radius_range"), format!("key `radius_range` = [{a}, {b}] m; allowed: 0 < r_min ≤ r_max, finite")));
+                return Err(src.error_at(
+                    &p("radius_range"),
+                    format!(
+                        "key `radius_range` = [{a}, {b}] m; allowed: 0 < r_min ≤ r_max, finite"
+                    ),
+                ));
             }
             if b < a {
                 return Err(src.error_at(&p("radius_range"), format!("key `radius_range` = [{a}, {b}] m: r_max < r_min; allowed: 0 < r_min ≤ r_max")));
             }
             Ok(Some((a, b)))
         }
-        (None, None) if needed => Err(src.error_at(&at!["particles", i], format!("particles[{i}]: give `radius` (m) or `radius_range` = [r_min, r_max] (m)"))),
+        (None, None) if needed => Err(src.error_at(
+            &at!["particles", i],
+            format!("particles[{i}]: give `radius` (m) or `radius_range` = [r_min, r_max] (m)"),
+        )),
         (None, None) => Ok(None),
     }
 }
 
-fn check_box(src: &Source, i: usize, kind: &str, lo: &[f64; 3], hi: &[f64; 3], domain: &Domain, rmax: f64) -> Result<(), ScenarioError> {
+fn check_box(
+    src: &Source,
+    i: usize,
+    kind: &str,
+    lo: &[f64; 3],
+    hi: &[f64; 3],
+    domain: &Domain,
+    rmax: f64,
+) -> Result<(), ScenarioError> {
     let p = |k: &str| at!["particles", i, kind, k];
     for (k, v) in [("lo", lo), ("hi", hi)] {
         if !finite3(v) {
-            return Err(src.error_at(&p(k), format!("key `{k}` = {}; allowed: finite coordinates (m)", fmt3(v))));
+            return Err(src.error_at(
+                &p(k),
+                format!("key `{k}` = {}; allowed: finite coordinates (m)", fmt3(v)),
+            ));
         }
     }
     for a in 0..3 {
@@ -772,7 +972,14 @@ impl Grid {
             let n = (len[a] / cell).floor() as i64;
             ncell[a] = if domain.periodic[a] && n >= 3 { n } else { 0 };
         }
-        Self { cell, lo: domain.lo, len, periodic: domain.periodic, ncell, map: HashMap::new() }
+        Self {
+            cell,
+            lo: domain.lo,
+            len,
+            periodic: domain.periodic,
+            ncell,
+            map: HashMap::new(),
+        }
     }
     fn key(&self, x: &Vec3) -> [i64; 3] {
         let mut k = [0i64; 3];
@@ -782,7 +989,11 @@ impl Grid {
                 continue;
             }
             let c = ((x[a] - self.lo[a]) / self.cell).floor() as i64;
-            k[a] = if self.ncell[a] > 0 { c.rem_euclid(self.ncell[a]) } else { c };
+            k[a] = if self.ncell[a] > 0 {
+                c.rem_euclid(self.ncell[a])
+            } else {
+                c
+            };
         }
         k
     }
@@ -810,7 +1021,11 @@ impl Grid {
                     let mut k = [c[0] + dx, c[1] + dy, c[2] + dz];
                     for (a, ka) in k.iter_mut().enumerate() {
                         if self.periodic[a] {
-                            *ka = if self.ncell[a] == 0 { 0 } else { ka.rem_euclid(self.ncell[a]) };
+                            *ka = if self.ncell[a] == 0 {
+                                0
+                            } else {
+                                ka.rem_euclid(self.ncell[a])
+                            };
                         }
                     }
                     if !keys.contains(&k) {
@@ -838,40 +1053,84 @@ struct CsvRow {
 /// starting with `id` are skipped.
 fn read_csv(file_name: &str, text: &str) -> Result<Vec<CsvRow>, ScenarioError> {
     let mut rows = Vec::new();
-    let fe = |line: usize, col: usize, m: String| ScenarioError { file: file_name.to_string(), line, column: col, message: m, snippet: None };
+    let fe = |line: usize, col: usize, m: String| ScenarioError {
+        file: file_name.to_string(),
+        line,
+        column: col,
+        message: m,
+        snippet: None,
+    };
     for (ln, raw) in text.lines().enumerate() {
         let line = ln + 1;
         let l = raw.trim();
-        if l.is_empty() || l.starts_with('#') || (rows.is_empty() && l.to_ascii_lowercase().starts_with("id")) {
+        if l.is_empty()
+            || l.starts_with('#')
+            || (rows.is_empty() && l.to_ascii_lowercase().starts_with("id"))
+        {
             continue;
         }
         let fields: Vec<&str> = l.split(',').map(str::trim).collect();
         if fields.len() != 4 && fields.len() != 5 {
-            return Err(fe(line, 1, format!("{} columns; expected 4 (id,x,y,z) or 5 (id,x,y,z,r)", fields.len())));
+            return Err(fe(
+                line,
+                1,
+                format!(
+                    "{} columns; expected 4 (id,x,y,z) or 5 (id,x,y,z,r)",
+                    fields.len()
+                ),
+            ));
         }
-        let id: u64 = fields[0]
-            .parse()
-            .map_err(|_| fe(line, 1, format!("column `id` = `{}` is not a non-negative integer", fields[0])))?;
+        let id: u64 = fields[0].parse().map_err(|_| {
+            fe(
+                line,
+                1,
+                format!(
+                    "column `id` = `{}` is not a non-negative integer",
+                    fields[0]
+                ),
+            )
+        })?;
         let mut v = [0.0; 4];
         let names = ["x", "y", "z", "r"];
         for c in 1..fields.len() {
-            let x: f64 = fields[c]
-                .parse()
-                .map_err(|_| fe(line, c + 1, format!("column `{}` = `{}` is not a number", names[c - 1], fields[c])))?;
+            let x: f64 = fields[c].parse().map_err(|_| {
+                fe(
+                    line,
+                    c + 1,
+                    format!(
+                        "column `{}` = `{}` is not a number",
+                        names[c - 1],
+                        fields[c]
+                    ),
+                )
+            })?;
             if !x.is_finite() {
-                return Err(fe(line, c + 1, format!("column `{}` = {x}; allowed: finite", names[c - 1])));
+                return Err(fe(
+                    line,
+                    c + 1,
+                    format!("column `{}` = {x}; allowed: finite", names[c - 1]),
+                ));
             }
             v[c - 1] = x;
         }
         let r = if fields.len() == 5 {
             if v[3] <= 0.0 {
-                return Err(fe(line, 5, format!("column `r` = {} m; allowed: radius > 0", v[3])));
+                return Err(fe(
+                    line,
+                    5,
+                    format!("column `r` = {} m; allowed: radius > 0", v[3]),
+                ));
             }
             Some(v[3])
         } else {
             None
         };
-        rows.push(CsvRow { id, pos: [v[0], v[1], v[2]], r, line });
+        rows.push(CsvRow {
+            id,
+            pos: [v[0], v[1], v[2]],
+            r,
+            line,
+        });
     }
     Ok(rows)
 }
@@ -890,8 +1149,13 @@ fn make_particles(
     for (i, s) in spec.particles.iter().enumerate() {
         let p = |k: &str| at!["particles", i, k];
         if !mat_index.contains_key(&s.material) {
-            let hint = suggest(&s.material, names.iter().copied()).map(|x| format!("; did you mean `{x}`?")).unwrap_or_default();
-            return Err(src.error_at(&p("material"), format!("key `material`: unknown material `{}`{hint}", s.material)));
+            let hint = suggest(&s.material, names.iter().copied())
+                .map(|x| format!("; did you mean `{x}`?"))
+                .unwrap_or_default();
+            return Err(src.error_at(
+                &p("material"),
+                format!("key `material`: unknown material `{}`{hint}", s.material),
+            ));
         }
         let n_kinds = s.file.is_some() as u8 + s.lattice.is_some() as u8 + s.random.is_some() as u8;
         if n_kinds != 1 {
@@ -903,21 +1167,35 @@ fn make_particles(
         if !(s.max_overlap >= 0.0 && s.max_overlap <= 0.5) {
             return Err(src.error_at(&p("max_overlap"), format!("key `max_overlap` = {}; allowed: 0 ≤ max_overlap ≤ 0.5 (fraction of the smaller radius)", s.max_overlap)));
         }
-        for (k, v) in [("velocity", &s.velocity), ("angular_velocity", &s.angular_velocity)] {
+        for (k, v) in [
+            ("velocity", &s.velocity),
+            ("angular_velocity", &s.angular_velocity),
+        ] {
             if !finite3(v) {
-                return Err(src.error_at(&p(k), format!("key `{k}` = {}; allowed: finite", fmt3(v))));
+                return Err(
+                    src.error_at(&p(k), format!("key `{k}` = {}; allowed: finite", fmt3(v)))
+                );
             }
         }
         let rr = radii(src, s, i, s.file.is_none())?;
         if let Some(f) = &s.file {
             let path = base.join(f);
             let text = std::fs::read_to_string(&path).map_err(|err| {
-                src.error_at(&p("file"), format!("key `file` = \"{f}\": cannot read the particle file {}: {err}", path.display()))
+                src.error_at(
+                    &p("file"),
+                    format!(
+                        "key `file` = \"{f}\": cannot read the particle file {}: {err}",
+                        path.display()
+                    ),
+                )
             })?;
             let fname = path.display().to_string();
             let rows = read_csv(&fname, &text)?;
             if rows.is_empty() {
-                return Err(src.error_at(&p("file"), format!("key `file` = \"{f}\": the particle file {fname} lists no particles")));
+                return Err(src.error_at(
+                    &p("file"),
+                    format!("key `file` = \"{f}\": the particle file {fname} lists no particles"),
+                ));
             }
             for row in &rows {
                 let r = match (row.r, rr) {
@@ -954,7 +1232,13 @@ fn make_particles(
         let rho = spec.materials[mat as usize].density;
         let v = Vec3::from(s.velocity);
         let w = Vec3::from(s.angular_velocity);
-        let push = |particles: &mut Particles, origin: &mut Vec<Origin>, grid: &mut Grid, id: u64, x: Vec3, r: f64, o: Origin| {
+        let push = |particles: &mut Particles,
+                    origin: &mut Vec<Origin>,
+                    grid: &mut Grid,
+                    id: u64,
+                    x: Vec3,
+                    r: f64,
+                    o: Origin| {
             let k = particles.len();
             particles.push_sphere(id, x, r, rho, mat);
             particles.vel[k] = v;
@@ -985,7 +1269,19 @@ fn make_particles(
                     }
                 }
                 let r = row.r.or(r0).unwrap_or(0.0);
-                push(&mut particles, &mut origin, &mut grid, row.id, x, r, Origin::Csv { file: fname.clone(), line: row.line, source: i });
+                push(
+                    &mut particles,
+                    &mut origin,
+                    &mut grid,
+                    row.id,
+                    x,
+                    r,
+                    Origin::Csv {
+                        file: fname.clone(),
+                        line: row.line,
+                        source: i,
+                    },
+                );
             }
             continue;
         }
@@ -995,17 +1291,28 @@ fn make_particles(
             Some(f) => f,
             None => particles.id.iter().max().map_or(1, |m| m + 1),
         };
-        let radius = |rng: &mut SplitMix64| if rmax_s > rmin_s { rng.range(rmin_s, rmax_s) } else { rmin_s };
+        let radius = |rng: &mut SplitMix64| {
+            if rmax_s > rmin_s {
+                rng.range(rmin_s, rmax_s)
+            } else {
+                rmin_s
+            }
+        };
         if let Some(l) = &s.lattice {
             let sp = l.spacing.unwrap_or(2.1 * rmax_s);
             if !(sp >= 2.0 * rmax_s && sp.is_finite()) {
                 return Err(src.error_at(
                     &at!["particles", i, "lattice", "spacing"],
-                    format!("key `spacing` = {sp} m; allowed: ≥ 2 r_max = {:.4e} m (no overlaps)", 2.0 * rmax_s),
+                    format!(
+                        "key `spacing` = {sp} m; allowed: ≥ 2 r_max = {:.4e} m (no overlaps)",
+                        2.0 * rmax_s
+                    ),
                 ));
             }
             check_box(src, i, "lattice", &l.lo, &l.hi, domain, rmax_s)?;
-            let n: Vec<usize> = (0..3).map(|a| (((l.hi[a] - l.lo[a] - 2.0 * rmax_s) / sp).floor() as usize) + 1).collect();
+            let n: Vec<usize> = (0..3)
+                .map(|a| (((l.hi[a] - l.lo[a] - 2.0 * rmax_s) / sp).floor() as usize) + 1)
+                .collect();
             let sites = n[0] * n[1] * n[2];
             let count = l.count.unwrap_or(sites);
             if count == 0 || count > sites {
@@ -1027,7 +1334,15 @@ fn make_particles(
                             l.lo[2] + rmax_s + kz as f64 * sp,
                         );
                         let r = radius(&mut rng);
-                        push(&mut particles, &mut origin, &mut grid, id, x, r, Origin::Generated { source: i });
+                        push(
+                            &mut particles,
+                            &mut origin,
+                            &mut grid,
+                            id,
+                            x,
+                            r,
+                            Origin::Generated { source: i },
+                        );
                         id += 1;
                     }
                 }
@@ -1035,7 +1350,10 @@ fn make_particles(
         } else if let Some(rs) = &s.random {
             check_box(src, i, "random", &rs.lo, &rs.hi, domain, rmax_s)?;
             if rs.count == 0 {
-                return Err(src.error_at(&at!["particles", i, "random", "count"], "key `count` = 0; allowed: ≥ 1"));
+                return Err(src.error_at(
+                    &at!["particles", i, "random", "count"],
+                    "key `count` = 0; allowed: ≥ 1",
+                ));
             }
             let attempts = rs.max_attempts.unwrap_or(1000).max(1);
             for q in 0..rs.count {
@@ -1048,8 +1366,18 @@ fn make_particles(
                         rng.range(rs.lo[2] + r, rs.hi[2] - r),
                     );
                     grid.near(&x, &mut near);
-                    if near.iter().all(|&k| grid.sep(&x, &particles.pos[k as usize]) >= r + particles.radius[k as usize]) {
-                        push(&mut particles, &mut origin, &mut grid, first + q as u64, x, r, Origin::Generated { source: i });
+                    if near.iter().all(|&k| {
+                        grid.sep(&x, &particles.pos[k as usize]) >= r + particles.radius[k as usize]
+                    }) {
+                        push(
+                            &mut particles,
+                            &mut origin,
+                            &mut grid,
+                            first + q as u64,
+                            x,
+                            r,
+                            Origin::Generated { source: i },
+                        );
                         placed = true;
                         break;
                     }
@@ -1092,7 +1420,10 @@ fn make_particles(
             }
             let (ri, rj) = (particles.radius[k], particles.radius[j]);
             let overlap = ri + rj - grid.sep(&particles.pos[k], &particles.pos[j]);
-            let tol = spec.particles[origin[k].source()].max_overlap.max(spec.particles[origin[j].source()].max_overlap) * ri.min(rj);
+            let tol = spec.particles[origin[k].source()]
+                .max_overlap
+                .max(spec.particles[origin[j].source()].max_overlap)
+                * ri.min(rj);
             if overlap > tol {
                 let msg = format!(
                     "particles id {} ({}) and id {} ({}) overlap by {:.4e} m ({:.2} % of the smaller radius); allowed: ≤ max_overlap × r = {:.4e} m \
@@ -1114,10 +1445,19 @@ fn make_particles(
 
 fn located(src: &Source, o: &Origin, msg: String) -> ScenarioError {
     match o {
-        Origin::Csv { file, line, .. } => ScenarioError { file: file.clone(), line: *line, column: 1, message: msg, snippet: None },
+        Origin::Csv { file, line, .. } => ScenarioError {
+            file: file.clone(),
+            line: *line,
+            column: 1,
+            message: msg,
+            snippet: None,
+        },
         Origin::Generated { source } => {
             let s = &at!["particles", *source];
-            let key = ["random", "lattice"].into_iter().find(|k| src.span_of(&[s[0].clone(), s[1].clone(), Seg::from(*k)]).is_some());
+            let key = ["random", "lattice"].into_iter().find(|k| {
+                src.span_of(&[s[0].clone(), s[1].clone(), Seg::from(*k)])
+                    .is_some()
+            });
             match key {
                 Some(k) => src.error_at(&at!["particles", *source, k], format!("key `{k}`: {msg}")),
                 None => src.error_at(s, msg),

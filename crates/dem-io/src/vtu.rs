@@ -22,17 +22,32 @@ struct Array {
 
 fn f64s(name: &'static str, components: usize, v: impl IntoIterator<Item = f64>) -> Array {
     let bytes = v.into_iter().flat_map(|x| x.to_le_bytes()).collect();
-    Array { name, vtk_type: "Float64", components, bytes }
+    Array {
+        name,
+        vtk_type: "Float64",
+        components,
+        bytes,
+    }
 }
 
 fn i64s(name: &'static str, v: impl IntoIterator<Item = i64>) -> Array {
     let bytes = v.into_iter().flat_map(|x| x.to_le_bytes()).collect();
-    Array { name, vtk_type: "Int64", components: 1, bytes }
+    Array {
+        name,
+        vtk_type: "Int64",
+        components: 1,
+        bytes,
+    }
 }
 
 fn i32s(name: &'static str, v: impl IntoIterator<Item = i32>) -> Array {
     let bytes = v.into_iter().flat_map(|x| x.to_le_bytes()).collect();
-    Array { name, vtk_type: "Int32", components: 1, bytes }
+    Array {
+        name,
+        vtk_type: "Int32",
+        components: 1,
+        bytes,
+    }
 }
 
 fn vec3s<'a>(name: &'static str, v: impl IntoIterator<Item = &'a Vec3>) -> Array {
@@ -40,14 +55,25 @@ fn vec3s<'a>(name: &'static str, v: impl IntoIterator<Item = &'a Vec3>) -> Array
 }
 
 /// Serialises an unstructured grid with appended raw binary data.
-fn grid_bytes(points: Array, cells: (Vec<i64>, Vec<i64>, Vec<u8>), point_data: Vec<Array>, cell_data: Vec<Array>, time: f64) -> Vec<u8> {
+fn grid_bytes(
+    points: Array,
+    cells: (Vec<i64>, Vec<i64>, Vec<u8>),
+    point_data: Vec<Array>,
+    cell_data: Vec<Array>,
+    time: f64,
+) -> Vec<u8> {
     let n_points = points.bytes.len() / 24;
     let n_cells = cells.2.len();
     let (conn, offs, types) = cells;
     let cell_arrays = vec![
         i64s("connectivity", conn),
         i64s("offsets", offs),
-        Array { name: "types", vtk_type: "UInt8", components: 1, bytes: types },
+        Array {
+            name: "types",
+            vtk_type: "UInt8",
+            components: 1,
+            bytes: types,
+        },
     ];
     let time_array = f64s("TimeValue", 1, [time]);
     let mut xml = String::new();
@@ -69,7 +95,9 @@ fn grid_bytes(points: Array, cells: (Vec<i64>, Vec<i64>, Vec<u8>), point_data: V
     xml.push_str("    <FieldData>\n");
     decl(&time_array, &mut xml, " NumberOfTuples=\"1\"");
     xml.push_str("    </FieldData>\n");
-    xml.push_str(&format!("    <Piece NumberOfPoints=\"{n_points}\" NumberOfCells=\"{n_cells}\">\n"));
+    xml.push_str(&format!(
+        "    <Piece NumberOfPoints=\"{n_points}\" NumberOfCells=\"{n_cells}\">\n"
+    ));
     xml.push_str("      <PointData>\n");
     for a in &point_data {
         decl(a, &mut xml, "");
@@ -94,10 +122,18 @@ fn grid_bytes(points: Array, cells: (Vec<i64>, Vec<i64>, Vec<u8>), point_data: V
 /// The particles as a VTU file (bytes), in stable-id order, as vertex cells.
 pub fn particles_vtu(sim: &Simulation) -> Vec<u8> {
     let p = &sim.particles;
-    let order: Vec<usize> = p.index_by_id().into_iter().map(|(_, k)| k as usize).collect();
+    let order: Vec<usize> = p
+        .index_by_id()
+        .into_iter()
+        .map(|(_, k)| k as usize)
+        .collect();
     let n = order.len();
     let points = vec3s("Points", order.iter().map(|&k| &p.pos[k]));
-    let cells = ((0..n as i64).collect(), (1..=n as i64).collect(), vec![1u8; n]);
+    let cells = (
+        (0..n as i64).collect(),
+        (1..=n as i64).collect(),
+        vec![1u8; n],
+    );
     let pd = vec![
         i64s("id", order.iter().map(|&k| p.id[k] as i64)),
         f64s("radius", 1, order.iter().map(|&k| p.radius[k])),
@@ -106,7 +142,10 @@ pub fn particles_vtu(sim: &Simulation) -> Vec<u8> {
         vec3s("angular_velocity", order.iter().map(|&k| &p.omega[k])),
         vec3s("force", order.iter().map(|&k| &p.force[k])),
         i32s("material", order.iter().map(|&k| p.material[k] as i32)),
-        i32s("coordination", order.iter().map(|&k| p.coordination[k] as i32)),
+        i32s(
+            "coordination",
+            order.iter().map(|&k| p.coordination[k] as i32),
+        ),
     ];
     grid_bytes(points, cells, pd, Vec::new(), sim.time)
 }
@@ -141,7 +180,9 @@ pub fn walls_vtu(sim: &Simulation) -> Vec<u8> {
 pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> io::Result<()> {
     let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
     for (t, f) in entries {
-        s.push_str(&format!("    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>\n"));
+        s.push_str(&format!(
+            "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>\n"
+        ));
     }
     s.push_str("  </Collection>\n</VTKFile>\n");
     write_atomic(path, s.as_bytes())

@@ -53,7 +53,9 @@ steps = 3000
 fn build(particles: Option<dem_core::Particles>) -> Simulation {
     dem_contact::link();
     dem_geometry::link();
-    scenario::from_text("sliding.toml", SLIDING, Path::new("."), particles).unwrap_or_else(|e| panic!("{e}")).sim
+    scenario::from_text("sliding.toml", SLIDING, Path::new("."), particles)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .sim
 }
 
 fn bits<T: serde::Serialize>(x: &T) -> Vec<u8> {
@@ -65,8 +67,12 @@ fn live_history(sim: &Simulation) -> (usize, usize) {
     let mut walls = 0;
     for slot in &sim.laws {
         let s = slot.pairs.stride;
-        pairs += (0..slot.pairs.len()).filter(|&k| slot.pairs.hist[k * s..k * s + 3].iter().any(|x| *x != 0.0)).count();
-        walls += (0..slot.walls.len()).filter(|&k| slot.walls.hist[k * s..k * s + 3].iter().any(|x| *x != 0.0)).count();
+        pairs += (0..slot.pairs.len())
+            .filter(|&k| slot.pairs.hist[k * s..k * s + 3].iter().any(|x| *x != 0.0))
+            .count();
+        walls += (0..slot.walls.len())
+            .filter(|&k| slot.walls.hist[k * s..k * s + 3].iter().any(|x| *x != 0.0))
+            .count();
     }
     (pairs, walls)
 }
@@ -81,9 +87,23 @@ fn two_n_steps_equal_n_checkpoint_resume_n() {
     let mut b = build(None);
     b.run(n).unwrap();
     let (lp, lw) = live_history(&b);
-    assert!(lw > 20, "sliding on the floor: {lw} wall contacts with a tangential spring");
-    assert!(lp > 10, "the upper layer slides over the lower: {lp} pair contacts with a tangential spring");
-    let ck = Checkpoint::capture(&b, "sliding.toml", ".", SLIDING, &RunState::default(), 0, 0.0);
+    assert!(
+        lw > 20,
+        "sliding on the floor: {lw} wall contacts with a tangential spring"
+    );
+    assert!(
+        lp > 10,
+        "the upper layer slides over the lower: {lp} pair contacts with a tangential spring"
+    );
+    let ck = Checkpoint::capture(
+        &b,
+        "sliding.toml",
+        ".",
+        SLIDING,
+        &RunState::default(),
+        0,
+        0.0,
+    );
     let bytes = checkpoint::to_bytes(&ck).unwrap();
     drop(b);
     let ck = checkpoint::from_bytes("mem", &bytes).unwrap();
@@ -94,8 +114,16 @@ fn two_n_steps_equal_n_checkpoint_resume_n() {
     assert_eq!(a.step_count, c.step_count);
     assert_eq!(a.time.to_bits(), c.time.to_bits());
     assert_eq!(a.state_hash(), c.state_hash(), "state hash");
-    assert_eq!(bits(&a.particles), bits(&c.particles), "every particle array, bit for bit");
-    assert_eq!(bits(&a.neighbour_snapshot()), bits(&c.neighbour_snapshot()), "neighbour lists and every history array");
+    assert_eq!(
+        bits(&a.particles),
+        bits(&c.particles),
+        "every particle array, bit for bit"
+    );
+    assert_eq!(
+        bits(&a.neighbour_snapshot()),
+        bits(&c.neighbour_snapshot()),
+        "neighbour lists and every history array"
+    );
     for (x, y) in a.walls.iter().zip(&c.walls) {
         assert_eq!(bits(&x.state()), bits(&y.state()));
     }
@@ -110,7 +138,15 @@ fn two_n_steps_equal_n_checkpoint_resume_n() {
 fn checkpoint_files_are_versioned_and_checked() {
     let mut b = build(None);
     b.run(10).unwrap();
-    let ck = Checkpoint::capture(&b, "sliding.toml", ".", SLIDING, &RunState::default(), 0, 0.0);
+    let ck = Checkpoint::capture(
+        &b,
+        "sliding.toml",
+        ".",
+        SLIDING,
+        &RunState::default(),
+        0,
+        0.0,
+    );
     let mut bytes = checkpoint::to_bytes(&ck).unwrap();
     let dir = std::env::temp_dir().join(format!("dem-io-ckpt-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -123,13 +159,22 @@ fn checkpoint_files_are_versioned_and_checked() {
     // a corrupt payload
     let last = bytes.len() - 20;
     bytes[last] ^= 1;
-    let e = checkpoint::from_bytes("x.ckpt", &bytes).unwrap_err().to_string();
+    let e = checkpoint::from_bytes("x.ckpt", &bytes)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("checksum"), "{e}");
     // another version
     bytes[8] = 99;
-    let e = checkpoint::from_bytes("x.ckpt", &bytes).unwrap_err().to_string();
-    assert!(e.contains("format version 99") && e.contains("reads version 1"), "{e}");
-    let e = checkpoint::from_bytes("x.ckpt", b"not a checkpoint at all....").unwrap_err().to_string();
+    let e = checkpoint::from_bytes("x.ckpt", &bytes)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("format version 99") && e.contains("reads version 1"),
+        "{e}"
+    );
+    let e = checkpoint::from_bytes("x.ckpt", b"not a checkpoint at all....")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("not a dem checkpoint"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,6 +1,6 @@
 //! The VTU and PVD files are read back with the real VTK reader (Python `vtk`), and what VTK
 //! sees is compared, bit for bit, with the simulation.
-#![allow(clippy::unwrap_used)]
+#![allow(clippy::unwrap_used, clippy::type_complexity)]
 
 use dem_io::run::{Outcome, Runner};
 use std::path::{Path, PathBuf};
@@ -69,7 +69,10 @@ fn python_vtk(out: &Path) -> String {
         !stdout.starts_with("MISSING-VTK"),
         "this test needs the Python `vtk` package (pip install vtk): {stdout}"
     );
-    assert!(res.status.success(), "VTK failed to read the output:\n{stdout}\n{stderr}");
+    assert!(
+        res.status.success(),
+        "VTK failed to read the output:\n{stdout}\n{stderr}"
+    );
     stdout
 }
 
@@ -90,16 +93,33 @@ fn vtu_and_pvd_read_by_vtk_match_the_simulation() {
     let text = python_vtk(&out);
     let mut lines = text.lines();
     let first = lines.next().unwrap();
-    assert_eq!(first, "PVD particles 4", "snapshots at steps 0, 200, 400, 600");
+    assert_eq!(
+        first, "PVD particles 4",
+        "snapshots at steps 0, 200, 400, 600"
+    );
     // parse the datasets
     let mut files: Vec<(String, f64, usize, usize, Vec<Vec<String>>)> = Vec::new();
     let mut walls = Vec::new();
     for l in lines {
         let w: Vec<&str> = l.split_whitespace().collect();
         match w[0] {
-            "FILE" => files.push((w[1].into(), w[2].parse().unwrap(), w[3].parse().unwrap(), w[4].parse().unwrap(), Vec::new())),
-            "ROW" => files.last_mut().unwrap().4.push(w[1..].iter().map(|s| s.to_string()).collect()),
-            "WALLS" => walls.push((w[2].parse::<usize>().unwrap(), w[3].parse::<usize>().unwrap(), w[4].parse::<i64>().unwrap())),
+            "FILE" => files.push((
+                w[1].into(),
+                w[2].parse().unwrap(),
+                w[3].parse().unwrap(),
+                w[4].parse().unwrap(),
+                Vec::new(),
+            )),
+            "ROW" => files
+                .last_mut()
+                .unwrap()
+                .4
+                .push(w[1..].iter().map(|s| s.to_string()).collect()),
+            "WALLS" => walls.push((
+                w[2].parse::<usize>().unwrap(),
+                w[3].parse::<usize>().unwrap(),
+                w[4].parse::<i64>().unwrap(),
+            )),
             _ => panic!("unexpected line {l}"),
         }
     }
@@ -110,7 +130,12 @@ fn vtu_and_pvd_read_by_vtk_match_the_simulation() {
         assert_eq!(f.3, 150, "vertex cells in {}", f.0);
         assert_eq!(f.4.len(), 150);
     }
-    assert!((files[3].1 - sim.time).abs() <= 1e-12 * sim.time, "PVD timestep {} vs t = {}", files[3].1, sim.time);
+    assert!(
+        (files[3].1 - sim.time).abs() <= 1e-12 * sim.time,
+        "PVD timestep {} vs t = {}",
+        files[3].1,
+        sim.time
+    );
     // the last snapshot is the final state: compare every value exactly, in id order
     let p = &sim.particles;
     let order = p.index_by_id();
@@ -120,9 +145,21 @@ fn vtu_and_pvd_read_by_vtk_match_the_simulation() {
         assert_eq!(row[0].parse::<u64>().unwrap(), id);
         assert_eq!(f(1).to_bits(), p.radius[k].to_bits(), "radius of id {id}");
         for a in 0..3 {
-            assert_eq!(f(2 + a).to_bits(), p.vel[k][a].to_bits(), "velocity of id {id}");
-            assert_eq!(f(5 + a).to_bits(), p.omega[k][a].to_bits(), "angular velocity of id {id}");
-            assert_eq!(f(8 + a).to_bits(), p.force[k][a].to_bits(), "force of id {id}");
+            assert_eq!(
+                f(2 + a).to_bits(),
+                p.vel[k][a].to_bits(),
+                "velocity of id {id}"
+            );
+            assert_eq!(
+                f(5 + a).to_bits(),
+                p.omega[k][a].to_bits(),
+                "angular velocity of id {id}"
+            );
+            assert_eq!(
+                f(8 + a).to_bits(),
+                p.force[k][a].to_bits(),
+                "force of id {id}"
+            );
         }
         assert_eq!(row[11].parse::<u16>().unwrap(), p.material[k]);
         assert_eq!(row[12].parse::<u32>().unwrap(), p.coordination[k]);
@@ -133,7 +170,11 @@ fn vtu_and_pvd_read_by_vtk_match_the_simulation() {
         assert_eq!(row[3].parse::<f64>().unwrap(), -0.02);
         assert_eq!(row[7].parse::<f64>().unwrap(), 3.0);
     }
-    let moving = files[3].4.iter().filter(|r| r[4].parse::<f64>().unwrap() != 0.0).count();
+    let moving = files[3]
+        .4
+        .iter()
+        .filter(|r| r[4].parse::<f64>().unwrap() != 0.0)
+        .count();
     assert!(moving > 100, "particles fall under gravity");
     // walls: two planes, 2 triangles and 4 points each
     assert_eq!(walls.len(), 4);

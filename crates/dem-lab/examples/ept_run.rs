@@ -10,7 +10,7 @@ fn main() -> anyhow::Result<()> {
     let threads: usize = a.get(3).and_then(|s| s.parse().ok()).unwrap_or(2);
     let m = dem_lab::EptMaterial::from_file(std::path::Path::new(mat))?;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-    let s = pool.install(|| dem_lab::ept::run_sweep(&m, Some(std::path::Path::new(out)), true))?;
+    let s = pool.install(|| dem_lab::ept::run_sweep(&m, Some(std::path::Path::new(out)), Some(&dem_lab::ept::LineProgress)))?;
     for f in &s.flow_function {
         println!("sigma_c = {:.0} Pa  sigma_u = {:.1} Pa  ffc = {:.2}", f.sigma_c, f.sigma_u, f.ffc);
     }

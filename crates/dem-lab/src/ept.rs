@@ -543,7 +543,7 @@ pub fn run_from_fill(
         sim.step()?;
         k += 1;
         let s = platen_stress(&sim, g.area);
-        if k % rec.every == 0 {
+        if k.is_multiple_of(rec.every) {
             last = Some(rec.record(&mut sim, "consolidation", h0)?);
         }
         if s >= sigma_c {
@@ -601,7 +601,7 @@ pub fn run_from_fill(
     loop {
         sim.step()?;
         k += 1;
-        if k % rec.every == 0 {
+        if k.is_multiple_of(rec.every) {
             rec.record(&mut sim, "unloading", h0)?;
         }
         if platen_stress(&sim, g.area) <= 0.0 {
@@ -653,7 +653,7 @@ pub fn run_from_fill(
     loop {
         sim.step()?;
         k += 1;
-        if k % rec.every != 0 {
+        if !k.is_multiple_of(rec.every) {
             continue;
         }
         let row = rec.record(&mut sim, "unconfined", h_u)?;
@@ -748,19 +748,54 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> (f64, f64, f64) {
     (a, b, r2)
 }
 
+/// Receives progress of a sweep (implemented by the CLI's progress bar).
+pub trait Progress: Sync {
+    /// Called once with the number of fills and runs.
+    fn start(&self, fills: usize, runs: usize);
+    /// A fill (seed) has settled.
+    fn fill_done(&self, seed: u64, steps: u64, particles: usize, seconds: f64);
+    /// A run has finished.
+    fn run_done(&self, r: &RunResult);
+}
+
+/// Progress as plain lines on standard error.
+pub struct LineProgress;
+
+impl Progress for LineProgress {
+    fn start(&self, fills: usize, runs: usize) {
+        eprintln!("ept: {fills} fill(s), {runs} run(s)");
+    }
+    fn fill_done(&self, seed: u64, steps: u64, particles: usize, seconds: f64) {
+        eprintln!("ept: fill of seed {seed} settled: {particles} particles, {steps} steps, {seconds:.1} s");
+    }
+    fn run_done(&self, r: &RunResult) {
+        eprintln!(
+            "ept: σc = {:>9.1} Pa seed {:>3}: σu = {:>9.1} Pa at ε = {:.3}, K0 = {:.2}, {} steps, {:.1} s",
+            r.sigma_c, r.seed, r.sigma_u, r.strain_at_peak, r.k0, r.steps, r.wall_seconds
+        );
+    }
+}
+
 /// Runs the whole sweep (every σc for every seed), writing into `out` if given.
-pub fn run_sweep(m: &EptMaterial, out: Option<&Path>, progress: bool) -> anyhow::Result<Sweep> {
+pub fn run_sweep(m: &EptMaterial, out: Option<&Path>, progress: Option<&dyn Progress>) -> anyhow::Result<Sweep> {
     let t0 = Instant::now();
     // fills, one per seed, in parallel
+    if let Some(pr) = progress {
+        pr.start(m.test.seeds.len(), m.test.seeds.len() * m.test.consolidation_stresses.len());
+    }
     let fills: Vec<(u64, Particles, u64)> = m
         .test
         .seeds
         .par_iter()
-        .map(|&seed| fill(m, seed).map(|(p, _, steps)| (seed, p, steps)))
+        .map(|&seed| {
+            let t = Instant::now();
+            let r = fill(m, seed).map(|(p, _, steps)| (seed, p, steps));
+            if let (Some(pr), Ok((_, p, steps))) = (progress, &r) {
+                pr.fill_done(seed, *steps, p.len(), t.elapsed().as_secs_f64());
+            }
+            r
+        })
         .collect::<anyhow::Result<_>>()?;
-    if progress {
-        eprintln!("ept: {} fill(s) settled in {:.1} s", fills.len(), t0.elapsed().as_secs_f64());
-    }
     let jobs: Vec<(usize, f64, usize)> = fills
         .iter()
         .enumerate()
@@ -776,11 +811,8 @@ pub fn run_sweep(m: &EptMaterial, out: Option<&Path>, progress: bool) -> anyhow:
             };
             let r = run_from_fill(m, p, sc, *seed, *steps, dir.as_deref())
                 .with_context(|| format!("ept run σc = {sc} Pa, seed {seed}"))?;
-            if progress {
-                eprintln!(
-                    "ept: σc = {:>9.1} Pa seed {:>3}: σu = {:>9.1} Pa at ε = {:.3}, K0 = {:.2}, {:.1} s",
-                    sc, seed, r.sigma_u, r.strain_at_peak, r.k0, r.wall_seconds
-                );
+            if let Some(pr) = progress {
+                pr.run_done(&r);
             }
             Ok(r)
         })

@@ -67,13 +67,13 @@ pub fn flow_function_png(path: &Path, flow: &[FlowPoint], runs: &[RunResult]) ->
         mesh.disable_x_axis().disable_y_axis();
     }
     mesh.draw().map_err(err)?;
-    for (k, ffc) in [1.0, 2.0, 4.0, 10.0].iter().enumerate() {
+    for ffc in [1.0, 2.0, 4.0, 10.0].iter() {
         let s = chart
             .draw_series(LineSeries::new(vec![(0.0, 0.0), (xmax, xmax / ffc)], ShapeStyle::from(&RGBColor(180, 180, 180)).stroke_width(1)))
             .map_err(err)?;
         if text {
             s.label(format!("ffc = {ffc}")).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(180, 180, 180).stroke_width(1 + k as u32 % 1))
+                PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(180, 180, 180).stroke_width(1))
             });
         }
     }

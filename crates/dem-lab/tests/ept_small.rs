@@ -14,7 +14,7 @@ fn small_ept_sweep() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/ept/small.toml");
     let m = dem_lab::EptMaterial::from_file(&path).unwrap();
     let out = std::env::temp_dir().join(format!("dem_ept_small_{}", std::process::id()));
-    let s = dem_lab::ept::run_sweep(&m, Some(&out), false).unwrap();
+    let s = dem_lab::ept::run_sweep(&m, Some(&out), None).unwrap();
     assert_eq!(s.runs.len(), 2);
     for r in &s.runs {
         let err = (r.sigma_c_reached - r.sigma_c).abs() / r.sigma_c;

@@ -67,7 +67,11 @@ pub fn chain(n: usize, cfg: &TimoshenkoBondConfig, clamp: bool) -> (SimulationBu
 /// As [`chain`], along the unit vector `dir`.
 pub fn chain_along(n: usize, cfg: &TimoshenkoBondConfig, clamp: bool, dir: Vec3) -> (SimulationBuilder, Bonds<TimoshenkoBond>) {
     let l = 2.0 * R * n as f64;
-    let mut b = SimulationBuilder::new(Domain::new(Vec3::new(-2.0 * l, -2.0 * l, -2.0 * l), Vec3::new(2.0 * l, 2.0 * l, 2.0 * l), [false; 3]));
+    let mut b = SimulationBuilder::new(Domain::new(
+        Vec3::new(-2.0 * l, -2.0 * l, -2.0 * l),
+        Vec3::new(2.0 * l, 2.0 * l, 2.0 * l),
+        [false; 3],
+    ));
     let m = b.material(Material::new("steel", RHO, 200e9, 0.3));
     for k in 0..n {
         b.particles_mut().push_sphere(k as u64, dir * (2.0 * R * k as f64), R, RHO, m);
@@ -94,7 +98,10 @@ pub fn bond(lambda: f64) -> TimoshenkoBondConfig {
 /// Tip displacement and rotation vector (orientation log) of particle `id`.
 pub fn displacement(sim: &Simulation, id: u64, x0: Vec3) -> (Vec3, Vec3) {
     let k = sim.particles.find(id).unwrap();
-    (sim.particles.pos[k] - x0, dem_bond::timoshenko::log_so3(&sim.particles.orientation[k]))
+    (
+        sim.particles.pos[k] - x0,
+        dem_bond::timoshenko::log_so3(&sim.particles.orientation[k]),
+    )
 }
 
 /// Damped dynamic relaxation: runs in chunks of `chunk` steps until the probe's displacement
