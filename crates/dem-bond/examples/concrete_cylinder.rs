@@ -11,11 +11,14 @@
 //!    UCS/σ_t beside the Eurocode 2 relation (§5.6, §5.7);
 //! 5. prints every figure and the run times and writes `summary.json`.
 //!
-//! `cargo run --release -p dem-bond --example concrete_cylinder -- [--small] [--out DIR]
+//! `cargo run --release -p dem-bond --example concrete_cylinder -- [--small | --scale S] [--out DIR]
 //! [--speed V] [--normal-cov C] [--lambda L] [--platen-friction MU] [--seed S]`.
 //! `--small` halves every length (50 mm × 100 mm cylinder, ~2 500 spheres; 50 mm × 25 mm disc)
-//! with the same radii. Output: `target/concrete_cylinder[_small]/`.
+//! with the same radii; `--scale S` scales every length by S (e.g. 0.7 for a run that fits a
+//! few minutes on two cores); `--stop F` ends the loading once the stress is below F × peak
+//! after the peak (default 0.5, §5.5). Output: `target/concrete_cylinder[_small|_scaleS]/`.
 
+#[allow(dead_code)] // the test uses more of the pipeline than the example
 #[path = "support/concrete_pipeline.rs"]
 mod pipeline;
 
@@ -58,7 +61,12 @@ fn plot(path: &Path, c: &Compression, text: bool) -> anyhow::Result<()> {
     b.margin(20);
     if text {
         b.caption(
-            format!("Bonded concrete cylinder: UCS {:.1} MPa, E {:.1} GPa, ν {:.2}", c.ucs / 1e6, c.e_gauge / 1e9, c.nu),
+            format!(
+                "Bonded concrete cylinder: UCS {:.1} MPa, E {:.1} GPa, ν {:.2}",
+                c.ucs / 1e6,
+                c.e_gauge / 1e9,
+                c.nu
+            ),
             ("sans-serif", 22),
         )
         .x_label_area_size(50)
@@ -160,12 +168,12 @@ fn main() -> anyhow::Result<()> {
     let clock = Instant::now();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut small = false;
+    let mut scale = 1.0f64;
+    let mut pack_only = false;
     let mut out: Option<String> = None;
     let mut params = Params::default();
     let mut k = 0;
-    let val = |k: usize| -> anyhow::Result<&String> {
-        args.get(k + 1).ok_or_else(|| anyhow::anyhow!("`{}` needs a value", args[k]))
-    };
+    let val = |k: usize| -> anyhow::Result<&String> { args.get(k + 1).ok_or_else(|| anyhow::anyhow!("`{}` needs a value", args[k])) };
     while k < args.len() {
         match args[k].as_str() {
             "--small" => small = true,
@@ -189,6 +197,27 @@ fn main() -> anyhow::Result<()> {
                 params.platen_friction = val(k)?.parse()?;
                 k += 1;
             }
+            "--pack-only" => pack_only = true,
+            "--scale" => {
+                scale = val(k)?.parse()?;
+                k += 1;
+            }
+            "--stop" => {
+                params.stop_fraction = val(k)?.parse()?;
+                k += 1;
+            }
+            "--pack-friction" => {
+                params.pack_friction = val(k)?.parse()?;
+                k += 1;
+            }
+            "--pack-damping" => {
+                params.pack_damping = val(k)?.parse()?;
+                k += 1;
+            }
+            "--pack-stress" => {
+                params.pack_max_stress = val(k)?.parse()?;
+                k += 1;
+            }
             "--seed" => {
                 params.seed = val(k)?.parse()?;
                 k += 1;
@@ -199,9 +228,17 @@ fn main() -> anyhow::Result<()> {
         }
         k += 1;
     }
-    let scale = if small { 0.5 } else { 1.0 };
+    if small {
+        scale = 0.5;
+    }
     let out = std::path::PathBuf::from(out.unwrap_or_else(|| {
-        if small { "target/concrete_cylinder_small" } else { "target/concrete_cylinder" }.to_string()
+        if small {
+            "target/concrete_cylinder_small".to_string()
+        } else if scale != 1.0 {
+            format!("target/concrete_cylinder_scale{scale}")
+        } else {
+            "target/concrete_cylinder".to_string()
+        }
     }));
     std::fs::create_dir_all(&out)?;
     let mut log = |s: &str| println!("{s}");
@@ -225,7 +262,7 @@ fn main() -> anyhow::Result<()> {
 
     // 1. cylinder packing
     let (radius, height) = (0.05 * scale, 0.2 * scale);
-    let (p, rep) = pipeline::pack_cylinder(radius, height, params.seed)?;
+    let (p, rep) = pipeline::pack_cylinder(radius, height, &params, params.seed)?;
     println!(
         "packing: {} spheres in {:.0} × {:.0} mm, interior porosity {:.4} (global {:.4}), locked-in stress {:.3} MPa, \
          radii {:.3}-{:.3} mm, floaters {:.1} %, contacts/particle {:.2}, friction stages {:?}, {} steps, {:.1} s",
@@ -246,10 +283,17 @@ fn main() -> anyhow::Result<()> {
     if (rep.porosity - pipeline::POROSITY).abs() > 0.01 {
         println!("packing: WARNING interior porosity {:.4} is outside 0.37 ± 0.01", rep.porosity);
     }
+    if pack_only {
+        return Ok(());
+    }
     // 2. bonding
     let t_mu = Instant::now();
     let (mu, z) = pipeline::choose_multiplier(&p, &params, pipeline::TARGET_Z)?;
-    println!("bonding: μ_c = {mu:.4} gives Z = {z:.3} bonds/particle (target {}), {:.1} s", pipeline::TARGET_Z, t_mu.elapsed().as_secs_f64());
+    println!(
+        "bonding: μ_c = {mu:.4} gives Z = {z:.3} bonds/particle (target {}), {:.1} s",
+        pipeline::TARGET_Z,
+        t_mu.elapsed().as_secs_f64()
+    );
     // 3. compression
     let c = pipeline::compression(p, &params, mu, &mut log)?;
     let (e_aff, nu_aff) = params.affine_estimate(c.z, 1.0 - rep.porosity);
@@ -291,7 +335,7 @@ fn main() -> anyhow::Result<()> {
 
     // 4. Brazilian disc
     let (d, t) = (0.1 * scale, 0.05 * scale);
-    let (pd, rep_d) = pipeline::pack_cylinder(d / 2.0, t, params.seed + 1)?;
+    let (pd, rep_d) = pipeline::pack_cylinder(d / 2.0, t, &params, params.seed + 1)?;
     println!(
         "packing (disc): {} spheres, interior porosity {:.4} (global {:.4}), {:.1} s",
         rep_d.n, rep_d.porosity, rep_d.global_porosity, rep_d.wall_time
@@ -324,7 +368,7 @@ fn main() -> anyhow::Result<()> {
     plot(&out.join("stress_strain.png"), &c, text)?;
     let total = clock.elapsed().as_secs_f64();
     let summary = serde_json::json!({
-        "size": if small { "small" } else { "full" },
+        "size": if small { "small" } else { "full" }, "scale": scale,
         "parameters": {
             "bond_youngs_modulus_pa": params.bond_e, "bond_poisson": params.bond_nu, "lambda": params.lambda,
             "tensile_strength_mean_pa": params.tensile_mean, "shear_strength_mean_pa": params.shear_mean,

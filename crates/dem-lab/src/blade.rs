@@ -55,10 +55,9 @@ pub const PLATEN: usize = 3;
 /// Wall index of the blade (STL mesh).
 pub const BLADE: usize = 4;
 
-/// Settings of a blade run (SI units). The material (particles, laws, `test.dt`,
-/// `test.gravity`, `test.consolidation_strain_rate`, `test.hold_time`, `test.settle_ke`,
-/// `test.max_settle_time`) comes from an [`EptMaterial`]; `particles.count` is replaced by
-/// [`count`](Self::count).
+/// Settings of a blade run (SI units). The material (particles, laws, `test.dt`, `test.skin`,
+/// `test.gravity`) comes from an [`EptMaterial`]; `particles.count` is replaced by
+/// [`count`](Self::count), the other `test` settings by the fields here.
 #[derive(Clone, Debug, Serialize)]
 pub struct BladeTest {
     /// Number of particles.
@@ -69,8 +68,17 @@ pub struct BladeTest {
     pub width: f64,
     /// Solid fraction of the random insertion (−).
     pub fill_solid_fraction: f64,
+    /// Settling criterion E_kin / (N m̄ g d̄) (−).
+    pub settle_ke: f64,
+    /// Longest settling time (s).
+    pub max_settle_time: f64,
     /// Consolidation stress σc of the top platen (Pa, compressive positive).
     pub sigma_c: f64,
+    /// Platen speed during consolidation and unloading, as a strain rate of the fill height
+    /// (1/s).
+    pub consolidation_strain_rate: f64,
+    /// Servo hold at σc (s).
+    pub hold_time: f64,
     /// Relaxation after the platen is removed (s).
     pub relax_time: f64,
     /// STL file of the blade (m; front face at x = 0, lower edge at z = 0, spanning at least
@@ -102,21 +110,25 @@ pub struct BladeTest {
 }
 
 impl BladeTest {
-    /// The example's full size: 4000 spheres (d̄ ≈ 1 mm) in a 40 mm × 6 mm bed, σc = 5 kPa,
-    /// blade 4 mm deep at 0.05 m/s, steady window x_front ∈ [12, 28] mm.
+    /// The example's full size: 3200 spheres (d̄ ≈ 1 mm) in a 36 mm × 6 mm bed, σc = 5 kPa,
+    /// blade 4 mm deep at 0.1 m/s, steady window x_front ∈ [10, 26] mm.
     pub fn full(blade_stl: PathBuf) -> Self {
         BladeTest {
-            count: 4000,
-            length: 0.040,
+            count: 3200,
+            length: 0.036,
             width: 0.006,
             fill_solid_fraction: 0.3,
+            settle_ke: 1e-5,
+            max_settle_time: 0.15,
             sigma_c: 5.0e3,
-            relax_time: 0.01,
+            consolidation_strain_rate: 2.0,
+            hold_time: 0.008,
+            relax_time: 0.008,
             blade_stl,
             blade_depth: 0.004,
-            blade_speed: 0.05,
-            blade_stop: 0.028,
-            steady_from: 0.012,
+            blade_speed: 0.1,
+            blade_stop: 0.026,
+            steady_from: 0.010,
             snapshot_spacing: 0.0005,
             record_every: 40,
             cg_width: 0.75e-3,
@@ -127,19 +139,20 @@ impl BladeTest {
         }
     }
 
-    /// A small version for tests: 700 spheres in a 16 mm × 4 mm bed, blade 3 mm deep at
-    /// 0.1 m/s, steady window x_front ∈ [4, 8] mm.
+    /// A small version for tests: 500 spheres in a 14 mm × 4 mm bed, blade 3 mm deep at
+    /// 0.1 m/s, steady window x_front ∈ [3, 7] mm.
     pub fn small(blade_stl: PathBuf) -> Self {
         BladeTest {
-            count: 700,
-            length: 0.016,
+            count: 500,
+            length: 0.014,
             width: 0.004,
-            sigma_c: 5.0e3,
-            relax_time: 0.004,
+            max_settle_time: 0.1,
+            hold_time: 0.004,
+            relax_time: 0.003,
             blade_depth: 0.003,
             blade_speed: 0.1,
-            blade_stop: 0.008,
-            steady_from: 0.004,
+            blade_stop: 0.007,
+            steady_from: 0.003,
             snapshot_spacing: 0.001,
             cg_ahead: 0.008,
             ..Self::full(blade_stl)
@@ -173,6 +186,9 @@ pub struct CgCheck {
     pub drag: [f64; 3],
     /// |Σ t V − D| / |D| (−).
     pub rel_error: f64,
+    /// Blade contacts whose kernel support (±3 w about the contact point) leaves the grid in ξ
+    /// or z; the check is exact only when this is 0.
+    pub contacts_outside: usize,
 }
 
 /// Results of a blade run.
@@ -362,10 +378,10 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
     loop {
         sim.run(200)?;
         let ke = sim.particles.kinetic_energy();
-        if sim.time > t_fall && ke < m.test.settle_ke * ke_ref {
+        if sim.time > t_fall && ke < t.settle_ke * ke_ref {
             break;
         }
-        if sim.time > m.test.max_settle_time {
+        if sim.time > t.max_settle_time {
             tracing::warn!("blade fill: not settled after {:.3} s (E_kin ratio {:.2e})", sim.time, ke / ke_ref);
             break;
         }
@@ -385,7 +401,7 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
         pl.kin.offset.z += dz; // the platen is clear of the bed: move it to just above the top
     }
     sim.force_rebuild = true;
-    let v_c = m.test.consolidation_strain_rate * h0;
+    let v_c = t.consolidation_strain_rate * h0;
     platen_mut(&mut sim)?.kin.motion = Motion::Velocity { velocity: [0.0, 0.0, -v_c] };
     let max_steps = ((0.9 * h0 / v_c) / dt) as u64 + 1;
     let mut k = 0u64;
@@ -430,7 +446,7 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
         pl.kin.integral = 0.0;
         pl.kin.prepare(skin, dt);
     }
-    let hold_steps = ((m.test.hold_time / dt) as u64).max(2 * t.record_every);
+    let hold_steps = ((t.hold_time / dt) as u64).max(2 * t.record_every);
     let mut held = Vec::new();
     for s in 0..hold_steps {
         sim.step()?;
@@ -488,7 +504,8 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
     let cfg_at = |xf: f64| -> CgConfig {
         let mut c = CgConfig::new(Kernel::Gaussian { width: t.cg_width, cutoff_factor: 3.0 }, [1, 1, 1]);
         let nx = ((t.cg_behind + t.cg_ahead) / t.cg_cell).round().max(1.0) as usize;
-        let z_hi = bed_height + 2.0 * d;
+        // room above the surface for the heap that builds up ahead of the blade
+        let z_hi = bed_height + 8.0 * d;
         let nz = (z_hi / t.cg_cell).round().max(1.0) as usize;
         c.cells = [nx, 1, nz];
         c.average = [false, true, false];
@@ -528,7 +545,22 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
             blade_only.walls.retain(|w| w.wall as usize == BLADE);
             let tb = integrated_t(&compute_fields(&blade_only, &cfg)?);
             let drag = -f;
-            checks.push(CgCheck { x_front: xf, integrated_t: tb.into(), drag: drag.into(), rel_error: (tb - drag).norm() / drag.norm().max(1e-300) });
+            let (lo, hi, c) = (cfg.lo.unwrap_or_default(), cfg.hi.unwrap_or_default(), 3.0 * t.cg_width);
+            let contacts_outside = blade_only
+                .walls
+                .iter()
+                .filter(|w| {
+                    let (x, z) = (w.point.x - xf, w.point.z);
+                    x - c < lo[0] || x + c > hi[0] || z - c < lo[2] || z + c > hi[2]
+                })
+                .count();
+            checks.push(CgCheck {
+                x_front: xf,
+                integrated_t: tb.into(),
+                drag: drag.into(),
+                rel_error: (tb - drag).norm() / drag.norm().max(1e-300),
+                contacts_outside,
+            });
             // frame coordinates: every snapshot's grid is the same in the blade frame
             fl.grid.offset = Vec3::zeros();
             avg.push_fields(&fl)?;

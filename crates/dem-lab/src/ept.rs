@@ -109,7 +109,7 @@ pub struct EptTest {
     /// Steps between recorded rows, default 50.
     #[serde(default = "default_record")]
     pub record_every: u64,
-    /// Records in the moving average of the unconfined stress, default 5.
+    /// Records in the moving average of the unconfined stress, default 20.
     #[serde(default = "default_smooth")]
     pub smooth: usize,
     /// Gravitational acceleration (m/s², acting along −z), default 9.81.
@@ -154,7 +154,7 @@ fn default_record() -> u64 {
     50
 }
 fn default_smooth() -> usize {
-    5
+    20
 }
 fn default_g() -> f64 {
     9.81
@@ -617,9 +617,19 @@ pub fn run_from_fill(
     let eps_max = end_c.strain;
     let eps_after = end_u.strain;
 
-    // 4. die removal: the die slides down past the pedestal, then becomes inactive
+    // 4. die removal: the die slides down past the pedestal, then becomes inactive. Its rim
+    // is first moved (with no particle near it) from the height of the loose fill down to one
+    // diameter above the platen, so the slide covers only the sample height.
     let v_die = t.die_speed;
-    let travel = g.fill_height + 3.0 * g.d_mean;
+    let h_sample = platen_height(&mut sim)?;
+    {
+        let die = die_mut(&mut sim)?;
+        let rim = die.current_centre().z + die.length;
+        let drop = (rim - (h_sample + g.d_mean)).max(0.0);
+        die.kin.offset.z -= drop;
+    }
+    sim.force_rebuild = true;
+    let travel = h_sample + 2.5 * g.d_mean;
     set_motion(&mut die_mut(&mut sim)?.kin, Motion::Velocity { velocity: [0.0, 0.0, -v_die] });
     let die_steps = ((travel / v_die) / dt) as u64 + 1;
     for s in 0..die_steps {

@@ -56,6 +56,12 @@ pub struct Params {
     pub sample_every: u64,
     /// Seed of the packing and of the bond strengths.
     pub seed: u64,
+    /// Inter-particle friction of the first packing stage (`PackingConfig::initial_friction`).
+    pub pack_friction: f64,
+    /// Local damping during packing (`PackingConfig::local_damping`).
+    pub pack_damping: f64,
+    /// Largest locked-in stress of the packing (Pa) (`PackingConfig::max_stress`).
+    pub pack_max_stress: f64,
 }
 
 impl Default for Params {
@@ -70,11 +76,14 @@ impl Default for Params {
             speed: 0.05,
             local_damping: 0.1,
             platen_friction: 0.0,
-            dt_fraction: 0.4,
+            dt_fraction: 0.7,
             stop_fraction: 0.5,
             max_strain: 0.012,
             sample_every: 100,
             seed: 2014,
+            pack_friction: 0.05,
+            pack_damping: 0.3,
+            pack_max_stress: 1e5,
         }
     }
 }
@@ -133,7 +142,7 @@ impl Params {
     pub fn affine_estimate(&self, z: f64, phi: f64) -> (f64, f64) {
         let l = self.lambda;
         let phi_s = 5.0 / 3.0 * (1.0 + self.bond_nu) * l * l; // Φ at L = 2R, κ = 0.9
-        // per unit R (k ∝ R, E independent of R)
+                                                              // per unit R (k ∝ R, E independent of R)
         let kn = self.bond_e * PI * l * l / 2.0;
         let ks = 3.0 / 8.0 * PI * self.bond_e * l.powi(4) / (1.0 + phi_s);
         let e = z * phi / (2.0 * PI) * kn * (2.0 * kn + 3.0 * ks) / (4.0 * kn + ks);
@@ -143,7 +152,7 @@ impl Params {
 
 /// Packs a cylinder of `radius` × `height` (m) on the z axis (base at z = 0) with the §5.1
 /// radius law (uniform on [1.28, 3.02] mm) to porosity 0.37 ± 0.01.
-pub fn pack_cylinder(radius: f64, height: f64, seed: u64) -> anyhow::Result<(Particles, PackingReport)> {
+pub fn pack_cylinder(radius: f64, height: f64, params: &Params, seed: u64) -> anyhow::Result<(Particles, PackingReport)> {
     let mut cfg = PackingConfig::new(
         Container::Cylinder { radius, height },
         SizeDistribution::Uniform {
@@ -156,6 +165,9 @@ pub fn pack_cylinder(radius: f64, height: f64, seed: u64) -> anyhow::Result<(Par
     cfg.youngs_modulus = E_PARTICLE;
     cfg.poisson_ratio = NU_PARTICLE;
     cfg.seed = seed;
+    cfg.initial_friction = params.pack_friction;
+    cfg.local_damping = params.pack_damping;
+    cfg.max_stress = params.pack_max_stress;
     pack(&cfg)
 }
 
@@ -195,7 +207,11 @@ pub fn choose_multiplier(p: &Particles, params: &Params, target: f64) -> anyhow:
         }
     }
     let (zl, zh) = (coordination_for(p, params, lo)?, coordination_for(p, params, hi)?);
-    Ok(if (zl - target).abs() < (zh - target).abs() { (lo, zl) } else { (hi, zh) })
+    Ok(if (zl - target).abs() < (zh - target).abs() {
+        (lo, zl)
+    } else {
+        (hi, zh)
+    })
 }
 
 fn bounds(p: &Particles) -> (Vec3, Vec3) {
@@ -591,7 +607,11 @@ pub fn brazilian(p: Particles, params: &Params, mu: f64, d: f64, t: f64, log: &m
 pub fn eurocode_tensile(f_cm: f64) -> (f64, f64) {
     let fcm = f_cm / 1e6;
     let fck = (fcm - 8.0).max(0.0);
-    let fctm = if fck <= 50.0 { 0.30 * fck.powf(2.0 / 3.0) } else { 2.12 * (1.0 + fcm / 10.0).ln() };
+    let fctm = if fck <= 50.0 {
+        0.30 * fck.powf(2.0 / 3.0)
+    } else {
+        2.12 * (1.0 + fcm / 10.0).ln()
+    };
     (fctm * 1e6, fctm / 0.9 * 1e6)
 }
 

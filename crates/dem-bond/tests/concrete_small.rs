@@ -1,0 +1,59 @@
+//! End-to-end check of the bonded-concrete pipeline of `examples/concrete_cylinder.rs`
+//! (bond-model.md §5) on a very small cylinder (30 mm × 60 mm, the §5.1 radii, ~450 spheres):
+//! radius-expansion packing, bonding to the §5.1 coordination, uniaxial compression past the
+//! peak. Runs in well under a minute in the optimised test profile on 2 cores.
+
+#![allow(clippy::unwrap_used)]
+
+#[allow(dead_code)]
+#[path = "../examples/support/concrete_pipeline.rs"]
+mod pipeline;
+
+use pipeline::Params;
+
+#[test]
+fn small_cylinder_packs_bonds_peaks_and_softens() {
+    let mut params = Params {
+        // higher platen speed than the example (0.05 m/s): the specimen is 3.3× shorter, so
+        // the time to peak is still > 50 P-wave transit times; stop at 70 % after the peak
+        speed: 0.1,
+        stop_fraction: 0.7,
+        max_strain: 0.01,
+        ..Params::default()
+    };
+    params.sample_every = 50;
+    let (p, rep) = pipeline::pack_cylinder(0.015, 0.06, &params, 7).unwrap();
+    // porosity 0.37 ± 0.02 in the interior (a specimen only 5 diameters wide: a wider band
+    // than the example's ± 0.01)
+    assert!((rep.porosity - pipeline::POROSITY).abs() <= 0.02, "porosity {}", rep.porosity);
+    let (mu, z) = pipeline::choose_multiplier(&p, &params, pipeline::TARGET_Z).unwrap();
+    // bonds per particle within ± 0.3 of 9.58 (the bisection resolves one bond)
+    assert!((z - pipeline::TARGET_Z).abs() < 0.3, "Z = {z} at μ_c = {mu}");
+    assert!((1.0..=1.5).contains(&mu), "μ_c = {mu}");
+    let c = pipeline::compression(p, &params, mu, &mut |s| println!("{s}")).unwrap();
+    println!(
+        "UCS {:.2} MPa, E_gauge {:.2} GPa, E_platen {:.2} GPa, ν {:.3}, balance max {:.3}, broken peak {:?} end {:?}, min after peak {:.3}, {} steps, {:.1} s",
+        c.ucs / 1e6,
+        c.e_gauge / 1e9,
+        c.e_platen / 1e9,
+        c.nu,
+        c.balance_max,
+        c.broken_at_peak,
+        c.broken_end,
+        c.min_after_peak,
+        c.steps,
+        c.wall_time
+    );
+    // a peak followed by softening below 80 % of it
+    assert!(c.ucs > 1e6, "UCS {} Pa", c.ucs);
+    assert!(c.i_peak + 1 < c.samples.len());
+    assert!(c.min_after_peak < 0.8, "lowest post-peak stress {} of the peak", c.min_after_peak);
+    // E from the 10-40 % chord: positive and within [0.1, 1.5] of the affine estimate (§5.6)
+    let (e_aff, _) = params.affine_estimate(c.z, 1.0 - rep.porosity);
+    for e in [c.e_gauge, c.e_platen] {
+        assert!(e > 0.0 && e > 0.1 * e_aff && e < 1.5 * e_aff, "E = {e} Pa, affine {e_aff} Pa");
+    }
+    // tensile breaks dominate (σ_c is unbreakable; shear strength is twice the tensile)
+    let [t, _, s] = c.broken_end;
+    assert!(t > 0 && t > 2 * s, "broken: tensile {t}, shear {s}");
+}
