@@ -49,6 +49,9 @@ fn perr<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow::anyhow!("plot: {e:?}")
 }
 
+/// A named, coloured polyline.
+type Curve = (Vec<(f64, f64)>, RGBColor, &'static str);
+
 /// Stress (MPa) against axial strain (‰): platen and gauge strain, the lateral strain, and the
 /// Eurocode 2 curve for f_cm = UCS.
 fn plot(path: &Path, c: &Compression, text: bool) -> anyhow::Result<()> {
@@ -84,7 +87,7 @@ fn plot(path: &Path, c: &Compression, text: bool) -> anyhow::Result<()> {
         }
         m.draw().map_err(perr)?;
     }
-    let series: [(Vec<(f64, f64)>, RGBColor, &str); 4] = [
+    let series: [Curve; 4] = [
         (
             c.samples.iter().map(|s| (s.platen_strain * 1e3, s.stress() / 1e6)).collect(),
             RGBColor(31, 119, 180),

@@ -23,11 +23,22 @@ fn main() -> anyhow::Result<()> {
         eprintln!("blade: wrote {}", stl.display());
     }
     let out = match args.iter().position(|a| a == "--out") {
-        Some(k) => PathBuf::from(args.get(k + 1).ok_or_else(|| anyhow::anyhow!("--out needs a folder"))?),
-        None => PathBuf::from(if small { "blade_out_small" } else { "blade_out" }),
+        Some(k) => PathBuf::from(
+            args.get(k + 1)
+                .ok_or_else(|| anyhow::anyhow!("--out needs a folder"))?,
+        ),
+        None => PathBuf::from(if small {
+            "blade_out_small"
+        } else {
+            "blade_out"
+        }),
     };
     let m = dem_lab::EptMaterial::from_file(&root.join("examples/ept/material.toml"))?;
-    let t = if small { dem_lab::blade::BladeTest::small(stl) } else { dem_lab::blade::BladeTest::full(stl) };
+    let t = if small {
+        dem_lab::blade::BladeTest::small(stl)
+    } else {
+        dem_lab::blade::BladeTest::full(stl)
+    };
     let r = dem_lab::blade::run(&m, &t, Some(&out), true)?;
     println!(
         "particles {} (d = {:.3} mm), bed h = {:.2} mm, φ = {:.3}, σc = {:.0} Pa (held {:.0} Pa)",
@@ -60,7 +71,10 @@ fn main() -> anyhow::Result<()> {
         r.cg_max_rel_error,
         r.cg_mean_tx
     );
-    println!("wall seconds: fill {:.1}, consolidation {:.1}, cut {:.1}; steps {}", r.wall_seconds[0], r.wall_seconds[1], r.wall_seconds[2], r.steps);
+    println!(
+        "wall seconds: fill {:.1}, consolidation {:.1}, cut {:.1}; steps {}",
+        r.wall_seconds[0], r.wall_seconds[1], r.wall_seconds[2], r.steps
+    );
     println!("outputs in {}", out.display());
     Ok(())
 }

@@ -9,7 +9,7 @@
 //! 2. **consolidation** with the powder tester's protocol: a rectangular top platen descends at
 //!    `consolidation_strain_rate` · h₀ until its stress reaches σc, a PI servo holds σc for
 //!    `hold_time`, the platen rises at the same speed until its stress falls to zero and is
-//!    then removed; the bed relaxes for `relax_time`;
+//!    then removed (with the right end wall if `free_end`); the bed relaxes for `relax_time`;
 //! 3. **cut**: a blade given as an STL triangle mesh (a thin vertical plate spanning the
 //!    periodic width; its front face at x = 0 and its lower edge at z = 0 in the file) is placed
 //!    behind the left end wall with its lower edge `blade_depth` below the bed surface and moves
@@ -34,7 +34,9 @@
 use crate::ept::{write_atomic, EptMaterial};
 use anyhow::{bail, Context};
 use dem_analysis::{compute_fields, CgConfig, Fields, Kernel, Snapshot, TimeAverage};
-use dem_core::{ContactLawConfig, Domain, Material, Particles, Simulation, SimulationBuilder, Vec3};
+use dem_core::{
+    ContactLawConfig, Domain, Material, Particles, Simulation, SimulationBuilder, Vec3,
+};
 use dem_geometry::insertion::{place_spheres, push_spheres, Rng};
 use dem_geometry::{MeshWall, Motion, PlaneWall, PlatenWall, Region, ServoConfig};
 use plotters::prelude::*;
@@ -81,6 +83,9 @@ pub struct BladeTest {
     pub hold_time: f64,
     /// Relaxation after the platen is removed (s).
     pub relax_time: f64,
+    /// Remove the right end wall (x = `length`) with the platen, so that the bed ahead of the
+    /// blade ends in a free face instead of being pushed against a rigid wall.
+    pub free_end: bool,
     /// STL file of the blade (m; front face at x = 0, lower edge at z = 0, spanning at least
     /// [−2 d̄, width + 2 d̄] in y).
     pub blade_stl: PathBuf,
@@ -111,7 +116,7 @@ pub struct BladeTest {
 
 impl BladeTest {
     /// The example's full size: 3200 spheres (d̄ ≈ 1 mm) in a 36 mm × 6 mm bed, σc = 5 kPa,
-    /// blade 4 mm deep at 0.1 m/s, steady window x_front ∈ [10, 26] mm.
+    /// blade 4 mm deep at 0.1 m/s, free right end, steady window x_front ∈ [8, 22] mm.
     pub fn full(blade_stl: PathBuf) -> Self {
         BladeTest {
             count: 3200,
@@ -124,11 +129,12 @@ impl BladeTest {
             consolidation_strain_rate: 2.0,
             hold_time: 0.008,
             relax_time: 0.008,
+            free_end: true,
             blade_stl,
             blade_depth: 0.004,
             blade_speed: 0.1,
-            blade_stop: 0.026,
-            steady_from: 0.010,
+            blade_stop: 0.022,
+            steady_from: 0.008,
             snapshot_spacing: 0.0005,
             record_every: 40,
             cg_width: 0.75e-3,
@@ -140,7 +146,8 @@ impl BladeTest {
     }
 
     /// A small version for tests: 500 spheres in a 14 mm × 4 mm bed, blade 3 mm deep at
-    /// 0.1 m/s, steady window x_front ∈ [3, 7] mm.
+    /// 0.1 m/s, steady window x_front ∈ [3, 7] mm, right end wall kept (a bed this short slides
+    /// away from the blade as a block when its end is free).
     pub fn small(blade_stl: PathBuf) -> Self {
         BladeTest {
             count: 500,
@@ -149,6 +156,7 @@ impl BladeTest {
             max_settle_time: 0.1,
             hold_time: 0.004,
             relax_time: 0.003,
+            free_end: false,
             blade_depth: 0.003,
             blade_speed: 0.1,
             blade_stop: 0.007,
@@ -171,6 +179,9 @@ pub struct ForceRow {
     pub force_on_blade: [f64; 3],
     /// Work done by the blade on the material since the start of the cut, ∫ D·v dt (J).
     pub work: f64,
+    /// x component of the force on the right end wall (N, positive when pushed along +x;
+    /// 0 with `free_end`).
+    pub right_wall_fx: f64,
 }
 
 /// The coarse-graining check of one snapshot: the interaction force density of the blade's
@@ -230,7 +241,7 @@ pub struct BladeResult {
     pub cg_checks: Vec<CgCheck>,
     /// Largest relative error of the CG check (−).
     pub cg_max_rel_error: f64,
-    /// Mean of Σ t V over the steady snapshots, from the time-averaged fields (N, x component).
+    /// Mean over the steady snapshots of the x component of Σ t V (blade contacts only, N).
     pub cg_mean_tx: f64,
     /// Snapshots in the time average.
     pub snapshots: usize,
@@ -259,8 +270,18 @@ pub fn blade_triangles(thickness: f64, y_lo: f64, y_hi: f64, height: f64) -> Vec
             if i & 4 == 0 { lo.z } else { hi.z },
         )
     };
-    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
-    quads.iter().flat_map(|q| [[v(q[0]), v(q[1]), v(q[2])], [v(q[0]), v(q[2]), v(q[3])]]).collect()
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    quads
+        .iter()
+        .flat_map(|q| [[v(q[0]), v(q[1]), v(q[2])], [v(q[0]), v(q[2]), v(q[3])]])
+        .collect()
 }
 
 fn clone_law(l: &dyn ContactLawConfig) -> anyhow::Result<Box<dyn ContactLawConfig>> {
@@ -277,16 +298,30 @@ fn surface_height(p: &Particles) -> f64 {
 }
 
 fn platen_mut(sim: &mut Simulation) -> anyhow::Result<&mut PlatenWall> {
-    sim.walls[PLATEN].as_any_mut().and_then(|a| a.downcast_mut::<PlatenWall>()).context("blade: wall 3 is not a platen")
+    sim.walls[PLATEN]
+        .as_any_mut()
+        .and_then(|a| a.downcast_mut::<PlatenWall>())
+        .context("blade: wall 3 is not a platen")
 }
 
 fn blade_mut(sim: &mut Simulation) -> anyhow::Result<&mut MeshWall> {
-    sim.walls[BLADE].as_any_mut().and_then(|a| a.downcast_mut::<MeshWall>()).context("blade: wall 4 is not a mesh")
+    sim.walls[BLADE]
+        .as_any_mut()
+        .and_then(|a| a.downcast_mut::<MeshWall>())
+        .context("blade: wall 4 is not a mesh")
 }
 
 /// Builds the box: floor, end walls, top platen at `platen_z`, blade (front at x = −0.1 d̄,
 /// lower edge at z = 0, clear of the bed behind the left wall).
-fn build(m: &EptMaterial, t: &BladeTest, blade: &[[Vec3; 3]], d: f64, particles: Particles, platen_z: f64, top: f64) -> anyhow::Result<Simulation> {
+fn build(
+    m: &EptMaterial,
+    t: &BladeTest,
+    blade: &[[Vec3; 3]],
+    d: f64,
+    particles: Particles,
+    platen_z: f64,
+    top: f64,
+) -> anyhow::Result<Simulation> {
     let domain = Domain::new(
         Vec3::new(-4.0 * d, 0.0, -d),
         Vec3::new(t.length + 2.0 * d, t.width, top),
@@ -294,16 +329,57 @@ fn build(m: &EptMaterial, t: &BladeTest, blade: &[[Vec3; 3]], d: f64, particles:
     );
     let mut b = SimulationBuilder::new(domain);
     let p = &m.particles;
-    b.material(Material::new("powder", p.density, p.youngs_modulus, p.poisson_ratio));
-    let w = m.walls.clone().unwrap_or(crate::ept::WallSpec { youngs_modulus: f64::INFINITY, poisson_ratio: 0.3 });
-    b.material(Material::new("platen", 7800.0, w.youngs_modulus, w.poisson_ratio));
-    b.material(Material::new("side", 7800.0, w.youngs_modulus, w.poisson_ratio));
+    b.material(Material::new(
+        "powder",
+        p.density,
+        p.youngs_modulus,
+        p.poisson_ratio,
+    ));
+    let w = m.walls.clone().unwrap_or(crate::ept::WallSpec {
+        youngs_modulus: f64::INFINITY,
+        poisson_ratio: 0.3,
+    });
+    b.material(Material::new(
+        "platen",
+        7800.0,
+        w.youngs_modulus,
+        w.poisson_ratio,
+    ));
+    b.material(Material::new(
+        "side",
+        7800.0,
+        w.youngs_modulus,
+        w.poisson_ratio,
+    ));
     b.interaction("powder", "powder", clone_law(m.law.as_ref())?);
-    b.interaction("powder", "platen", clone_law(m.platen_law.as_deref().unwrap_or(m.law.as_ref()))?);
-    b.interaction("powder", "side", clone_law(m.die_law.as_deref().unwrap_or(m.law.as_ref()))?);
-    b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), 1)?));
-    b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::x(), Vec3::zeros(), 2)?));
-    b.wall(Box::new(PlaneWall::new(Vec3::new(t.length, 0.0, 0.0), -Vec3::x(), Vec3::zeros(), 2)?));
+    b.interaction(
+        "powder",
+        "platen",
+        clone_law(m.platen_law.as_deref().unwrap_or(m.law.as_ref()))?,
+    );
+    b.interaction(
+        "powder",
+        "side",
+        clone_law(m.die_law.as_deref().unwrap_or(m.law.as_ref()))?,
+    );
+    b.wall(Box::new(PlaneWall::new(
+        Vec3::zeros(),
+        Vec3::z(),
+        Vec3::zeros(),
+        1,
+    )?));
+    b.wall(Box::new(PlaneWall::new(
+        Vec3::zeros(),
+        Vec3::x(),
+        Vec3::zeros(),
+        2,
+    )?));
+    b.wall(Box::new(PlaneWall::new(
+        Vec3::new(t.length, 0.0, 0.0),
+        -Vec3::x(),
+        Vec3::zeros(),
+        2,
+    )?));
     b.wall(Box::new(PlatenWall::rectangle(
         Vec3::new(0.5 * t.length, 0.5 * t.width, platen_z),
         -Vec3::z(),
@@ -311,9 +387,13 @@ fn build(m: &EptMaterial, t: &BladeTest, blade: &[[Vec3; 3]], d: f64, particles:
         [t.length + 2.0 * d, t.width + 4.0 * d],
         1,
     )?));
-    let shifted: Vec<[Vec3; 3]> = blade.iter().map(|tr| tr.map(|p| p + Vec3::new(-0.1 * d, 0.0, 0.0))).collect();
+    let shifted: Vec<[Vec3; 3]> = blade
+        .iter()
+        .map(|tr| tr.map(|p| p + Vec3::new(-0.1 * d, 0.0, 0.0)))
+        .collect();
     b.wall(Box::new(MeshWall::new(shifted, 1)?));
-    b.set_particles(particles).gravity(Vec3::new(0.0, 0.0, -m.test.gravity));
+    b.set_particles(particles)
+        .gravity(Vec3::new(0.0, 0.0, -m.test.gravity));
     if let Some(dt) = m.test.dt {
         b.dt(dt);
     }
@@ -328,12 +408,19 @@ fn stress_on_platen(sim: &Simulation, area: f64) -> f64 {
 /// Σ t V_cell of `f` (N).
 fn integrated_t(f: &Fields) -> Vec3 {
     let v = f.grid.cell_volume();
-    f.interaction_force.iter().fold(Vec3::zeros(), |a, t| a + t * v)
+    f.interaction_force
+        .iter()
+        .fold(Vec3::zeros(), |a, t| a + t * v)
 }
 
 /// Runs the fill, consolidation and cut; writes outputs into `out` if given (see
 /// [`write_outputs`]). `progress` prints stage summaries to stderr.
-pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -> anyhow::Result<BladeResult> {
+pub fn run(
+    m: &EptMaterial,
+    t: &BladeTest,
+    out: Option<&Path>,
+    progress: bool,
+) -> anyhow::Result<BladeResult> {
     let t0 = Instant::now();
     let blade_tris = dem_geometry::mesh::read_stl(&t.blade_stl.display().to_string())?;
     let (mut blo, mut bhi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
@@ -344,11 +431,17 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
     let thickness = bhi.x - blo.x;
     // ---- 1. fill
     let mut rng = Rng::new(t.seed);
-    let radii: Vec<f64> = (0..t.count).map(|_| m.particles.distribution.sample(&mut rng)).collect();
+    let radii: Vec<f64> = (0..t.count)
+        .map(|_| m.particles.distribution.sample(&mut rng))
+        .collect();
     let n = radii.len() as f64;
     let d = 2.0 * radii.iter().sum::<f64>() / n;
     let rmax = radii.iter().copied().fold(0.0, f64::max);
-    if blo.y > -2.0 * d || bhi.y < t.width + 2.0 * d || bhi.x.abs() > 1e-6 * d || blo.z.abs() > 1e-6 * d {
+    if blo.y > -2.0 * d
+        || bhi.y < t.width + 2.0 * d
+        || bhi.x.abs() > 1e-6 * d
+        || blo.z.abs() > 1e-6 * d
+    {
         bail!(
             "blade: {}: the blade must have its front face at x = 0 and lower edge at z = 0 and span y ∈ [{:.2e}, {:.2e}] m; it spans {blo:?} .. {bhi:?}",
             t.blade_stl.display(),
@@ -362,10 +455,17 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
     let v_solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * PI * r * r * r).sum();
     let area = t.length * t.width;
     let h_fill = v_solid / (t.fill_solid_fraction * area);
-    let region = Region::Box { lo: [0.0, 0.0, 0.0], hi: [t.length, t.width, h_fill] };
+    let region = Region::Box {
+        lo: [0.0, 0.0, 0.0],
+        hi: [t.length, t.width, h_fill],
+    };
     let (placed, failed) = place_spheres(&region, &radii, &[], &mut rng, 20_000)?;
     if !failed.is_empty() {
-        bail!("blade fill: {} of {} particles found no place; lower `fill_solid_fraction`", failed.len(), radii.len());
+        bail!(
+            "blade fill: {} of {} particles found no place; lower `fill_solid_fraction`",
+            failed.len(),
+            radii.len()
+        );
     }
     let mut p = Particles::default();
     push_spheres(&mut p, &placed, 1, m.particles.density, 0, Vec3::zeros());
@@ -382,7 +482,11 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
             break;
         }
         if sim.time > t.max_settle_time {
-            tracing::warn!("blade fill: not settled after {:.3} s (E_kin ratio {:.2e})", sim.time, ke / ke_ref);
+            tracing::warn!(
+                "blade fill: not settled after {:.3} s (E_kin ratio {:.2e})",
+                sim.time,
+                ke / ke_ref
+            );
             break;
         }
     }
@@ -394,7 +498,9 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
 
     // ---- 2. consolidation: platen down at constant speed to σc, servo hold, unloading
     let t1 = Instant::now();
-    let ptop = (0..sim.particles.len()).map(|k| sim.particles.pos[k].z + sim.particles.radius[k]).fold(0.0, f64::max);
+    let ptop = (0..sim.particles.len())
+        .map(|k| sim.particles.pos[k].z + sim.particles.radius[k])
+        .fold(0.0, f64::max);
     {
         let pl = platen_mut(&mut sim)?;
         let dz = ptop + 0.05 * d - pl.current_centre().z;
@@ -402,7 +508,9 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
     }
     sim.force_rebuild = true;
     let v_c = t.consolidation_strain_rate * h0;
-    platen_mut(&mut sim)?.kin.motion = Motion::Velocity { velocity: [0.0, 0.0, -v_c] };
+    platen_mut(&mut sim)?.kin.motion = Motion::Velocity {
+        velocity: [0.0, 0.0, -v_c],
+    };
     let max_steps = ((0.9 * h0 / v_c) / dt) as u64 + 1;
     let mut k = 0u64;
     let mut prev: Option<(f64, f64)> = None; // (height, stress) one record_every before
@@ -411,7 +519,7 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
         sim.step()?;
         k += 1;
         let s = stress_on_platen(&sim, area);
-        if k % t.record_every == 0 {
+        if k.is_multiple_of(t.record_every) {
             prev = Some(last);
             last = (platen_mut(&mut sim)?.current_centre().z, s);
         }
@@ -455,7 +563,9 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
         }
     }
     let sigma_c_reached = held.iter().sum::<f64>() / held.len().max(1) as f64;
-    platen_mut(&mut sim)?.kin.motion = Motion::Velocity { velocity: [0.0, 0.0, v_c] };
+    platen_mut(&mut sim)?.kin.motion = Motion::Velocity {
+        velocity: [0.0, 0.0, v_c],
+    };
     let mut k = 0u64;
     loop {
         sim.step()?;
@@ -471,6 +581,13 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
         let pl = platen_mut(&mut sim)?;
         pl.kin.motion = Motion::Fixed;
         pl.kin.active = false;
+    }
+    if t.free_end {
+        let w = sim.walls[RIGHT]
+            .as_any_mut()
+            .and_then(|a| a.downcast_mut::<PlaneWall>())
+            .context("blade: wall 2 is not a plane")?;
+        w.kin.active = false;
     }
     sim.force_rebuild = true;
     sim.run(((t.relax_time / dt) as u64).max(1))?;
@@ -497,12 +614,22 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
     {
         let bl = blade_mut(&mut sim)?;
         bl.kin.offset.z = tip_z; // clear of the bed (behind the left wall): raise/lower into place
-        bl.kin.motion = Motion::Velocity { velocity: [t.blade_speed, 0.0, 0.0] };
+        bl.kin.motion = Motion::Velocity {
+            velocity: [t.blade_speed, 0.0, 0.0],
+        };
     }
     sim.force_rebuild = true;
-    let x_front = |sim: &mut Simulation| -> anyhow::Result<f64> { Ok(x_start + blade_mut(sim)?.kin.offset.x) };
+    let x_front = |sim: &mut Simulation| -> anyhow::Result<f64> {
+        Ok(x_start + blade_mut(sim)?.kin.offset.x)
+    };
     let cfg_at = |xf: f64| -> CgConfig {
-        let mut c = CgConfig::new(Kernel::Gaussian { width: t.cg_width, cutoff_factor: 3.0 }, [1, 1, 1]);
+        let mut c = CgConfig::new(
+            Kernel::Gaussian {
+                width: t.cg_width,
+                cutoff_factor: 3.0,
+            },
+            [1, 1, 1],
+        );
         let nx = ((t.cg_behind + t.cg_ahead) / t.cg_cell).round().max(1.0) as usize;
         // room above the surface for the heap that builds up ahead of the blade
         let z_hi = bed_height + 8.0 * d;
@@ -530,8 +657,14 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
         if xf >= t.steady_from && work_at_steady.is_none() {
             work_at_steady = Some(work);
         }
-        if sim.step_count % t.record_every == 0 {
-            rows.push(ForceRow { time: sim.time - t_cut0, x_front: xf, force_on_blade: f.into(), work });
+        if sim.step_count.is_multiple_of(t.record_every) {
+            rows.push(ForceRow {
+                time: sim.time - t_cut0,
+                x_front: xf,
+                force_on_blade: f.into(),
+                work,
+                right_wall_fx: sim.wall_loads[RIGHT].force.x,
+            });
         }
         if xf >= next_snap {
             next_snap += t.snapshot_spacing;
@@ -545,7 +678,11 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
             blade_only.walls.retain(|w| w.wall as usize == BLADE);
             let tb = integrated_t(&compute_fields(&blade_only, &cfg)?);
             let drag = -f;
-            let (lo, hi, c) = (cfg.lo.unwrap_or_default(), cfg.hi.unwrap_or_default(), 3.0 * t.cg_width);
+            let (lo, hi, c) = (
+                cfg.lo.unwrap_or_default(),
+                cfg.hi.unwrap_or_default(),
+                3.0 * t.cg_width,
+            );
             let contacts_outside = blade_only
                 .walls
                 .iter()
@@ -575,11 +712,15 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
     let ns = steady.len().max(1) as f64;
     let drag_mean = -steady.iter().map(|r| r.force_on_blade[0]).sum::<f64>() / ns;
     let drag_z_mean = -steady.iter().map(|r| r.force_on_blade[2]).sum::<f64>() / ns;
-    let drag_std = (steady.iter().map(|r| (-r.force_on_blade[0] - drag_mean).powi(2)).sum::<f64>() / (ns - 1.0).max(1.0)).sqrt();
+    let drag_std = (steady
+        .iter()
+        .map(|r| (-r.force_on_blade[0] - drag_mean).powi(2))
+        .sum::<f64>()
+        / (ns - 1.0).max(1.0))
+    .sqrt();
     let t_cut = t2.elapsed().as_secs_f64();
-    // the blade's own contribution to the time-averaged t (floor and end walls are far from
-    // the blade-frame grid only in part, so report the per-snapshot checks' mean)
-    let cg_mean_tx = checks.iter().map(|c| c.integrated_t[0]).sum::<f64>() / checks.len().max(1) as f64;
+    let cg_mean_tx =
+        checks.iter().map(|c| c.integrated_t[0]).sum::<f64>() / checks.len().max(1) as f64;
     let cg_max_rel_error = checks.iter().map(|c| c.rel_error).fold(0.0, f64::max);
     let travel = t.blade_stop - t.steady_from;
     let res = BladeResult {
@@ -630,22 +771,38 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
 /// `blade_fields.csv`, `stress_map.png` (σxx and σxz maps), `force.png` and `summary.json` into
 /// `out`.
 pub fn write_outputs(r: &BladeResult, out: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
-    let mut csv = String::from("time_s,x_front_m,fx_on_blade_n,fy_on_blade_n,fz_on_blade_n,work_j\n");
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    let mut csv = String::from(
+        "time_s,x_front_m,fx_on_blade_n,fy_on_blade_n,fz_on_blade_n,work_j,fx_on_right_wall_n\n",
+    );
     for w in &r.rows {
         csv += &format!(
-            "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}\n",
-            w.time, w.x_front, w.force_on_blade[0], w.force_on_blade[1], w.force_on_blade[2], w.work
+            "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}\n",
+            w.time,
+            w.x_front,
+            w.force_on_blade[0],
+            w.force_on_blade[1],
+            w.force_on_blade[2],
+            w.work,
+            w.right_wall_fx
         );
     }
     write_atomic(&out.join("force.csv"), csv.as_bytes())?;
     if let Some(f) = &r.fields {
-        dem_analysis::write_fields_vti(f, &out.join("blade_fields.vti"), dem_analysis::VtkFormat::Ascii)?;
+        dem_analysis::write_fields_vti(
+            f,
+            &out.join("blade_fields.vti"),
+            dem_analysis::VtkFormat::Ascii,
+        )?;
         dem_analysis::write_fields_csv(f, &out.join("blade_fields.csv"))?;
         stress_map_png(&out.join("stress_map.png"), f, r)?;
     }
     force_png(&out.join("force.png"), r)?;
-    write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(r)?.as_bytes())?;
+    write_atomic(
+        &out.join("summary.json"),
+        serde_json::to_string_pretty(r)?.as_bytes(),
+    )?;
     Ok(())
 }
 
@@ -678,9 +835,17 @@ fn diverging(s: f64) -> RGBColor {
     let s = s.clamp(-1.0, 1.0);
     let mix = |a: f64, b: f64, u: f64| (a + (b - a) * u).round() as u8;
     if s >= 0.0 {
-        RGBColor(mix(255.0, 180.0, s), mix(255.0, 20.0, s), mix(255.0, 30.0, s))
+        RGBColor(
+            mix(255.0, 180.0, s),
+            mix(255.0, 20.0, s),
+            mix(255.0, 30.0, s),
+        )
     } else {
-        RGBColor(mix(255.0, 30.0, -s), mix(255.0, 60.0, -s), mix(255.0, 190.0, -s))
+        RGBColor(
+            mix(255.0, 30.0, -s),
+            mix(255.0, 60.0, -s),
+            mix(255.0, 190.0, -s),
+        )
     }
 }
 
@@ -689,25 +854,49 @@ fn diverging(s: f64) -> RGBColor {
 pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Result<()> {
     let text = font_ok();
     let g = &f.grid;
-    let [nx, _, nz] = g.cells;
     let root = BitMapBackend::new(path, (1100, 1000)).into_drawing_area();
     root.fill(&WHITE).map_err(perr)?;
     let panels = root.split_evenly((2, 1));
-    let comps = [((0usize, 0usize), "σxx (kPa), compressive positive"), ((0, 2), "σxz (kPa)")];
+    let comps = [
+        ((0usize, 0usize), "σxx (kPa), compressive positive"),
+        ((0, 2), "σxz (kPa)"),
+    ];
     for (area, ((rr, cc), name)) in panels.iter().zip(comps) {
-        let vals: Vec<f64> = (0..f.len()).map(|c| if f.volume_fraction[c] > 0.1 { f.stress(c)[(rr, cc)] * 1e-3 } else { f64::NAN }).collect();
-        let mut mags: Vec<f64> = vals.iter().filter(|v| v.is_finite()).map(|v| v.abs()).collect();
+        let vals: Vec<f64> = (0..f.len())
+            .map(|c| {
+                if f.volume_fraction[c] > 0.1 {
+                    f.stress(c)[(rr, cc)] * 1e-3
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect();
+        let mut mags: Vec<f64> = vals
+            .iter()
+            .filter(|v| v.is_finite())
+            .map(|v| v.abs())
+            .collect();
         mags.sort_by(|a, b| a.total_cmp(b));
-        let vmax = mags.get((mags.len() as f64 * 0.98) as usize).copied().unwrap_or(1.0).max(1e-9);
+        let vmax = mags
+            .get((mags.len() as f64 * 0.98) as usize)
+            .copied()
+            .unwrap_or(1.0)
+            .max(1e-9);
         let (x0, x1) = (g.lo.x * 1e3, g.hi.x * 1e3);
         let (z0, z1) = (g.lo.z * 1e3, g.hi.z * 1e3);
         let (main, bar) = area.split_horizontally(960);
         let mut b = ChartBuilder::on(&main);
         b.margin(15);
         if text {
-            b.caption(format!("{name}, blade frame, {} snapshots; colour range ±{vmax:.2} kPa", f.snapshots), ("sans-serif", 20))
-                .x_label_area_size(40)
-                .y_label_area_size(55);
+            b.caption(
+                format!(
+                    "{name}, blade frame, {} snapshots; colour range ±{vmax:.2} kPa",
+                    f.snapshots
+                ),
+                ("sans-serif", 20),
+            )
+            .x_label_area_size(40)
+            .y_label_area_size(55);
         } else {
             b.x_label_area_size(10).y_label_area_size(10);
         }
@@ -715,7 +904,9 @@ pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Resul
         let mut mesh = ch.configure_mesh();
         mesh.disable_mesh();
         if text {
-            mesh.x_desc("ξ = x − x_blade (mm)").y_desc("z (mm)");
+            mesh.x_desc("ξ = x − x_blade (mm)")
+                .y_desc("z (mm)")
+                .label_style(("sans-serif", 14));
         } else {
             mesh.disable_x_axis().disable_y_axis();
         }
@@ -724,15 +915,25 @@ pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Resul
         ch.draw_series((0..f.len()).filter(|c| vals[*c].is_finite()).map(|c| {
             let [i, _, k] = g.ijk(c);
             let (xa, za) = (x0 + i as f64 * h.x, z0 + k as f64 * h.z);
-            Rectangle::new([(xa, za), (xa + h.x, za + h.z)], diverging(vals[c] / vmax).filled())
+            Rectangle::new(
+                [(xa, za), (xa + h.x, za + h.z)],
+                diverging(vals[c] / vmax).filled(),
+            )
         }))
         .map_err(perr)?;
-        let _ = (nx, nz);
         // blade outline and bed surface
         let (bt, tz) = (r.blade_thickness * 1e3, r.blade_tip_z * 1e3);
-        ch.draw_series(std::iter::once(Rectangle::new([(-bt, tz), (0.0, z1)], BLACK.mix(0.6).filled()))).map_err(perr)?;
+        ch.draw_series(std::iter::once(Rectangle::new(
+            [(-bt, tz), (0.0, z1)],
+            BLACK.mix(0.6).filled(),
+        )))
+        .map_err(perr)?;
         let hb = r.bed_height * 1e3;
-        ch.draw_series(std::iter::once(PathElement::new(vec![(x0, hb), (x1, hb)], BLACK.stroke_width(1)))).map_err(perr)?;
+        ch.draw_series(std::iter::once(PathElement::new(
+            vec![(x0, hb), (x1, hb)],
+            BLACK.stroke_width(1),
+        )))
+        .map_err(perr)?;
         // colour bar
         let mut cb = ChartBuilder::on(&bar);
         cb.margin_top(40).margin_bottom(55).margin_right(10);
@@ -742,7 +943,9 @@ pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Resul
         let mut cbc = cb.build_cartesian_2d(0.0..1.0, -vmax..vmax).map_err(perr)?;
         let mut cm = cbc.configure_mesh();
         cm.disable_mesh().disable_x_axis();
-        if !text {
+        if text {
+            cm.y_label_style(("sans-serif", 14));
+        } else {
             cm.disable_y_axis();
         }
         cm.draw().map_err(perr)?;
@@ -750,7 +953,10 @@ pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Resul
         cbc.draw_series((0..nseg).map(|s| {
             let a = -vmax + 2.0 * vmax * s as f64 / nseg as f64;
             let bb = a + 2.0 * vmax / nseg as f64;
-            Rectangle::new([(0.0, a), (1.0, bb)], diverging((a + bb) / (2.0 * vmax)).filled())
+            Rectangle::new(
+                [(0.0, a), (1.0, bb)],
+                diverging((a + bb) / (2.0 * vmax)).filled(),
+            )
         }))
         .map_err(perr)?;
     }
@@ -763,14 +969,20 @@ pub fn force_png(path: &Path, r: &BladeResult) -> anyhow::Result<()> {
     let text = font_ok();
     let root = BitMapBackend::new(path, (900, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(perr)?;
-    let xs: Vec<(f64, f64)> = r.rows.iter().map(|w| (w.x_front * 1e3, -w.force_on_blade[0])).collect();
+    let xs: Vec<(f64, f64)> = r
+        .rows
+        .iter()
+        .map(|w| (w.x_front * 1e3, -w.force_on_blade[0]))
+        .collect();
     let ymax = xs.iter().map(|p| p.1).fold(1e-9, f64::max) * 1.1;
     let ymin = xs.iter().map(|p| p.1).fold(0.0, f64::min);
     let x1 = r.setup.blade_stop * 1e3;
     let mut b = ChartBuilder::on(&root);
     b.margin(20);
     if text {
-        b.caption("Blade drag D = −F_x on the blade", ("sans-serif", 22)).x_label_area_size(45).y_label_area_size(65);
+        b.caption("Blade drag D = −F_x on the blade", ("sans-serif", 22))
+            .x_label_area_size(45)
+            .y_label_area_size(65);
     } else {
         b.x_label_area_size(10).y_label_area_size(10);
     }
@@ -783,9 +995,18 @@ pub fn force_png(path: &Path, r: &BladeResult) -> anyhow::Result<()> {
     }
     mesh.draw().map_err(perr)?;
     let xs0 = r.setup.steady_from * 1e3;
-    ch.draw_series(std::iter::once(Rectangle::new([(xs0, ymin), (x1, ymax)], RGBColor(230, 230, 230).filled()))).map_err(perr)?;
-    ch.draw_series(LineSeries::new(xs, RGBColor(31, 119, 180).stroke_width(1))).map_err(perr)?;
-    ch.draw_series(std::iter::once(PathElement::new(vec![(xs0, r.drag_mean), (x1, r.drag_mean)], RED.stroke_width(2)))).map_err(perr)?;
+    ch.draw_series(std::iter::once(Rectangle::new(
+        [(xs0, ymin), (x1, ymax)],
+        RGBColor(230, 230, 230).filled(),
+    )))
+    .map_err(perr)?;
+    ch.draw_series(LineSeries::new(xs, RGBColor(31, 119, 180).stroke_width(1)))
+        .map_err(perr)?;
+    ch.draw_series(std::iter::once(PathElement::new(
+        vec![(xs0, r.drag_mean), (x1, r.drag_mean)],
+        RED.stroke_width(2),
+    )))
+    .map_err(perr)?;
     root.present().map_err(perr)?;
     Ok(())
 }
