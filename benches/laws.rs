@@ -30,7 +30,10 @@ fn contacts() -> Vec<(Contact, f64)> {
             let wall = k % 20 == 0;
             let ri = 1e-3 * (0.8 + 0.4 * g.next());
             let rj = if wall { f64::INFINITY } else { 1e-3 * (0.8 + 0.4 * g.next()) };
-            let (mi, mj) = (2500.0 * 4.19 * ri.powi(3), if wall { f64::INFINITY } else { 2500.0 * 4.19 * rj.powi(3) });
+            let (mi, mj) = (
+                2500.0 * 4.19 * ri.powi(3),
+                if wall { f64::INFINITY } else { 2500.0 * 4.19 * rj.powi(3) },
+            );
             let n = Vec3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5).normalize();
             let vrel = Vec3::new(g.next() - 0.5, g.next() - 0.5, g.next() - 0.5) * 0.1;
             let vn = vrel.dot(&n);
@@ -108,9 +111,21 @@ fn main() {
     let rolling = RollingConfig::Epsd { mu_r: 0.1, eta_r: 0.3 };
     let mut summary = Vec::new();
 
-    let hm = HertzMindlinConfig { restitution: 0.5, friction: 0.5, rolling }.law(&mat, &mat).unwrap_or_else(|e| panic!("{e}"));
+    let hm = HertzMindlinConfig {
+        restitution: 0.5,
+        friction: 0.5,
+        rolling,
+    }
+    .law(&mat, &mat)
+    .unwrap_or_else(|e| panic!("{e}"));
     bench_law(&mut cr, "hertz_mindlin", &hm, &cs, &mut summary);
-    let lin = LinearSpringDashpot { kn: 1e4, kt: 1e4 * 2.0 / 7.0, beta: beta(0.5), friction: 0.5, rolling };
+    let lin = LinearSpringDashpot {
+        kn: 1e4,
+        kt: 1e4 * 2.0 / 7.0,
+        beta: beta(0.5),
+        friction: 0.5,
+        rolling,
+    };
     bench_law(&mut cr, "linear", &lin, &cs, &mut summary);
     let eepa = EepaConfig {
         plasticity_ratio: Some(0.5),
@@ -139,12 +154,24 @@ fn main() {
     .law()
     .unwrap_or_else(|e| panic!("{e}"));
     bench_law(&mut cr, "luding", &luding, &cs, &mut summary);
-    let jkr = JkrConfig { work_of_adhesion: 0.05, restitution: 0.5, friction: 0.5, rolling, range_radius: 1e-3 }
-        .law(&mat, &mat)
-        .unwrap_or_else(|e| panic!("{e}"));
+    let jkr = JkrConfig {
+        work_of_adhesion: 0.05,
+        restitution: 0.5,
+        friction: 0.5,
+        rolling,
+        range_radius: 1e-3,
+    }
+    .law(&mat, &mat)
+    .unwrap_or_else(|e| panic!("{e}"));
     bench_law(&mut cr, "jkr", &jkr, &cs, &mut summary);
-    let dmt =
-        DmtConfig { work_of_adhesion: 0.05, restitution: 0.5, friction: 0.5, rolling }.law(&mat, &mat).unwrap_or_else(|e| panic!("{e}"));
+    let dmt = DmtConfig {
+        work_of_adhesion: 0.05,
+        restitution: 0.5,
+        friction: 0.5,
+        rolling,
+    }
+    .law(&mat, &mat)
+    .unwrap_or_else(|e| panic!("{e}"));
     bench_law(&mut cr, "dmt", &dmt, &cs, &mut summary);
 
     cr.final_summary();

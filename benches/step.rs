@@ -1,5 +1,6 @@
 //! Criterion benchmark of one whole time step of the 10k benchmark bed (Hertz-Mindlin), on one
 //! thread and on all threads. Throughput is reported per particle.
+#![allow(missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 

@@ -78,9 +78,14 @@ pub fn read_bed(path: &Path) -> anyhow::Result<Vec<(u64, Vec3)>> {
             bail!("{}:{}: expected `id,x,y,z`, found `{line}`", path.display(), ln + 1);
         }
         let num = |k: usize| -> anyhow::Result<f64> {
-            f[k].trim().parse::<f64>().with_context(|| format!("{}:{}: `{}` is not a number", path.display(), ln + 1, f[k]))
+            f[k].trim()
+                .parse::<f64>()
+                .with_context(|| format!("{}:{}: `{}` is not a number", path.display(), ln + 1, f[k]))
         };
-        let id = f[0].trim().parse::<u64>().with_context(|| format!("{}:{}: bad id `{}`", path.display(), ln + 1, f[0]))?;
+        let id = f[0]
+            .trim()
+            .parse::<u64>()
+            .with_context(|| format!("{}:{}: bad id `{}`", path.display(), ln + 1, f[0]))?;
         out.push((id, Vec3::new(num(1)?, num(2)?, num(3)?)));
     }
     if out.is_empty() {
@@ -106,7 +111,16 @@ pub fn build_bed(args: &BenchArgs) -> anyhow::Result<dem_core::Simulation> {
             let tile = (ty * args.nx + tx) as u64;
             for (id, x) in &bed {
                 let pos = x + Vec3::new(tx as f64 * CELL, ty as f64 * CELL, 0.0);
-                p.push(tile * n0 + id, pos, Vec3::zeros(), Vec3::zeros(), RADIUS, m, 0.4 * m * RADIUS * RADIUS, 0);
+                p.push(
+                    tile * n0 + id,
+                    pos,
+                    Vec3::zeros(),
+                    Vec3::zeros(),
+                    RADIUS,
+                    m,
+                    0.4 * m * RADIUS * RADIUS,
+                    0,
+                );
             }
         }
     }

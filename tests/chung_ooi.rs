@@ -194,27 +194,13 @@ fn sphere_wall(s: &Sphere, law: HertzMindlinConfig, dt_frac: f64) -> Outcome {
     let dt = tc * dt_frac;
     let z0 = r + 3.3 * vn * dt; // first touch a fraction into the 4th step
     let big = 10.0 * r;
-    let mut b = SimulationBuilder::new(Domain::new(
-        Vec3::new(-big, -big, -big),
-        Vec3::new(big, big, big),
-        [false; 3],
-    ));
+    let mut b = SimulationBuilder::new(Domain::new(Vec3::new(-big, -big, -big), Vec3::new(big, big, big), [false; 3]));
     let pm = b.material(s.mat.clone());
     let wm = b.material(wall_mat.clone());
     b.interaction(&s.mat.name, &wall_mat.name, Box::new(law));
-    b.particles_mut().push(
-        1,
-        Vec3::new(0.0, 0.0, z0),
-        s.v,
-        s.w,
-        r,
-        m,
-        0.4 * m * r * r,
-        pm,
-    );
-    b.wall(Box::new(
-        PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), wm).unwrap(),
-    ));
+    b.particles_mut()
+        .push(1, Vec3::new(0.0, 0.0, z0), s.v, s.w, r, m, 0.4 * m * r * r, pm);
+    b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), wm).unwrap()));
     b.dt(dt).skin(0.5 * r).force_dt(true);
     let mut sim = b.build().unwrap();
     let mut rec = Recorder::new(r - z0);
@@ -251,11 +237,7 @@ fn sphere_sphere(a: &Sphere, bs: &Sphere, law: HertzMindlinConfig, dt_frac: f64)
     let dt = tc * dt_frac;
     let gap = 3.3 * vn * dt;
     let big = 3.0 * (ra + rb);
-    let mut b = SimulationBuilder::new(Domain::new(
-        Vec3::new(-big, -big, -big),
-        Vec3::new(big, big, big),
-        [false; 3],
-    ));
+    let mut b = SimulationBuilder::new(Domain::new(Vec3::new(-big, -big, -big), Vec3::new(big, big, big), [false; 3]));
     let ia = b.material(a.mat.clone());
     let ib = if bs.mat.name == a.mat.name {
         ia
@@ -309,12 +291,7 @@ fn rigid_partner(of: &Sphere, scale: f64) -> Sphere {
 /// partner sphere of radius `scale` × r, with the effective radius and mass each one actually
 /// has. The partner must be large enough that the sphere's slide over it (V_t t_c) turns the
 /// normal by much less than V_n/V_t × 1e-4.
-fn both_paths(
-    s: &Sphere,
-    law: HertzMindlinConfig,
-    dt_frac: f64,
-    scale: f64,
-) -> Vec<(&'static str, Outcome, f64, f64)> {
+fn both_paths(s: &Sphere, law: HertzMindlinConfig, dt_frac: f64, scale: f64) -> Vec<(&'static str, Outcome, f64, f64)> {
     let m = sphere_mass(&s.mat, s.r);
     let partner = rigid_partner(s, scale);
     let mp = sphere_mass(&partner.mat, partner.r);
@@ -322,12 +299,7 @@ fn both_paths(
     let pp = sphere_sphere(s, &partner, law, dt_frac);
     vec![
         ("wall", wall, s.r, m),
-        (
-            "pp",
-            pp,
-            s.r * partner.r / (s.r + partner.r),
-            m * mp / (m + mp),
-        ),
+        ("pp", pp, s.r * partner.r / (s.r + partner.r), m * mp / (m + mp)),
     ]
 }
 
@@ -357,23 +329,14 @@ impl Checks {
     }
     /// Panics listing every failure.
     fn finish(self) {
-        assert!(
-            self.0.is_empty(),
-            "{} check(s) failed:\n{}",
-            self.0.len(),
-            self.0.join("\n")
-        );
+        assert!(self.0.is_empty(), "{} check(s) failed:\n{}", self.0.len(), self.0.join("\n"));
     }
 }
 
 /// Closed-form elastic Hertz expectations (δ_max, F_max, t_c) of §1.2.
 fn hertz_closed(mstar: f64, rstar: f64, estar: f64, v: f64) -> (f64, f64, f64) {
     let d = hertz_max_overlap(mstar, rstar, estar, v);
-    (
-        d,
-        4.0 / 3.0 * estar * rstar.sqrt() * d.powf(1.5),
-        2.943275 * d / v,
-    )
+    (d, 4.0 / 3.0 * estar * rstar.sqrt() * d.powf(1.5), 2.943275 * d / v)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -478,18 +441,8 @@ fn test2_elastic_sphere_rigid_plane() {
                 ("δ_max", o.delta_max, d_cf, d_tab),
                 ("t_c", o.t_contact, tc_cf, tc_tab),
             ] {
-                c.rel(
-                    &format!("Test 2 {} {path} {what} (closed form)", mat.name),
-                    got,
-                    cf,
-                    0.01,
-                );
-                c.rel(
-                    &format!("Test 2 {} {path} {what} (table)", mat.name),
-                    got,
-                    tab,
-                    0.01,
-                );
+                c.rel(&format!("Test 2 {} {path} {what} (closed form)", mat.name), got, cf, 0.01);
+                c.rel(&format!("Test 2 {} {path} {what} (table)", mat.name), got, tab, 0.01);
             }
             c.check(o.hertz_dev < 1e-9, || {
                 format!("Test 2 F(δ) deviates from Hertz by {:.3e}", o.hertz_dev)
@@ -507,10 +460,7 @@ fn test2_elastic_sphere_rigid_plane() {
 fn test3_restitution() {
     let mut c = Checks::default();
     // (material, elastic δ_max, F_max, t_c) from the Test 3 "elastic context".
-    let cases = [
-        (al_oxide(), 8.09e-6, 615.0, 6.11e-6),
-        (cast_iron(), 17.19e-6, 507.0, 12.97e-6),
-    ];
+    let cases = [(al_oxide(), 8.09e-6, 615.0, 6.11e-6), (cast_iron(), 17.19e-6, 507.0, 12.97e-6)];
     let (r, v) = (2.5e-3, 3.9);
     for (mat, d_tab, f_tab, tc_tab) in cases {
         let s = Sphere {
@@ -593,9 +543,7 @@ fn test4_oblique_constant_speed_sliding_branch() {
             let w_cf = 2.5 * dv / r;
             let ang_cf = ((vt0 - 3.5 * dv) / (e * vn0)).atan().to_degrees();
             c.check(
-                (et_cf - et_tab).abs() < 1e-4
-                    && rel(w_cf, w_tab) < 5e-4
-                    && (ang_cf - ang_tab).abs() < 0.01,
+                (et_cf - et_tab).abs() < 1e-4 && rel(w_cf, w_tab) < 5e-4 && (ang_cf - ang_tab).abs() < 0.01,
                 || format!("Test 4 closed form vs table at θ={theta}"),
             );
             let s = Sphere {
@@ -616,9 +564,7 @@ fn test4_oblique_constant_speed_sliding_branch() {
                 let tag = format!("Test 4 {} {path} θ={theta}", mat.name);
                 c.rel(&format!("{tag} e_t"), et, et_cf, 0.01);
                 c.rel(&format!("{tag} ω'"), w, w_cf, 0.01);
-                c.check((ang - ang_cf).abs() <= 0.5, || {
-                    format!("{tag} rebound angle {ang}° vs {ang_cf}°")
-                });
+                c.check((ang - ang_cf).abs() <= 0.5, || format!("{tag} rebound angle {ang}° vs {ang_cf}°"));
                 // spin opposes slip: ω_y > 0 reduces V_c = v_x − R ω_y
                 c.check(rb.wy > 0.0, || format!("{tag}: spin sign"));
                 c.rel(&format!("{tag} e_n"), rb.vn / vn0, e, 0.005);
@@ -686,16 +632,7 @@ fn spin_sliding_expect(tan_in: f64, mu: f64, e: f64) -> (f64, f64, f64) {
 /// Checks one spin-impact outcome against the sliding branch (1 %: relative to the value, and
 /// never tighter than 1 % of the sliding term, x for β and 3.5μ(1+e)/e for tan_out).
 #[allow(clippy::too_many_arguments)]
-fn check_spin_sliding(
-    c: &mut Checks,
-    tag: &str,
-    o: &Outcome,
-    r: f64,
-    vn0: f64,
-    vst: f64,
-    mu: f64,
-    e: f64,
-) {
+fn check_spin_sliding(c: &mut Checks, tag: &str, o: &Outcome, r: f64, vn0: f64, vst: f64, mu: f64, e: f64) {
     let rb = rebound(o, r);
     let (x, beta_cf, tan_cf) = spin_sliding_expect(vst / vn0, mu, e);
     let beta = -rb.vc / vst;
@@ -712,9 +649,7 @@ fn check_spin_sliding(
     c.check((tan_out - tan_cf).abs() <= tol_t, || {
         format!("{tag}: tan_out {tan_out} vs {tan_cf} (tol {tol_t})")
     });
-    c.check((rb.vn / vn0 - e).abs() <= 0.005, || {
-        format!("{tag}: e_n {}", rb.vn / vn0)
-    });
+    c.check((rb.vn / vn0 - e).abs() <= 0.005, || format!("{tag}: e_n {}", rb.vn / vn0));
 }
 
 #[test]
@@ -733,16 +668,7 @@ fn test6_spin_on_rigid_plane_sliding_branch() {
                 w: Vec3::new(0.0, -vst / r, 0.0),
             };
             for (path, o, _, _) in both_paths(&s, hm(e, mu), 1.0 / 200.0, 1000.0) {
-                check_spin_sliding(
-                    &mut c,
-                    &format!("Test 6 {} {path} θ={theta}", mat.name),
-                    &o,
-                    r,
-                    vn0,
-                    vst,
-                    mu,
-                    e,
-                );
+                check_spin_sliding(&mut c, &format!("Test 6 {} {path} θ={theta}", mat.name), &o, r, vn0, vst, mu, e);
             }
         }
     }
@@ -774,20 +700,9 @@ fn test8_spin_on_huge_sphere_sliding_branch() {
                 w: Vec3::zeros(),
             };
             let o = sphere_sphere(&s, &b, hm(e, mu), 1.0 / 200.0);
-            check_spin_sliding(
-                &mut c,
-                &format!("Test 8 {} θ={theta}", mat.name),
-                &o,
-                r1,
-                vn0,
-                vst,
-                mu,
-                e,
-            );
+            check_spin_sliding(&mut c, &format!("Test 8 {} θ={theta}", mat.name), &o, r1, vn0, vst, mu, e);
             // the partner barely moves (mass ratio 1.25e5)
-            c.check(o.v2.norm() < 1e-4 * vn0, || {
-                format!("Test 8 partner velocity {:?}", o.v2)
-            });
+            c.check(o.v2.norm() < 1e-4 * vn0, || format!("Test 8 partner velocity {:?}", o.v2));
         }
     }
     c.finish();
@@ -831,23 +746,15 @@ fn test7_opposite_spins_symmetry() {
             );
             let tag = format!("Test 7 {} θ={theta}", mat.name);
             for vt in [o.v.x, o.v.y, o.v2.x, o.v2.y] {
-                c.check(vt.abs() < 1e-10, || {
-                    format!("{tag}: tangential velocity {vt}")
-                });
+                c.check(vt.abs() < 1e-10, || format!("{tag}: tangential velocity {vt}"));
             }
-            c.check((o.w.y / w0 - 1.0).abs() < 1e-9, || {
-                format!("{tag}: ω'/ω0 = {}", o.w.y / w0)
-            });
+            c.check((o.w.y / w0 - 1.0).abs() < 1e-9, || format!("{tag}: ω'/ω0 = {}", o.w.y / w0));
             c.check((-o.w2.y / w0 - 1.0).abs() < 1e-9, || {
                 format!("{tag}: partner ω'/ω0 = {}", -o.w2.y / w0)
             });
             // normal rebound e × 0.2 m/s per sphere
-            c.check((o.v.z / v - e).abs() <= 0.005, || {
-                format!("{tag}: rebound {}", o.v.z)
-            });
-            c.check((-o.v2.z / v - e).abs() <= 0.005, || {
-                format!("{tag}: partner rebound {}", o.v2.z)
-            });
+            c.check((o.v.z / v - e).abs() <= 0.005, || format!("{tag}: rebound {}", o.v.z));
+            c.check((-o.v2.z / v - e).abs() <= 0.005, || format!("{tag}: partner rebound {}", o.v2.z));
         }
         // elastic context (e = 1, frictionless)
         let a = Sphere {

@@ -5,8 +5,7 @@
 //! and the dynamic momentum balance of the still-vibrating bed.
 
 use dem::analysis::{
-    compute_fields, time_averaged_fields, write_contact_network, write_profile_png, CgConfig,
-    Fields, Kernel, Snapshot, VtkFormat,
+    compute_fields, time_averaged_fields, write_contact_network, write_profile_png, CgConfig, Fields, Kernel, Snapshot, VtkFormat,
 };
 use dem::bench::{build_bed, BenchArgs};
 use dem::core::{ForceHook, HookContext};
@@ -146,40 +145,23 @@ fn bed_at_rest_sigma_zz_equals_weight_above() {
     let floor: f64 = snap.walls.iter().map(|w| w.force.z).sum();
     let weight = snap.total_mass() * G;
     println!("floor force / weight = {:.6}", floor / weight);
-    assert!(
-        (floor / weight - 1.0).abs() < 1e-3,
-        "floor force {floor} N vs weight {weight} N"
-    );
+    assert!((floor / weight - 1.0).abs() < 1e-3, "floor force {floor} N vs weight {weight} N");
     let f = compute_fields(snap, &profile_cfg()).unwrap();
     let w = load_above(&f, &|_| 0.0);
     let worst = worst_in_band(&f, &w);
-    let kin = (0..f.len())
-        .map(|c| f.kinetic_stress(c)[(2, 2)].abs())
-        .fold(0.0, f64::max);
+    let kin = (0..f.len()).map(|c| f.kinetic_stress(c)[(2, 2)].abs()).fold(0.0, f64::max);
     let c5 = (0..f.len()).find(|&c| f.grid.centre(c).z > 0.005).unwrap();
     println!(
         "σzz(5 mm) = {:.3} Pa, weight above = {:.3} Pa; worst |σzz/W − 1| in 3-10 mm = {worst:.2e}; max |σᵏzz| = {kin:.2e} Pa",
         f.stress(c5)[(2, 2)],
         w[c5]
     );
-    assert!(
-        worst < 0.05,
-        "σzz departs from the weight above by {worst:.3e} (target < 5 %)"
-    );
-    assert!(
-        kin < 1e-4 * f.stress(c5)[(2, 2)],
-        "kinetic stress {kin} Pa is not negligible"
-    );
+    assert!(worst < 0.05, "σzz departs from the weight above by {worst:.3e} (target < 5 %)");
+    assert!(kin < 1e-4 * f.stress(c5)[(2, 2)], "kinetic stress {kin} Pa is not negligible");
     // the profile as a PNG: σzz (blue) and the weight above (red) against z
     let (z, szz) = f.profile(2, |f, c| f.stress(c)[(2, 2)]).unwrap();
     let png = std::env::temp_dir().join(format!("dem-cg-bed-szz-{}.png", std::process::id()));
-    write_profile_png(
-        &png,
-        &z,
-        &[(&szz, [31, 119, 180]), (&w, [214, 39, 40])],
-        (640, 480),
-    )
-    .unwrap();
+    write_profile_png(&png, &z, &[(&szz, [31, 119, 180]), (&w, [214, 39, 40])], (640, 480)).unwrap();
     assert!(std::fs::metadata(&png).unwrap().len() > 1000);
     println!("profile plot: {}", png.display());
     // Whole profile, floor included, on 0.1 mm cells (the midpoint reference is O(h²) where
@@ -190,12 +172,8 @@ fn bed_at_rest_sigma_zz_equals_weight_above() {
     let f = compute_fields(snap, &fine).unwrap();
     let w = load_above(&f, &|_| 0.0);
     let base = weight / (CELL * CELL);
-    let whole = (0..f.len())
-        .map(|c| (f.stress(c)[(2, 2)] - w[c]).abs() / base)
-        .fold(0.0, f64::max);
-    let peak = (0..f.len())
-        .map(|c| f.stress(c)[(2, 2)])
-        .fold(0.0, f64::max);
+    let whole = (0..f.len()).map(|c| (f.stress(c)[(2, 2)] - w[c]).abs() / base).fold(0.0, f64::max);
+    let peak = (0..f.len()).map(|c| f.stress(c)[(2, 2)]).fold(0.0, f64::max);
     println!("whole profile: max |σzz − ∫(ρ|g| − t_z)| / (Mg/A) = {whole:.2e}; max σzz = {peak:.2} Pa vs Mg/A = {base:.2} Pa");
     assert!(
         whole < 5e-3,
@@ -213,12 +191,7 @@ fn stress_integral_equals_the_virial_and_mass_is_conserved() {
     let mut lucy = CgConfig::new(Kernel::Lucy { cutoff: 1.5e-3 }, [5, 5, 9]);
     lucy.lo = Some([0.0, 0.0, -0.002]);
     lucy.hi = Some([CELL, CELL, 0.018]);
-    let mut heavi = CgConfig::new(
-        Kernel::Heaviside {
-            half_width: 0.75e-3,
-        },
-        [1, 4, 40],
-    );
+    let mut heavi = CgConfig::new(Kernel::Heaviside { half_width: 0.75e-3 }, [1, 4, 40]);
     heavi.average = [true, false, false];
     heavi.lo = Some([0.0, 0.0, -0.002]);
     heavi.hi = Some([CELL, CELL, 0.018]);
@@ -228,15 +201,8 @@ fn stress_integral_equals_the_virial_and_mass_is_conserved() {
         let e = (f.integrated_contact_stress() - virial).norm() / virial.norm();
         let dm = (f.total_mass() - mass).abs() / mass;
         // the momentum flux integrates to Σ m v⊗v exactly as well
-        let mvv: nalgebra::Matrix3<f64> = snap
-            .particles
-            .iter()
-            .map(|p| p.vel * p.vel.transpose() * p.mass)
-            .sum();
-        let ek = (f.momentum_flux.iter().sum::<nalgebra::Matrix3<f64>>() * f.grid.cell_volume()
-            - mvv)
-            .norm()
-            / mvv.norm();
+        let mvv: nalgebra::Matrix3<f64> = snap.particles.iter().map(|p| p.vel * p.vel.transpose() * p.mass).sum();
+        let ek = (f.momentum_flux.iter().sum::<nalgebra::Matrix3<f64>>() * f.grid.cell_volume() - mvv).norm() / mvv.norm();
         println!(
             "{:?} cells {:?} ({:.2} s): mean σᶜzz = {:.4} Pa; |∫σᶜ dV − Σf⊗b| / |Σf⊗b| = {e:.2e}; mass error {dm:.2e}; Σmvv error {ek:.2e}; |kinetic|/|contact| = {:.1e}",
             cfg.kernel,
@@ -252,12 +218,7 @@ fn stress_integral_equals_the_virial_and_mass_is_conserved() {
             f.integrated_contact_stress() / vol,
             virial / vol
         );
-        assert!(
-            dm < 1e-6,
-            "{:?}: ∫ρ dV = {} vs M = {mass}",
-            cfg.kernel,
-            f.total_mass()
-        );
+        assert!(dm < 1e-6, "{:?}: ∫ρ dV = {} vs M = {mass}", cfg.kernel, f.total_mass());
         assert!(
             ek < 1e-10,
             "{:?}: ∫Σ m v⊗v φ dV = {} vs {mvv}",
@@ -279,19 +240,13 @@ fn fields_from_the_dump_equal_the_live_fields() {
     assert_eq!(&back, snap, "the dump does not read back bit for bit");
     let live = compute_fields(snap, &profile_cfg()).unwrap();
     let files = compute_fields(&back, &profile_cfg()).unwrap();
-    assert_eq!(
-        live, files,
-        "fields from the dump differ from the live fields"
-    );
+    assert_eq!(live, files, "fields from the dump differ from the live fields");
     // the contact network of the bed as VTK lines: one line per contact
     let vtu = d.join("contacts.vtu");
     write_contact_network(snap, &vtu, VtkFormat::Binary).unwrap();
     let text = std::fs::read_to_string(&vtu).unwrap();
     let n = snap.pairs.len() + snap.walls.len();
-    assert!(text.contains(&format!(
-        "NumberOfPoints=\"{}\" NumberOfCells=\"{n}\"",
-        2 * n
-    )));
+    assert!(text.contains(&format!("NumberOfPoints=\"{}\" NumberOfCells=\"{n}\"", 2 * n)));
     println!(
         "round trip: {} particles, {} contacts, fields identical; VTU {} bytes",
         back.particles.len(),
@@ -307,28 +262,16 @@ fn time_averaged_profile_matches_weight_and_is_the_mean() {
     let cfg = profile_cfg();
     let avg = time_averaged_fields(&b.rest, &cfg).unwrap();
     assert_eq!(avg.snapshots, 3);
-    let each: Vec<Fields> = b
-        .rest
-        .iter()
-        .map(|s| compute_fields(s, &cfg).unwrap())
-        .collect();
+    let each: Vec<Fields> = b.rest.iter().map(|s| compute_fields(s, &cfg).unwrap()).collect();
     let mut dev: f64 = 0.0;
     for c in 0..avg.len() {
-        let mean =
-            (each[0].contact_stress[c] + each[1].contact_stress[c] + each[2].contact_stress[c])
-                / 3.0;
+        let mean = (each[0].contact_stress[c] + each[1].contact_stress[c] + each[2].contact_stress[c]) / 3.0;
         dev = dev.max((avg.contact_stress[c] - mean).norm() / mean.norm().max(1.0));
     }
-    assert!(
-        dev < 1e-12,
-        "time average is not the mean of the snapshots: {dev:e}"
-    );
+    assert!(dev < 1e-12, "time average is not the mean of the snapshots: {dev:e}");
     let worst = worst_in_band(&avg, &load_above(&avg, &|_| 0.0));
     println!("time average of 3 snapshots: worst |σzz/W − 1| in 3-10 mm = {worst:.2e}");
-    assert!(
-        worst < 0.05,
-        "time-averaged σzz departs from the weight by {worst:e}"
-    );
+    assert!(worst < 0.05, "time-averaged σzz departs from the weight by {worst:e}");
 }
 
 /// The bed 500 steps after loading still rings (a bulk vertical vibration): σzz differs from
@@ -343,8 +286,5 @@ fn ringing_bed_obeys_the_dynamic_momentum_balance() {
     let stat = worst_in_band(&f, &load_above(&f, &|_| 0.0));
     let dynamic = worst_in_band(&f, &load_above(&f, &|c| acc.momentum[c].z));
     println!("ringing bed: worst |σzz/ref − 1| in 3-10 mm: static weight {stat:.2e}, with Σ m a φ {dynamic:.2e}");
-    assert!(
-        dynamic < 0.01,
-        "dynamic momentum balance off by {dynamic:e}"
-    );
+    assert!(dynamic < 0.01, "dynamic momentum balance off by {dynamic:e}");
 }

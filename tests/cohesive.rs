@@ -26,7 +26,9 @@ fn consolidate_and_pull(law: EepaConfig, dmax: f64, wall: bool) -> f64 {
     if wall {
         let w = b.material(Material::new("steel", 7800.0, f64::INFINITY, 0.3));
         b.interaction("powder", "steel", cfg);
-        b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::new(1.0, 0.0, 0.0), Vec3::zeros(), w).unwrap()));
+        b.wall(Box::new(
+            PlaneWall::new(Vec3::zeros(), Vec3::new(1.0, 0.0, 0.0), Vec3::zeros(), w).unwrap(),
+        ));
         b.particles_mut().push_sphere(2, Vec3::new(R, 0.0, 0.0), R, 2500.0, m);
     } else {
         b.interaction("powder", "powder", cfg);
@@ -41,7 +43,13 @@ fn consolidate_and_pull(law: EepaConfig, dmax: f64, wall: bool) -> f64 {
     let mover = sim.particles.find(2).unwrap();
     let u = STEP / DT;
     // the normal force on the moving sphere: +x is repulsive for both set-ups
-    let overlap = |sim: &dem::core::Simulation| if wall { R - sim.particles.pos[mover].x } else { 2.0 * R - sim.particles.pos[mover].x };
+    let overlap = |sim: &dem::core::Simulation| {
+        if wall {
+            R - sim.particles.pos[mover].x
+        } else {
+            2.0 * R - sim.particles.pos[mover].x
+        }
+    };
     let n_load = (dmax / STEP).round() as usize;
     for _ in 0..n_load {
         sim.particles.vel[mover] = Vec3::new(-u, 0.0, 0.0);
@@ -150,9 +158,15 @@ fn cohesive_laws_are_registered_and_deserialise_by_type() {
     assert_eq!(model.name(), "eepa");
     assert_eq!(model.history_len(), 10);
     for (json, key) in [
-        (r#"{"type": "luding", "k1": 1e3, "k2_max": 5e2, "phi_f": 0.05, "restitution": 0.5}"#, "`k2_max`"),
+        (
+            r#"{"type": "luding", "k1": 1e3, "k2_max": 5e2, "phi_f": 0.05, "restitution": 0.5}"#,
+            "`k2_max`",
+        ),
         (r#"{"type": "eepa", "k1": 1e3, "k2": 5e2, "restitution": 0.5}"#, "`k2`"),
-        (r#"{"type": "jkr", "work_of_adhesion": -0.1, "restitution": 0.5}"#, "`work_of_adhesion`"),
+        (
+            r#"{"type": "jkr", "work_of_adhesion": -0.1, "restitution": 0.5}"#,
+            "`work_of_adhesion`",
+        ),
         (r#"{"type": "dmt", "work_of_adhesion": 0.1, "restitution": 2.0}"#, "`restitution`"),
     ] {
         let cfg: Box<dyn ContactLawConfig> = serde_json::from_str(json).unwrap();

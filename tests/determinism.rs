@@ -55,9 +55,7 @@ fn build(parts: &[(u64, Vec3, Vec3, bool)], domain: Domain, skin: f64, sort: boo
     let floor = b.material(Material::new("floor", rho, 1e7, 0.3));
     b.interaction("grain", "grain", Box::new(law()));
     b.interaction("grain", "floor", Box::new(law()));
-    b.wall(Box::new(
-        PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), floor).unwrap(),
-    ));
+    b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), floor).unwrap()));
     for &(id, x, v, frozen) in parts {
         let p = b.particles_mut();
         p.push_sphere(id, x, r, rho, m);
@@ -68,19 +66,14 @@ fn build(parts: &[(u64, Vec3, Vec3, bool)], domain: Domain, skin: f64, sort: boo
             p.inv_inertia[k] = 0.0;
         }
     }
-    b.gravity(Vec3::new(0.0, 0.0, -9.81))
-        .dt(8.65e-6)
-        .skin(skin)
-        .sort_particles(sort);
+    b.gravity(Vec3::new(0.0, 0.0, -9.81)).dt(8.65e-6).skin(skin).sort_particles(sort);
     b.build().unwrap()
 }
 
 /// Particle state by id: (position, velocity, angular velocity).
 fn by_id(sim: &Simulation) -> BTreeMap<u64, [Vec3; 3]> {
     let p = &sim.particles;
-    (0..p.len())
-        .map(|k| (p.id[k], [p.pos[k], p.vel[k], p.omega[k]]))
-        .collect()
+    (0..p.len()).map(|k| (p.id[k], [p.pos[k], p.vel[k], p.omega[k]])).collect()
 }
 
 /// Contact history by (law, pair or wall store, key), dropping all-zero entries (candidates that
@@ -106,23 +99,13 @@ fn bits(v: &Vec3) -> [u64; 3] {
 
 #[test]
 fn bed10k_is_bit_identical_on_1_and_2_threads() {
-    let bed: Vec<(u64, Vec3, Vec3, bool)> = read_bed()
-        .into_iter()
-        .map(|(id, x)| (id, x, Vec3::zeros(), false))
-        .collect();
+    let bed: Vec<(u64, Vec3, Vec3, bool)> = read_bed().into_iter().map(|(id, x)| (id, x, Vec3::zeros(), false)).collect();
     assert_eq!(bed.len(), 10_000);
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             let t0 = std::time::Instant::now();
-            let domain = Domain::new(
-                Vec3::new(0.0, 0.0, 0.0),
-                Vec3::new(0.025, 0.025, 0.02),
-                [true, true, false],
-            );
+            let domain = Domain::new(Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.025, 0.025, 0.02), [true, true, false]);
             let mut sim = build(&bed, domain, 1e-4, true);
             sim.run(1000).unwrap();
             eprintln!(
@@ -131,12 +114,7 @@ fn bed10k_is_bit_identical_on_1_and_2_threads() {
                 sim.timers.rebuilds,
                 sim.n_contacts()
             );
-            (
-                sim.state_hash(),
-                by_id(&sim),
-                history(&sim),
-                sim.n_contacts(),
-            )
+            (sim.state_hash(), by_id(&sim), history(&sim), sim.n_contacts())
         })
     };
     let (h1, s1, c1, n1) = run(1);
@@ -144,38 +122,21 @@ fn bed10k_is_bit_identical_on_1_and_2_threads() {
     assert_eq!(s1.len(), 10_000);
     assert!(n1 > 10_000, "the bed must be in contact ({n1} contacts)");
     // the history is live: many contacts carry a tangential spring
-    let live = c1
-        .values()
-        .filter(|h| h[..3].iter().any(|x| *x != 0.0))
-        .count();
-    assert!(
-        live > 10_000,
-        "only {live} contacts carry tangential history"
-    );
+    let live = c1.values().filter(|h| h[..3].iter().any(|x| *x != 0.0)).count();
+    assert!(live > 10_000, "only {live} contacts carry tangential history");
     assert_eq!(n1, n2);
     let ids1: Vec<u64> = s1.keys().copied().collect();
     let ids2: Vec<u64> = s2.keys().copied().collect();
     assert_eq!(ids1, ids2);
     for (id, a) in &s1 {
         let b = &s2[id];
-        for (q, name) in ["position", "velocity", "angular velocity"]
-            .iter()
-            .enumerate()
-        {
-            assert_eq!(
-                bits(&a[q]),
-                bits(&b[q]),
-                "particle {id}: {name} differs: {:?} vs {:?}",
-                a[q],
-                b[q]
-            );
+        for (q, name) in ["position", "velocity", "angular velocity"].iter().enumerate() {
+            assert_eq!(bits(&a[q]), bits(&b[q]), "particle {id}: {name} differs: {:?} vs {:?}", a[q], b[q]);
         }
     }
     assert_eq!(c1.len(), c2.len(), "number of contacts with history");
     for (key, a) in &c1 {
-        let b = c2
-            .get(key)
-            .unwrap_or_else(|| panic!("contact {key:?} missing on 2 threads"));
+        let b = c2.get(key).unwrap_or_else(|| panic!("contact {key:?} missing on 2 threads"));
         let ab: Vec<u64> = a.iter().map(|x| x.to_bits()).collect();
         let bb: Vec<u64> = b.iter().map(|x| x.to_bits()).collect();
         assert_eq!(ab, bb, "contact {key:?}: history differs");
@@ -222,11 +183,7 @@ fn contact_history_survives_rebuilds() {
     }
     let n = parts.len();
     assert!(n > 300, "{n} particles");
-    let domain = Domain::new(
-        Vec3::new(-0.004, -0.004, 0.0),
-        Vec3::new(0.010, 0.010, 0.02),
-        [false; 3],
-    );
+    let domain = Domain::new(Vec3::new(-0.004, -0.004, 0.0), Vec3::new(0.010, 0.010, 0.02), [false; 3]);
     // 100 steps = 100 history carry-overs in the rebuilt run. Longer runs drift apart by
     // amplified rounding (different summation orders): velocities differ by 2.2e-13 after
     // 100 steps, 2.4e-12 after 300 and 3.2e-11 after 1000 (relative to max |v|).
@@ -236,41 +193,23 @@ fn contact_history_survives_rebuilds() {
     let mut never = build(&parts, domain.clone(), 1.5e-3, false);
     let r0 = never.timers.rebuilds;
     never.run(steps).unwrap();
-    assert_eq!(
-        never.timers.rebuilds, r0,
-        "the large-skin run must not rebuild"
-    );
+    assert_eq!(never.timers.rebuilds, r0, "the large-skin run must not rebuild");
     // rebuilt at every step, ordinary skin
     let mut every = build(&parts, domain, 1e-4, false);
     every.rebuild_every_step = true;
     let r1 = every.timers.rebuilds;
     every.run(steps).unwrap();
-    assert_eq!(
-        every.timers.rebuilds - r1,
-        steps,
-        "the other run must rebuild every step"
-    );
+    assert_eq!(every.timers.rebuilds - r1, steps, "the other run must rebuild every step");
 
     let (sa, sb) = (by_id(&never), by_id(&every));
     assert_eq!(sa.len(), n);
-    for (q, name) in ["position", "velocity", "angular velocity"]
-        .iter()
-        .enumerate()
-    {
-        let (e, scale) = rel_diff(
-            sa.iter()
-                .map(|(id, a)| (a[q].as_slice(), sb[id][q].as_slice())),
-        );
-        eprintln!(
-            "rebuild every step vs never: {name} max rel. difference {e:.3e} (scale {scale:.3e})"
-        );
+    for (q, name) in ["position", "velocity", "angular velocity"].iter().enumerate() {
+        let (e, scale) = rel_diff(sa.iter().map(|(id, a)| (a[q].as_slice(), sb[id][q].as_slice())));
+        eprintln!("rebuild every step vs never: {name} max rel. difference {e:.3e} (scale {scale:.3e})");
         assert!(e <= 1e-12, "{name}: relative difference {e:e}");
     }
     let (ha, hb) = (history(&never), history(&every));
-    let live = ha
-        .values()
-        .filter(|h| h[..3].iter().any(|x| *x != 0.0))
-        .count();
+    let live = ha.values().filter(|h| h[..3].iter().any(|x| *x != 0.0)).count();
     eprintln!(
         "contacts with history: {} / {}, with a live tangential spring: {live}",
         ha.len(),
@@ -288,11 +227,7 @@ fn contact_history_survives_rebuilds() {
     // control: the comparison detects lost history (springs wiped at every step)
     let mut wiped = build(
         &parts,
-        Domain::new(
-            Vec3::new(-0.004, -0.004, 0.0),
-            Vec3::new(0.010, 0.010, 0.02),
-            [false; 3],
-        ),
+        Domain::new(Vec3::new(-0.004, -0.004, 0.0), Vec3::new(0.010, 0.010, 0.02), [false; 3]),
         1e-4,
         false,
     );
@@ -304,15 +239,9 @@ fn contact_history_survives_rebuilds() {
         }
     }
     let sw = by_id(&wiped);
-    let (e, _) = rel_diff(
-        sa.iter()
-            .map(|(id, a)| (a[1].as_slice(), sw[id][1].as_slice())),
-    );
+    let (e, _) = rel_diff(sa.iter().map(|(id, a)| (a[1].as_slice(), sw[id][1].as_slice())));
     eprintln!("control, history wiped every step: velocity max rel. difference {e:.3e}");
-    assert!(
-        e > 1e-3,
-        "wiping the history must change the motion (rel. difference {e:e})"
-    );
+    assert!(e > 1e-3, "wiping the history must change the motion (rel. difference {e:e})");
     // and the motion is real: the driven top moved by 0.02 m/s × t
     let moved = sa
         .iter()

@@ -50,11 +50,7 @@ fn impact_energy_error(wall: bool, dt_frac: f64, phase: f64) -> f64 {
     let r = 0.01;
     let glass = Material::new("glass", 2800.0, 4.8e10, 0.2);
     let m = glass.density * 4.0 / 3.0 * PI * r * r * r;
-    let mut b = SimulationBuilder::new(Domain::new(
-        Vec3::new(-0.1, -0.1, -0.1),
-        Vec3::new(0.1, 0.1, 0.1),
-        [false; 3],
-    ));
+    let mut b = SimulationBuilder::new(Domain::new(Vec3::new(-0.1, -0.1, -0.1), Vec3::new(0.1, 0.1, 0.1), [false; 3]));
     let g = b.material(glass.clone());
     let v = 10.0;
     let (tc, gap);
@@ -74,9 +70,7 @@ fn impact_energy_error(wall: bool, dt_frac: f64, phase: f64) -> f64 {
             0.4 * m * r * r,
             g,
         );
-        b.wall(Box::new(
-            PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), wm).unwrap(),
-        ));
+        b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), wm).unwrap()));
     } else {
         b.interaction("glass", "glass", Box::new(elastic()));
         tc = hertz_collision_time(m / 2.0, r / 2.0, effective_youngs(&glass, &glass), 2.0 * v);
@@ -111,14 +105,8 @@ fn impact_energy_error(wall: bool, dt_frac: f64, phase: f64) -> f64 {
     let steps = ((gap / v) / dt + 3.0 / dt_frac) as u64;
     sim.run(steps).unwrap();
     let p = &sim.particles;
-    assert!(
-        p.vel[p.find(1).unwrap()].z > 0.0,
-        "the sphere must have rebounded"
-    );
-    assert!(
-        p.force.iter().all(|f| *f == Vec3::zeros()),
-        "the contact must have ended"
-    );
+    assert!(p.vel[p.find(1).unwrap()].z > 0.0, "the sphere must have rebounded");
+    assert!(p.force.iter().all(|f| *f == Vec3::zeros()), "the contact must have ended");
     (sim.particles.kinetic_energy() - e0) / e0
 }
 
@@ -130,10 +118,7 @@ fn elastic_impact_conserves_kinetic_energy() {
     for wall in [false, true] {
         for k in 0..20 {
             let phase = 2.0 + k as f64 / 20.0;
-            let e: Vec<f64> = fracs
-                .iter()
-                .map(|&f| impact_energy_error(wall, f, phase))
-                .collect();
+            let e: Vec<f64> = fracs.iter().map(|&f| impact_energy_error(wall, f, phase)).collect();
             let path = if wall { "wall" } else { "pair" };
             eprintln!(
                 "elastic impact {path} entry phase {phase:.2}: ΔKE/KE = {:.3e} (t_c/100), {:.3e} (t_c/200), {:.3e} (t_c/400)",
@@ -142,18 +127,10 @@ fn elastic_impact_conserves_kinetic_energy() {
             for q in 0..3 {
                 worst[q] = worst[q].max(e[q].abs());
             }
-            assert!(
-                e[2].abs() < 1e-6,
-                "{path}, phase {phase}: ΔKE/KE = {:e} at dt = t_c/400",
-                e[2]
-            );
+            assert!(e[2].abs() < 1e-6, "{path}, phase {phase}: ΔKE/KE = {:e} at dt = t_c/400", e[2]);
             if k == 0 {
                 // the contact starts on a step boundary: no onset error
-                assert!(
-                    e[0].abs() < 1e-6,
-                    "{path}: ΔKE/KE = {:e} at t_c/100 for an on-step start",
-                    e[0]
-                );
+                assert!(e[0].abs() < 1e-6, "{path}: ΔKE/KE = {:e} at t_c/100 for an on-step start", e[0]);
             }
         }
     }
@@ -166,10 +143,7 @@ fn elastic_impact_conserves_kinetic_energy() {
     // O(dt^{5/2}) convergence: 2^{2.5} = 5.66 per halving
     for q in 0..2 {
         let ratio = worst[q] / worst[q + 1];
-        assert!(
-            (5.0..6.4).contains(&ratio),
-            "convergence ratio {ratio} per halving of dt"
-        );
+        assert!((5.0..6.4).contains(&ratio), "convergence ratio {ratio} per halving of dt");
     }
 }
 
@@ -209,16 +183,11 @@ fn pour_of_1000_spheres_comes_to_rest() {
     let law = HertzMindlinConfig {
         restitution: 0.5,
         friction: 0.5,
-        rolling: RollingConfig::Epsd {
-            mu_r: 0.1,
-            eta_r: 0.3,
-        },
+        rolling: RollingConfig::Epsd { mu_r: 0.1, eta_r: 0.3 },
     };
     b.interaction("grain", "grain", Box::new(law.clone()));
     b.interaction("grain", "floor", Box::new(law));
-    b.wall(Box::new(
-        PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), floor).unwrap(),
-    ));
+    b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), floor).unwrap()));
     let mut rng = Rng(12345);
     let jitter = 8e-6; // random offsets of at most ±8 µm per axis, less than half the 20 µm gaps
     for k in 0..n {
@@ -277,31 +246,15 @@ fn pour_of_1000_spheres_comes_to_rest() {
         p.pos.iter().map(|x| x.z).fold(0.0, f64::max),
         sim.coordination()
     );
-    assert!(
-        below >= 5,
-        "the bed is not at rest after {max_time} s: KE/PE = {ratio:e}"
-    );
+    assert!(below >= 5, "the bed is not at rest after {max_time} s: KE/PE = {ratio:e}");
     eprintln!("first below 1e-9 at t = {:.4} s", first_below.unwrap());
-    assert!(
-        sim.coordination() > 4.0,
-        "mean coordination {}",
-        sim.coordination()
-    );
+    assert!(sim.coordination() > 4.0, "mean coordination {}", sim.coordination());
     let p = &sim.particles;
     assert_eq!(p.len(), n, "particle count changed");
     for k in 0..p.len() {
         let x = p.pos[k];
-        assert!(
-            x.iter().all(|c| c.is_finite()),
-            "particle {} has a non-finite position",
-            p.id[k]
-        );
-        assert!(
-            x.z > 0.0 && x.z < z_top,
-            "particle {} left the bed: z = {}",
-            p.id[k],
-            x.z
-        );
+        assert!(x.iter().all(|c| c.is_finite()), "particle {} has a non-finite position", p.id[k]);
+        assert!(x.z > 0.0 && x.z < z_top, "particle {} left the bed: z = {}", p.id[k], x.z);
     }
     let mut ids: Vec<u64> = p.id.clone();
     ids.sort_unstable();

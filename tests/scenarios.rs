@@ -32,11 +32,7 @@ fn every_example_scenario_validates() {
         }
         let sc = res.unwrap_or_else(|e| panic!("{e}"));
         assert!(!sc.sim.particles.is_empty(), "{}", p.display());
-        assert!(
-            sc.sim.dt <= sc.stability_limit.0,
-            "{}: dt above the stability limit",
-            p.display()
-        );
+        assert!(sc.sim.dt <= sc.stability_limit.0, "{}: dt above the stability limit", p.display());
         n += 1;
     }
     assert!(n >= 1, "no example scenarios found in {}", dir.display());
@@ -50,8 +46,5 @@ fn pour_example_is_a_few_thousand_spheres_in_a_box() {
     assert!(sc.sim.particles.len() >= 1000);
     assert!(sc.sim.walls.len() >= 5, "floor and four sides");
     let steps: u64 = sc.stages.iter().map(|s| s.max_steps(sc.sim.dt)).sum();
-    assert!(
-        (steps as f64) * (sc.sim.particles.len() as f64) < 1.5e8,
-        "runs in under a minute"
-    );
+    assert!((steps as f64) * (sc.sim.particles.len() as f64) < 1.5e8, "runs in under a minute");
 }

@@ -1,4 +1,5 @@
 //! Fast smoke test of the public API: a head-on elastic Hertz impact (Chung & Ooi Test 1, glass).
+#![allow(clippy::unwrap_used)]
 
 use dem::contact::HertzMindlinConfig;
 use dem::core::{Domain, Material, SimulationBuilder, Vec3};
@@ -9,11 +10,37 @@ fn head_on_hertz_peak_force() {
     let r = 0.01;
     let mut b = SimulationBuilder::new(Domain::new(Vec3::new(-0.1, -0.1, -0.1), Vec3::new(0.1, 0.1, 0.1), [false; 3]));
     let glass = b.material(Material::new("glass", 2800.0, 4.8e10, 0.2));
-    b.interaction("glass", "glass", Box::new(HertzMindlinConfig { restitution: 1.0, friction: 0.0, rolling: Default::default() }));
+    b.interaction(
+        "glass",
+        "glass",
+        Box::new(HertzMindlinConfig {
+            restitution: 1.0,
+            friction: 0.0,
+            rolling: Default::default(),
+        }),
+    );
     let m = 2800.0 * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
     let p = b.particles_mut();
-    p.push(1, Vec3::new(-r - 1e-5, 0.0, 0.0), Vec3::new(10.0, 0.0, 0.0), Vec3::zeros(), r, m, 0.4 * m * r * r, glass);
-    p.push(2, Vec3::new(r + 1e-5, 0.0, 0.0), Vec3::new(-10.0, 0.0, 0.0), Vec3::zeros(), r, m, 0.4 * m * r * r, glass);
+    p.push(
+        1,
+        Vec3::new(-r - 1e-5, 0.0, 0.0),
+        Vec3::new(10.0, 0.0, 0.0),
+        Vec3::zeros(),
+        r,
+        m,
+        0.4 * m * r * r,
+        glass,
+    );
+    p.push(
+        2,
+        Vec3::new(r + 1e-5, 0.0, 0.0),
+        Vec3::new(-10.0, 0.0, 0.0),
+        Vec3::zeros(),
+        r,
+        m,
+        0.4 * m * r * r,
+        glass,
+    );
     b.dt(40.34e-6 / 200.0).skin(1e-3);
     let mut sim = b.build().unwrap();
     let mut fmax: f64 = 0.0;

@@ -103,11 +103,7 @@ impl CgConfig {
         for a in 0..3 {
             let ax = ["x", "y", "z"][a];
             if hi[a] <= lo[a] || !hi[a].is_finite() || !lo[a].is_finite() {
-                bail!(
-                    "cg grid: axis {ax}: hi = {} m must be greater than lo = {} m",
-                    hi[a],
-                    lo[a]
-                );
+                bail!("cg grid: axis {ax}: hi = {} m must be greater than lo = {} m", hi[a], lo[a]);
             }
             if self.average[a] {
                 cells[a] = 1;
@@ -201,12 +197,7 @@ impl Grid {
     pub fn centre(&self, c: usize) -> Vec3 {
         let [i, j, k] = self.ijk(c);
         let h = self.spacing();
-        self.lo
-            + Vec3::new(
-                (i as f64 + 0.5) * h.x,
-                (j as f64 + 0.5) * h.y,
-                (k as f64 + 0.5) * h.z,
-            )
+        self.lo + Vec3::new((i as f64 + 0.5) * h.x, (j as f64 + 0.5) * h.y, (k as f64 + 0.5) * h.z)
     }
 }
 
@@ -275,8 +266,7 @@ impl Fields {
     /// Kinetic stress σᵏ = Σ m v⊗v φ − ρ V⊗V in cell `c` (Pa, compressive positive).
     pub fn kinetic_stress(&self, c: usize) -> Tensor {
         if self.density[c] > 0.0 {
-            self.momentum_flux[c]
-                - self.momentum[c] * self.momentum[c].transpose() / self.density[c]
+            self.momentum_flux[c] - self.momentum[c] * self.momentum[c].transpose() / self.density[c]
         } else {
             Tensor::zeros()
         }
@@ -318,11 +308,7 @@ impl Fields {
 
     /// The cell centres along `axis` (m) and the values of `f(cell)` along it, for a 1-D
     /// profile (the other two axes averaged or of one cell).
-    pub fn profile(
-        &self,
-        axis: usize,
-        f: impl Fn(&Fields, usize) -> f64,
-    ) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
+    pub fn profile(&self, axis: usize, f: impl Fn(&Fields, usize) -> f64) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
         let g = &self.grid;
         if (0..3).any(|a| a != axis && g.cells[a] != 1) {
             bail!(
@@ -374,9 +360,7 @@ impl TimeAverage {
 
     /// Adds already computed fields (same grid) to the average.
     pub fn push_fields(&mut self, f: &Fields) -> anyhow::Result<()> {
-        let s = self
-            .sum
-            .get_or_insert_with(|| Fields::zeros(f.grid.clone()));
+        let s = self.sum.get_or_insert_with(|| Fields::zeros(f.grid.clone()));
         if s.grid != f.grid {
             bail!("time average: snapshot grid differs from the first snapshot's grid");
         }
@@ -390,9 +374,7 @@ impl TimeAverage {
 
     /// The averaged fields; an error when nothing was pushed.
     pub fn finish(self) -> anyhow::Result<Fields> {
-        let Some(s) = self.sum else {
-            bail!("time average of no snapshots")
-        };
+        let Some(s) = self.sum else { bail!("time average of no snapshots") };
         let n = s.snapshots as f64;
         let mut out = Fields::zeros(s.grid.clone());
         out.add_scaled(&s, 1.0 / n);
@@ -412,10 +394,7 @@ pub fn time_averaged_fields(snaps: &[Snapshot], cfg: &CgConfig) -> anyhow::Resul
 }
 
 /// Coarse-grains a live simulation now (see [`Snapshot::from_simulation`]).
-pub fn fields_from_simulation(
-    sim: &dem_core::Simulation,
-    cfg: &CgConfig,
-) -> anyhow::Result<Fields> {
+pub fn fields_from_simulation(sim: &dem_core::Simulation, cfg: &CgConfig) -> anyhow::Result<Fields> {
     compute_fields(&Snapshot::from_simulation(sim), cfg)
 }
 
@@ -540,18 +519,13 @@ impl Binner {
         }
         // Lucy in 2-D or 3-D: sub-cell quadrature over the whole support, renormalised.
         let kept = &self.kept;
-        let lat: Vec<Vec<(i64, Option<usize>)>> = kept
-            .iter()
-            .map(|&a| self.lattice(a, q[a]).collect())
-            .collect();
+        let lat: Vec<Vec<(i64, Option<usize>)>> = kept.iter().map(|&a| self.lattice(a, q[a]).collect()).collect();
         let mut total = 0.0;
         let mut cells: Vec<(Option<usize>, f64)> = Vec::new();
         let sub = &self.sub;
         let cell_int = |a: usize, i: i64| -> Vec<(f64, f64)> {
             let x0 = g.lo[a] + i as f64 * self.h[a] - q[a];
-            sub.iter()
-                .map(|&(t, w)| (x0 + t * self.h[a], w * self.h[a]))
-                .collect()
+            sub.iter().map(|&(t, w)| (x0 + t * self.h[a], w * self.h[a])).collect()
         };
         if kept.len() == 2 {
             let (a, b) = (kept[0], kept[1]);
@@ -591,9 +565,7 @@ impl Binner {
                         }
                         total += s;
                         let idx = match (gi, gj, gk) {
-                            (Some(gi), Some(gj), Some(gk)) => {
-                                Some(gi + gj * strides[1] + gk * strides[2])
-                            }
+                            (Some(gi), Some(gj), Some(gk)) => Some(gi + gj * strides[1] + gk * strides[2]),
                             _ => None,
                         };
                         cells.push((idx, s));
@@ -614,11 +586,7 @@ impl Binner {
 
     /// Gauss-Legendre points on a branch of length `len` (m).
     fn branch_points(&self, len: f64) -> usize {
-        let hmin = self
-            .kept
-            .iter()
-            .map(|&a| self.h[a])
-            .fold(f64::INFINITY, f64::min);
+        let hmin = self.kept.iter().map(|&a| self.h[a]).fold(f64::INFINITY, f64::min);
         let ell = self.kernel.resolution().min(hmin);
         (2 + (2.0 * len / ell).ceil() as usize).min(48)
     }
@@ -661,15 +629,12 @@ pub fn compute_fields(snap: &Snapshot, cfg: &CgConfig) -> anyhow::Result<Fields>
     let grid = cfg.grid(&snap.domain)?;
     let n = grid.len();
     let binner = Binner::new(cfg.kernel, grid.clone());
-    let mut items: Vec<Item> =
-        Vec::with_capacity(snap.particles.len() + snap.pairs.len() + snap.walls.len());
+    let mut items: Vec<Item> = Vec::with_capacity(snap.particles.len() + snap.pairs.len() + snap.walls.len());
     items.extend((0..snap.particles.len()).map(Item::Particle));
     items.extend((0..snap.pairs.len()).map(Item::Pair));
     items.extend((0..snap.walls.len()).map(Item::Wall));
     // Fixed chunking (independent of the thread count) so that sums are reproducible.
-    let n_chunks = (items.len() / 2048)
-        .clamp(1, 16)
-        .min((40_000_000 / (n * 40).max(1)).max(1));
+    let n_chunks = (items.len() / 2048).clamp(1, 16).min((40_000_000 / (n * 40).max(1)).max(1));
     let chunk = items.len().div_ceil(n_chunks).max(1);
     let parts: Vec<Acc> = items
         .par_chunks(chunk)
@@ -698,15 +663,7 @@ pub fn compute_fields(snap: &Snapshot, cfg: &CgConfig) -> anyhow::Result<Fields>
                     Item::Pair(k) => {
                         let c = &snap.pairs[k];
                         let b = snap.branch(c);
-                        deposit_branch(
-                            &binner,
-                            &c.xi,
-                            &b,
-                            &c.force,
-                            &mut acc,
-                            &mut w,
-                            &mut scratch,
-                        );
+                        deposit_branch(&binner, &c.xi, &b, &c.force, &mut acc, &mut w, &mut scratch);
                     }
                     Item::Wall(k) => {
                         let c = &snap.walls[k];

@@ -81,10 +81,8 @@ pub struct CgFilesConfig {
 
 /// Reads a TOML config and makes its relative paths relative to the config file's folder.
 pub fn load_config(path: &Path) -> anyhow::Result<CgFilesConfig> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read the cg config", path.display()))?;
-    let mut cfg: CgFilesConfig =
-        toml::from_str(&text).with_context(|| format!("{}: invalid cg config", path.display()))?;
+    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read the cg config", path.display()))?;
+    let mut cfg: CgFilesConfig = toml::from_str(&text).with_context(|| format!("{}: invalid cg config", path.display()))?;
     let base = path.parent().unwrap_or(Path::new(""));
     let fix = |p: &mut PathBuf| {
         if p.is_relative() {
@@ -95,13 +93,9 @@ pub fn load_config(path: &Path) -> anyhow::Result<CgFilesConfig> {
         fix(&mut s.particles);
         fix(&mut s.contacts);
     }
-    for p in [
-        &mut cfg.output.vti,
-        &mut cfg.output.csv,
-        &mut cfg.output.png,
-    ]
-    .into_iter()
-    .flatten()
+    for p in [&mut cfg.output.vti, &mut cfg.output.csv, &mut cfg.output.png]
+        .into_iter()
+        .flatten()
     {
         fix(p);
     }
@@ -117,8 +111,7 @@ pub fn cg_from_files(cfg: &CgFilesConfig) -> anyhow::Result<Fields> {
     let mut avg = TimeAverage::new(cfg.cg.clone());
     for s in &cfg.snapshots {
         let snap = Snapshot::read_csv(&s.particles, &s.contacts)?;
-        avg.push(&snap)
-            .with_context(|| format!("cg: snapshot {}", s.particles.display()))?;
+        avg.push(&snap).with_context(|| format!("cg: snapshot {}", s.particles.display()))?;
     }
     let f = avg.finish()?;
     let o = &cfg.output;

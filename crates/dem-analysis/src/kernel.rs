@@ -58,14 +58,9 @@ impl Kernel {
     pub fn validate(&self) -> anyhow::Result<()> {
         let ok = |x: f64| x.is_finite() && x > 0.0;
         match *self {
-            Kernel::Gaussian {
-                width,
-                cutoff_factor,
-            } => {
+            Kernel::Gaussian { width, cutoff_factor } => {
                 if !ok(width) {
-                    anyhow::bail!(
-                        "kernel gaussian: width = {width} m; allowed: a finite value > 0"
-                    );
+                    anyhow::bail!("kernel gaussian: width = {width} m; allowed: a finite value > 0");
                 }
                 if !ok(cutoff_factor) {
                     anyhow::bail!("kernel gaussian: cutoff_factor = {cutoff_factor}; allowed: a finite value > 0 (usually 3)");
@@ -89,10 +84,7 @@ impl Kernel {
     /// Lucy kernel: where r > c).
     pub fn support(&self) -> f64 {
         match *self {
-            Kernel::Gaussian {
-                width,
-                cutoff_factor,
-            } => width * cutoff_factor,
+            Kernel::Gaussian { width, cutoff_factor } => width * cutoff_factor,
             Kernel::Lucy { cutoff } => cutoff,
             Kernel::Heaviside { half_width } => half_width,
         }
@@ -116,18 +108,12 @@ impl Kernel {
     /// The 1-D factor of a separable kernel (1/m); for Lucy, the same as [`value_1d`](Self::value_1d).
     fn factor(&self, x: f64) -> f64 {
         match *self {
-            Kernel::Gaussian {
-                width,
-                cutoff_factor,
-            } => {
+            Kernel::Gaussian { width, cutoff_factor } => {
                 let c = width * cutoff_factor;
                 if x.abs() > c {
                     return 0.0;
                 }
-                let norm = 1.0
-                    / (width
-                        * (2.0 * PI).sqrt()
-                        * libm::erf(cutoff_factor / std::f64::consts::SQRT_2));
+                let norm = 1.0 / (width * (2.0 * PI).sqrt() * libm::erf(cutoff_factor / std::f64::consts::SQRT_2));
                 norm * (-0.5 * (x / width).powi(2)).exp()
             }
             Kernel::Heaviside { half_width } => {
@@ -167,11 +153,7 @@ impl Kernel {
                 let h = (1.0 - r * r).sqrt();
                 let (r2, h2) = (r * r, h * h);
                 // ∫ (r² + t²)^{3/2} dt over |t| ≤ h, with r² + h² = 1.
-                let log = if r > 0.0 {
-                    0.375 * r2 * r2 * ((1.0 + h) / r).ln()
-                } else {
-                    0.0
-                };
+                let log = if r > 0.0 { 0.375 * r2 * r2 * ((1.0 + h) / r).ln() } else { 0.0 };
                 let i32_ = 2.0 * (h * (2.0 * h2 + 5.0 * r2) / 8.0 + log);
                 let i0 = 2.0 * h;
                 let i1 = 2.0 * (r2 * h + h2 * h / 3.0);
@@ -209,21 +191,15 @@ impl Kernel {
             return 1.0;
         }
         match *self {
-            Kernel::Gaussian {
-                width,
-                cutoff_factor,
-            } => {
-                0.5 + 0.5 * libm::erf(x / (width * std::f64::consts::SQRT_2))
-                    / libm::erf(cutoff_factor / std::f64::consts::SQRT_2)
+            Kernel::Gaussian { width, cutoff_factor } => {
+                0.5 + 0.5 * libm::erf(x / (width * std::f64::consts::SQRT_2)) / libm::erf(cutoff_factor / std::f64::consts::SQRT_2)
             }
             Kernel::Heaviside { half_width } => (x + half_width) / (2.0 * half_width),
             Kernel::Lucy { cutoff } => {
                 let t = x.abs() / cutoff;
                 let t2 = t * t;
                 let t3 = t2 * t;
-                let half = 105.0 / 8.0
-                    * (0.1 * t
-                        - (t3 / 6.0 - 0.3 * t3 * t2 + 4.0 / 15.0 * t3 * t3 - t3 * t3 * t / 14.0));
+                let half = 105.0 / 8.0 * (0.1 * t - (t3 / 6.0 - 0.3 * t3 * t2 + 4.0 / 15.0 * t3 * t3 - t3 * t3 * t / 14.0));
                 0.5 + half.copysign(x)
             }
         }

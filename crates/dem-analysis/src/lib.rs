@@ -23,13 +23,8 @@ pub mod output;
 pub mod snapshot;
 pub mod vtk;
 
-pub use fields::{
-    compute_fields, fields_from_simulation, time_averaged_fields, CgConfig, Fields, Grid, Tensor,
-    TimeAverage,
-};
-pub use files::{
-    cg_from_config_file, cg_from_files, load_config, CgFilesConfig, CgOutput, SnapshotFiles,
-};
+pub use fields::{compute_fields, fields_from_simulation, time_averaged_fields, CgConfig, Fields, Grid, Tensor, TimeAverage};
+pub use files::{cg_from_config_file, cg_from_files, load_config, CgFilesConfig, CgOutput, SnapshotFiles};
 pub use kernel::Kernel;
 pub use output::{write_fields_csv, write_fields_profile_png, write_profile_png};
 pub use snapshot::{PairRecord, ParticleRecord, Snapshot, WallRecord};

@@ -19,18 +19,10 @@ use std::path::Path;
 /// compressive positive; r = force component, c = branch component), and the interaction force
 /// density tx, ty, tz (N/m³).
 pub fn columns() -> Vec<String> {
-    let mut v: Vec<String> = [
-        "density",
-        "volume_fraction",
-        "vx",
-        "vy",
-        "vz",
-        "pressure",
-        "deviatoric_stress",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    let mut v: Vec<String> = ["density", "volume_fraction", "vx", "vy", "vz", "pressure", "deviatoric_stress"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     for p in ["s", "sc", "sk"] {
         for r in ["x", "y", "z"] {
             for c in ["x", "y", "z"] {
@@ -103,8 +95,7 @@ pub fn write_fields_csv(f: &Fields, path: &Path) -> anyhow::Result<()> {
         }
         s.push('\n');
     }
-    std::fs::write(path, s)
-        .with_context(|| format!("{}: cannot write the fields CSV", path.display()))
+    std::fs::write(path, s).with_context(|| format!("{}: cannot write the fields CSV", path.display()))
 }
 
 /// 3×5 glyphs, rows top to bottom, 3 bits each (bit 2 = left column).
@@ -134,12 +125,7 @@ fn text_width(s: &str) -> i32 {
     s.chars().count() as i32 * 4 * PX
 }
 
-fn draw_text<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    s: &str,
-    x: i32,
-    y: i32,
-) -> anyhow::Result<()> {
+fn draw_text<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, s: &str, x: i32, y: i32) -> anyhow::Result<()> {
     for (n, ch) in s.chars().enumerate() {
         let Some(g) = glyph(ch) else { continue };
         for (r, bits) in g.iter().enumerate() {
@@ -147,11 +133,8 @@ fn draw_text<DB: DrawingBackend>(
                 if bits >> (2 - col) & 1 == 1 {
                     let x0 = x + (n as i32 * 4 + col) * PX;
                     let y0 = y + r as i32 * PX;
-                    area.draw(&Rectangle::new(
-                        [(x0, y0), (x0 + PX, y0 + PX)],
-                        BLACK.filled(),
-                    ))
-                    .map_err(|e| anyhow::anyhow!("png: {e}"))?;
+                    area.draw(&Rectangle::new([(x0, y0), (x0 + PX, y0 + PX)], BLACK.filled()))
+                        .map_err(|e| anyhow::anyhow!("png: {e}"))?;
                 }
             }
         }
@@ -199,20 +182,12 @@ fn label(v: f64) -> String {
 /// Plots 1-D profiles as a PNG of `size` pixels: the coordinate (m) on the vertical axis, the
 /// values on the horizontal axis, one polyline per curve in its RGB colour, a frame with ticks
 /// and numeric tick labels (no text otherwise; see the module docs).
-pub fn write_profile_png(
-    path: &Path,
-    coord: &[f64],
-    curves: &[(&[f64], [u8; 3])],
-    size: (u32, u32),
-) -> anyhow::Result<()> {
+pub fn write_profile_png(path: &Path, coord: &[f64], curves: &[(&[f64], [u8; 3])], size: (u32, u32)) -> anyhow::Result<()> {
     if coord.len() < 2 {
         bail!("png profile: need at least two points, got {}", coord.len());
     }
     if curves.is_empty() || curves.iter().any(|(v, _)| v.len() != coord.len()) {
-        bail!(
-            "png profile: every curve needs one value per coordinate ({})",
-            coord.len()
-        );
+        bail!("png profile: every curve needs one value per coordinate ({})", coord.len());
     }
     let (w, h) = (size.0 as i32, size.1 as i32);
     if w < 200 || h < 150 {
@@ -220,16 +195,12 @@ pub fn write_profile_png(
     }
     let (y0, y1) = coord
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| {
-            (a.0.min(x), a.1.max(x))
-        });
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| (a.0.min(x), a.1.max(x)));
     let (mut x0, mut x1) = curves
         .iter()
         .flat_map(|(v, _)| v.iter())
         .filter(|x| x.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| {
-            (a.0.min(x), a.1.max(x))
-        });
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| (a.0.min(x), a.1.max(x)));
     if !x0.is_finite() {
         bail!("png profile: no finite values");
     }
@@ -245,39 +216,24 @@ pub fn write_profile_png(
     let root = BitMapBackend::new(path, size).into_drawing_area();
     let err = |e: DrawingAreaErrorKind<_>| anyhow::anyhow!("png {}: {e}", path.display());
     root.fill(&WHITE).map_err(err)?;
-    root.draw(&Rectangle::new(
-        [(left, top), (right, bottom)],
-        BLACK.stroke_width(1),
-    ))
-    .map_err(err)?;
+    root.draw(&Rectangle::new([(left, top), (right, bottom)], BLACK.stroke_width(1)))
+        .map_err(err)?;
     let grey = RGBColor(220, 220, 220);
     for t in ticks(x0, x1) {
         let x = px(t);
-        root.draw(&PathElement::new(
-            vec![(x, top), (x, bottom)],
-            grey.stroke_width(1),
-        ))
-        .map_err(err)?;
-        root.draw(&PathElement::new(
-            vec![(x, bottom), (x, bottom + 5)],
-            BLACK.stroke_width(1),
-        ))
-        .map_err(err)?;
+        root.draw(&PathElement::new(vec![(x, top), (x, bottom)], grey.stroke_width(1)))
+            .map_err(err)?;
+        root.draw(&PathElement::new(vec![(x, bottom), (x, bottom + 5)], BLACK.stroke_width(1)))
+            .map_err(err)?;
         let s = label(t);
         draw_text(&root, &s, x - text_width(&s) / 2, bottom + 9)?;
     }
     for t in ticks(y0, y1) {
         let y = py(t);
-        root.draw(&PathElement::new(
-            vec![(left, y), (right, y)],
-            grey.stroke_width(1),
-        ))
-        .map_err(err)?;
-        root.draw(&PathElement::new(
-            vec![(left - 5, y), (left, y)],
-            BLACK.stroke_width(1),
-        ))
-        .map_err(err)?;
+        root.draw(&PathElement::new(vec![(left, y), (right, y)], grey.stroke_width(1)))
+            .map_err(err)?;
+        root.draw(&PathElement::new(vec![(left - 5, y), (left, y)], BLACK.stroke_width(1)))
+            .map_err(err)?;
         let s = label(t);
         draw_text(&root, &s, left - 9 - text_width(&s), y - 5)?;
     }
@@ -288,11 +244,8 @@ pub fn write_profile_png(
             .filter(|(_, x)| x.is_finite())
             .map(|(&y, &x)| (px(x), py(y)))
             .collect();
-        root.draw(&PathElement::new(
-            pts,
-            RGBColor(c[0], c[1], c[2]).stroke_width(2),
-        ))
-        .map_err(err)?;
+        root.draw(&PathElement::new(pts, RGBColor(c[0], c[1], c[2]).stroke_width(2)))
+            .map_err(err)?;
     }
     root.present().map_err(err)?;
     Ok(())
@@ -300,36 +253,18 @@ pub fn write_profile_png(
 
 /// Plots the profile of quantities (names of [`columns`]) along `axis` of 1-D fields as a PNG,
 /// in the colours blue, red, green, black, orange (then repeating).
-pub fn write_fields_profile_png(
-    f: &Fields,
-    axis: usize,
-    names: &[String],
-    path: &Path,
-) -> anyhow::Result<()> {
-    const COLOURS: [[u8; 3]; 5] = [
-        [31, 119, 180],
-        [214, 39, 40],
-        [44, 160, 44],
-        [0, 0, 0],
-        [255, 127, 14],
-    ];
+pub fn write_fields_profile_png(f: &Fields, axis: usize, names: &[String], path: &Path) -> anyhow::Result<()> {
+    const COLOURS: [[u8; 3]; 5] = [[31, 119, 180], [214, 39, 40], [44, 160, 44], [0, 0, 0], [255, 127, 14]];
     let mut curves = Vec::new();
     let mut coord = Vec::new();
     for n in names {
         if column_value(f, n, 0).is_none() {
-            bail!(
-                "png profile: unknown quantity `{n}`; allowed: {}",
-                columns().join(", ")
-            );
+            bail!("png profile: unknown quantity `{n}`; allowed: {}", columns().join(", "));
         }
         let (z, v) = f.profile(axis, |f, c| column_value(f, n, c).unwrap_or(f64::NAN))?;
         coord = z;
         curves.push(v);
     }
-    let refs: Vec<(&[f64], [u8; 3])> = curves
-        .iter()
-        .enumerate()
-        .map(|(k, v)| (v.as_slice(), COLOURS[k % 5]))
-        .collect();
+    let refs: Vec<(&[f64], [u8; 3])> = curves.iter().enumerate().map(|(k, v)| (v.as_slice(), COLOURS[k % 5])).collect();
     write_profile_png(path, &coord, &refs, (640, 480))
 }

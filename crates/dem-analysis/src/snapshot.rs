@@ -154,27 +154,14 @@ impl Snapshot {
 
     /// Total mass of the particles of finite mass (kg).
     pub fn total_mass(&self) -> f64 {
-        self.particles
-            .iter()
-            .filter(|p| p.mass.is_finite())
-            .map(|p| p.mass)
-            .sum()
+        self.particles.iter().filter(|p| p.mass.is_finite()).map(|p| p.mass).sum()
     }
 
     fn header(&self) -> String {
         let d = &self.domain;
         format!(
             "# time = {}\n# domain = {} {} {} {} {} {} {} {} {}\n",
-            self.time,
-            d.lo.x,
-            d.lo.y,
-            d.lo.z,
-            d.hi.x,
-            d.hi.y,
-            d.hi.z,
-            d.periodic[0] as u8,
-            d.periodic[1] as u8,
-            d.periodic[2] as u8
+            self.time, d.lo.x, d.lo.y, d.lo.z, d.hi.x, d.hi.y, d.hi.z, d.periodic[0] as u8, d.periodic[1] as u8, d.periodic[2] as u8
         )
     }
 
@@ -188,14 +175,12 @@ impl Snapshot {
                 p.id, p.pos.x, p.pos.y, p.pos.z, p.vel.x, p.vel.y, p.vel.z, p.radius, p.mass
             ));
         }
-        std::fs::write(path, s)
-            .with_context(|| format!("{}: cannot write the particle dump", path.display()))
+        std::fs::write(path, s).with_context(|| format!("{}: cannot write the particle dump", path.display()))
     }
 
     /// Writes the contact dump (see the module docs).
     pub fn write_contacts_csv(&self, path: &Path) -> anyhow::Result<()> {
-        let f = std::fs::File::create(path)
-            .with_context(|| format!("{}: cannot create the contact dump", path.display()))?;
+        let f = std::fs::File::create(path).with_context(|| format!("{}: cannot create the contact dump", path.display()))?;
         let mut w = std::io::BufWriter::new(f);
         w.write_all(self.header().as_bytes())?;
         writeln!(w, "kind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz")?;
@@ -203,34 +188,14 @@ impl Snapshot {
             writeln!(
                 w,
                 "pair,{},{},{},{},{},{},{},{},{},{},{}",
-                c.i,
-                c.j,
-                c.xi.x,
-                c.xi.y,
-                c.xi.z,
-                c.xj.x,
-                c.xj.y,
-                c.xj.z,
-                c.force.x,
-                c.force.y,
-                c.force.z
+                c.i, c.j, c.xi.x, c.xi.y, c.xi.z, c.xj.x, c.xj.y, c.xj.z, c.force.x, c.force.y, c.force.z
             )?;
         }
         for c in &self.walls {
             writeln!(
                 w,
                 "wall,{},{},{},{},{},{},{},{},{},{},{}",
-                c.id,
-                c.wall,
-                c.x.x,
-                c.x.y,
-                c.x.z,
-                c.point.x,
-                c.point.y,
-                c.point.z,
-                c.force.x,
-                c.force.y,
-                c.force.z
+                c.id, c.wall, c.x.x, c.x.y, c.x.z, c.point.x, c.point.y, c.point.z, c.force.x, c.force.y, c.force.z
             )?;
         }
         w.flush()
@@ -246,10 +211,9 @@ impl Snapshot {
     /// Reads a snapshot back from a particle dump and a contact dump written by
     /// [`write_csv`](Self::write_csv) (time and box from the particle dump).
     pub fn read_csv(particles: &Path, contacts: &Path) -> anyhow::Result<Self> {
-        let ptext = std::fs::read_to_string(particles)
-            .with_context(|| format!("{}: cannot read the particle dump", particles.display()))?;
-        let ctext = std::fs::read_to_string(contacts)
-            .with_context(|| format!("{}: cannot read the contact dump", contacts.display()))?;
+        let ptext =
+            std::fs::read_to_string(particles).with_context(|| format!("{}: cannot read the particle dump", particles.display()))?;
+        let ctext = std::fs::read_to_string(contacts).with_context(|| format!("{}: cannot read the contact dump", contacts.display()))?;
         let (time, domain) = parse_header(&ptext, particles)?;
         let mut snap = Snapshot {
             time,
@@ -281,11 +245,7 @@ impl Snapshot {
             });
         }
         for (ln, f) in rows(&ctext, "kind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz", contacts)? {
-            let n = Nums {
-                f: &f,
-                ln,
-                path: contacts,
-            };
+            let n = Nums { f: &f, ln, path: contacts };
             if f.len() != 12 {
                 bail!(
                     "{}:{}: expected 12 fields `kind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz`, found {}",
@@ -309,11 +269,7 @@ impl Snapshot {
                     point: n.vec(6)?,
                     force: n.vec(9)?,
                 }),
-                other => bail!(
-                    "{}:{}: contact kind `{other}`; allowed: pair, wall",
-                    contacts.display(),
-                    ln
-                ),
+                other => bail!("{}:{}: contact kind `{other}`; allowed: pair, wall", contacts.display(), ln),
             }
         }
         Ok(snap)
@@ -328,24 +284,16 @@ struct Nums<'a> {
 
 impl Nums<'_> {
     fn num(&self, k: usize) -> anyhow::Result<f64> {
-        self.f[k].trim().parse::<f64>().with_context(|| {
-            format!(
-                "{}:{}: `{}` is not a number",
-                self.path.display(),
-                self.ln,
-                self.f[k]
-            )
-        })
+        self.f[k]
+            .trim()
+            .parse::<f64>()
+            .with_context(|| format!("{}:{}: `{}` is not a number", self.path.display(), self.ln, self.f[k]))
     }
     fn int(&self, k: usize) -> anyhow::Result<u64> {
-        self.f[k].trim().parse::<u64>().with_context(|| {
-            format!(
-                "{}:{}: `{}` is not an id",
-                self.path.display(),
-                self.ln,
-                self.f[k]
-            )
-        })
+        self.f[k]
+            .trim()
+            .parse::<u64>()
+            .with_context(|| format!("{}:{}: `{}` is not an id", self.path.display(), self.ln, self.f[k]))
     }
     fn vec(&self, k: usize) -> anyhow::Result<Vec3> {
         Ok(Vec3::new(self.num(k)?, self.num(k + 1)?, self.num(k + 2)?))
@@ -353,11 +301,7 @@ impl Nums<'_> {
 }
 
 /// Data rows (1-based line number, fields) after the comment lines and the header row.
-fn rows<'a>(
-    text: &'a str,
-    header: &str,
-    path: &Path,
-) -> anyhow::Result<Vec<(usize, Vec<&'a str>)>> {
+fn rows<'a>(text: &'a str, header: &str, path: &Path) -> anyhow::Result<Vec<(usize, Vec<&'a str>)>> {
     let mut out = Vec::new();
     let mut seen_header = false;
     for (k, line) in text.lines().enumerate() {
@@ -367,11 +311,7 @@ fn rows<'a>(
         }
         if !seen_header {
             if l != header {
-                bail!(
-                    "{}:{}: expected the header `{header}`, found `{l}`",
-                    path.display(),
-                    k + 1
-                );
+                bail!("{}:{}: expected the header `{header}`, found `{l}`", path.display(), k + 1);
             }
             seen_header = true;
             continue;
@@ -404,10 +344,7 @@ fn parse_header(text: &str, path: &Path) -> anyhow::Result<(f64, Domain)> {
                     .collect::<Result<_, _>>()
                     .with_context(bad)?;
                 if v.len() != 9 {
-                    bail!(
-                        "{}: expected `# domain = lox loy loz hix hiy hiz px py pz`",
-                        bad()
-                    );
+                    bail!("{}: expected `# domain = lox loy loz hix hiy hiz px py pz`", bad());
                 }
                 domain = Some(Domain::new(
                     Vec3::new(v[0], v[1], v[2]),
@@ -420,9 +357,6 @@ fn parse_header(text: &str, path: &Path) -> anyhow::Result<(f64, Domain)> {
     }
     match (time, domain) {
         (Some(t), Some(d)) => Ok((t, d)),
-        _ => bail!(
-            "{}: missing `# time = ...` or `# domain = ...` header line",
-            path.display()
-        ),
+        _ => bail!("{}: missing `# time = ...` or `# domain = ...` header line", path.display()),
     }
 }

@@ -31,16 +31,8 @@ fn base64(bytes: &[u8]) -> String {
         let v = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
         s.push(T[(v >> 18) as usize & 63] as char);
         s.push(T[(v >> 12) as usize & 63] as char);
-        s.push(if ch.len() > 1 {
-            T[(v >> 6) as usize & 63] as char
-        } else {
-            '='
-        });
-        s.push(if ch.len() > 2 {
-            T[v as usize & 63] as char
-        } else {
-            '='
-        });
+        s.push(if ch.len() > 1 { T[(v >> 6) as usize & 63] as char } else { '=' });
+        s.push(if ch.len() > 2 { T[v as usize & 63] as char } else { '=' });
     }
     s
 }
@@ -74,7 +66,11 @@ fn array<T: VtkNum>(out: &mut String, name: &str, ncomp: usize, v: &[T], fmt: Vt
         VtkFormat::Ascii => "ascii",
         VtkFormat::Binary => "binary",
     };
-    let _ = write!(out, "        <DataArray type=\"{}\" Name=\"{name}\" NumberOfComponents=\"{ncomp}\" format=\"{f}\">\n          ", T::NAME);
+    let _ = write!(
+        out,
+        "        <DataArray type=\"{}\" Name=\"{name}\" NumberOfComponents=\"{ncomp}\" format=\"{f}\">\n          ",
+        T::NAME
+    );
     match fmt {
         VtkFormat::Ascii => {
             for (k, x) in v.iter().enumerate() {
@@ -120,7 +116,9 @@ pub fn write_fields_vti(f: &Fields, path: &Path, fmt: VtkFormat) -> anyhow::Resu
     let n = f.len();
     let mut s = String::new();
     let [nx, ny, nz] = g.cells;
-    s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n");
+    s.push_str(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n",
+    );
     let _ = writeln!(
         s,
         "  <ImageData WholeExtent=\"0 {nx} 0 {ny} 0 {nz}\" Origin=\"{} {} {}\" Spacing=\"{} {} {}\">",
@@ -140,19 +138,10 @@ pub fn write_fields_vti(f: &Fields, path: &Path, fmt: VtkFormat) -> anyhow::Resu
     s.push_str("      <CellData Scalars=\"density\" Vectors=\"velocity\" Tensors=\"stress\">\n");
     array(&mut s, "density", 1, &f.density, fmt);
     array(&mut s, "volume_fraction", 1, &f.volume_fraction, fmt);
-    let vecs = |get: &dyn Fn(usize) -> dem_core::Vec3| -> Vec<f64> {
-        (0..n)
-            .flat_map(|c| get(c).iter().copied().collect::<Vec<_>>())
-            .collect()
-    };
+    let vecs =
+        |get: &dyn Fn(usize) -> dem_core::Vec3| -> Vec<f64> { (0..n).flat_map(|c| get(c).iter().copied().collect::<Vec<_>>()).collect() };
     array(&mut s, "velocity", 3, &vecs(&|c| f.velocity(c)), fmt);
-    array(
-        &mut s,
-        "momentum_density",
-        3,
-        &vecs(&|c| f.momentum[c]),
-        fmt,
-    );
+    array(&mut s, "momentum_density", 3, &vecs(&|c| f.momentum[c]), fmt);
     let tens = |get: &dyn Fn(usize) -> Tensor| -> Vec<f64> {
         let mut v = Vec::with_capacity(9 * n);
         for c in 0..n {
@@ -161,27 +150,9 @@ pub fn write_fields_vti(f: &Fields, path: &Path, fmt: VtkFormat) -> anyhow::Resu
         v
     };
     array(&mut s, "stress", 9, &tens(&|c| f.stress(c)), fmt);
-    array(
-        &mut s,
-        "contact_stress",
-        9,
-        &tens(&|c| f.contact_stress[c]),
-        fmt,
-    );
-    array(
-        &mut s,
-        "kinetic_stress",
-        9,
-        &tens(&|c| f.kinetic_stress(c)),
-        fmt,
-    );
-    array(
-        &mut s,
-        "pressure",
-        1,
-        &(0..n).map(|c| f.pressure(c)).collect::<Vec<_>>(),
-        fmt,
-    );
+    array(&mut s, "contact_stress", 9, &tens(&|c| f.contact_stress[c]), fmt);
+    array(&mut s, "kinetic_stress", 9, &tens(&|c| f.kinetic_stress(c)), fmt);
+    array(&mut s, "pressure", 1, &(0..n).map(|c| f.pressure(c)).collect::<Vec<_>>(), fmt);
     array(
         &mut s,
         "deviatoric_stress",
@@ -189,16 +160,9 @@ pub fn write_fields_vti(f: &Fields, path: &Path, fmt: VtkFormat) -> anyhow::Resu
         &(0..n).map(|c| f.deviatoric(c)).collect::<Vec<_>>(),
         fmt,
     );
-    array(
-        &mut s,
-        "interaction_force_density",
-        3,
-        &vecs(&|c| f.interaction_force[c]),
-        fmt,
-    );
+    array(&mut s, "interaction_force_density", 3, &vecs(&|c| f.interaction_force[c]), fmt);
     s.push_str("      </CellData>\n    </Piece>\n  </ImageData>\n</VTKFile>\n");
-    std::fs::write(path, s)
-        .with_context(|| format!("{}: cannot write the VTI file", path.display()))
+    std::fs::write(path, s).with_context(|| format!("{}: cannot write the VTI file", path.display()))
 }
 
 /// Writes the contact network of a snapshot as VTK UnstructuredGrid lines (`.vtu`): one line
@@ -216,21 +180,16 @@ pub fn write_contact_network(snap: &Snapshot, path: &Path, fmt: VtkFormat) -> an
     let mut kind = Vec::with_capacity(n);
     let mut idi = Vec::with_capacity(n);
     let mut idj = Vec::with_capacity(n);
-    let mut push =
-        |a: dem_core::Vec3, b: dem_core::Vec3, f: dem_core::Vec3, k: u8, i: u64, j: u64| {
-            pts.extend_from_slice(&[a.x, a.y, a.z, b.x, b.y, b.z]);
-            mag.push(f.norm());
-            let br = a - b;
-            fnorm.push(if br.norm() > 0.0 {
-                f.dot(&br) / br.norm()
-            } else {
-                0.0
-            });
-            force.extend_from_slice(&[f.x, f.y, f.z]);
-            kind.push(k);
-            idi.push(i as i64);
-            idj.push(j as i64);
-        };
+    let mut push = |a: dem_core::Vec3, b: dem_core::Vec3, f: dem_core::Vec3, k: u8, i: u64, j: u64| {
+        pts.extend_from_slice(&[a.x, a.y, a.z, b.x, b.y, b.z]);
+        mag.push(f.norm());
+        let br = a - b;
+        fnorm.push(if br.norm() > 0.0 { f.dot(&br) / br.norm() } else { 0.0 });
+        force.extend_from_slice(&[f.x, f.y, f.z]);
+        kind.push(k);
+        idi.push(i as i64);
+        idj.push(j as i64);
+    };
     for c in &snap.pairs {
         let b = snap.branch(c);
         push(c.xi, c.xi - b, c.force, 0, c.i, c.j);
@@ -250,11 +209,7 @@ pub fn write_contact_network(snap: &Snapshot, path: &Path, fmt: VtkFormat) -> an
         snap.time
     );
     s.push_str("    </FieldData>\n");
-    let _ = writeln!(
-        s,
-        "    <Piece NumberOfPoints=\"{}\" NumberOfCells=\"{n}\">",
-        2 * n
-    );
+    let _ = writeln!(s, "    <Piece NumberOfPoints=\"{}\" NumberOfCells=\"{n}\">", 2 * n);
     s.push_str("      <Points>\n");
     array(&mut s, "Points", 3, &pts, fmt);
     s.push_str("      </Points>\n      <Cells>\n");
@@ -269,15 +224,10 @@ pub fn write_contact_network(snap: &Snapshot, path: &Path, fmt: VtkFormat) -> an
     array(&mut s, "id_i", 1, &idi, fmt);
     array(&mut s, "id_j", 1, &idj, fmt);
     s.push_str("      </CellData>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
-    std::fs::write(path, s)
-        .with_context(|| format!("{}: cannot write the VTU file", path.display()))
+    std::fs::write(path, s).with_context(|| format!("{}: cannot write the VTU file", path.display()))
 }
 
 /// Writes the contact network of a live simulation (see [`write_contact_network`]).
-pub fn write_contact_network_vtu(
-    sim: &Simulation,
-    path: &Path,
-    fmt: VtkFormat,
-) -> anyhow::Result<()> {
+pub fn write_contact_network_vtu(sim: &Simulation, path: &Path, fmt: VtkFormat) -> anyhow::Result<()> {
     write_contact_network(&Snapshot::from_simulation(sim), path, fmt)
 }

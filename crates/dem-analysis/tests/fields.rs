@@ -4,10 +4,7 @@
 mod common;
 
 use common::{fro, random_snapshot};
-use dem_analysis::{
-    compute_fields, time_averaged_fields, CgConfig, Kernel, PairRecord, ParticleRecord, Snapshot,
-    WallRecord,
-};
+use dem_analysis::{compute_fields, time_averaged_fields, CgConfig, Kernel, PairRecord, ParticleRecord, Snapshot, WallRecord};
 use dem_core::{Domain, Vec3};
 
 fn kernels() -> Vec<Kernel> {
@@ -50,16 +47,8 @@ fn mass_and_contact_virial_are_conserved_exactly() {
             let f = compute_fields(&snap, &cfg).unwrap();
             let dm = (f.total_mass() - mass).abs() / mass;
             let dv = fro(&(f.integrated_contact_stress() - virial)) / fro(&virial);
-            println!(
-                "{k:?} cells {:?}: mass error {dm:.2e}, virial error {dv:.2e}",
-                f.grid.cells
-            );
-            assert!(
-                dm < 1e-6,
-                "{k:?} {:?}: mass {} vs {mass}",
-                f.grid.cells,
-                f.total_mass()
-            );
+            println!("{k:?} cells {:?}: mass error {dm:.2e}, virial error {dv:.2e}", f.grid.cells);
+            assert!(dm < 1e-6, "{k:?} {:?}: mass {} vs {mass}", f.grid.cells, f.total_mass());
             assert!(
                 dv < 1e-10,
                 "{k:?} {:?}: ∫σ dV = {} vs Σ f⊗b = {virial}",
@@ -83,12 +72,8 @@ fn non_periodic_box_with_a_grid_enclosing_the_support_conserves_mass() {
         cfg.hi = Some([0.013, 0.013, 0.013]);
         let f = compute_fields(&snap, &cfg).unwrap();
         let dm = (f.total_mass() - snap.total_mass()).abs() / snap.total_mass();
-        let dv = fro(&(f.integrated_contact_stress() - snap.contact_virial()))
-            / fro(&snap.contact_virial());
-        assert!(
-            dm < 1e-6 && dv < 1e-10,
-            "{k:?}: mass error {dm:e}, virial error {dv:e}"
-        );
+        let dv = fro(&(f.integrated_contact_stress() - snap.contact_virial())) / fro(&snap.contact_virial());
+        assert!(dm < 1e-6 && dv < 1e-10, "{k:?}: mass error {dm:e}, virial error {dv:e}");
     }
 }
 
@@ -169,10 +154,7 @@ fn static_column_stress_equals_weight_above() {
         }
         println!("{k:?}: max |σzz − weight| / σzz(floor) = {worst:.2e}");
         // residual: cell-average against midpoint weight, O(h²) with h = 0.1 mm
-        assert!(
-            worst < 5e-3,
-            "{k:?}: σzz departs from the weight by {worst:e} of the floor stress"
-        );
+        assert!(worst < 5e-3, "{k:?}: σzz departs from the weight by {worst:e} of the floor stress");
         // the floor's interaction force density integrates to the floor force
         let t: f64 = f.interaction_force.iter().map(|t| t.z).sum::<f64>() * f.grid.cell_volume();
         assert!((t - n as f64 * m * g).abs() < 1e-12 * t, "∫ t dV = {t}");
@@ -196,11 +178,7 @@ fn frame_offset_shifts_the_fields() {
     // a frame moved by three cells in x (periodic): the same fields, three cells earlier
     cfg.frame_offset = [0.003, 0.0, 0.0];
     let f1 = compute_fields(&snap, &cfg).unwrap();
-    let smax = f0
-        .contact_stress
-        .iter()
-        .map(|s| s.norm())
-        .fold(0.0, f64::max);
+    let smax = f0.contact_stress.iter().map(|s| s.norm()).fold(0.0, f64::max);
     let rmax = f0.density.iter().cloned().fold(0.0, f64::max);
     let mut worst: f64 = 0.0;
     for k in 0..16 {
@@ -217,11 +195,7 @@ fn frame_offset_shifts_the_fields() {
 
 #[test]
 fn time_average_and_kinetic_stress() {
-    let domain = Domain::new(
-        Vec3::zeros(),
-        Vec3::new(0.01, 0.01, 0.01),
-        [true, true, true],
-    );
+    let domain = Domain::new(Vec3::zeros(), Vec3::new(0.01, 0.01, 0.01), [true, true, true]);
     let v = Vec3::new(0.3, -0.1, 0.2);
     let one = |vel: Vec3, t: f64| Snapshot {
         time: t,
@@ -245,14 +219,9 @@ fn time_average_and_kinetic_stress() {
     assert!((avg.time - 1.5).abs() < 1e-15);
     for c in 0..10 {
         // a single particle moving uniformly has no kinetic stress ...
-        assert!(
-            a.kinetic_stress(c).norm() <= 1e-12 * (a.density[c] * v.norm_squared()).max(1e-300)
-        );
+        assert!(a.kinetic_stress(c).norm() <= 1e-12 * (a.density[c] * v.norm_squared()).max(1e-300));
         // ... the time average of +v and −v has zero mean velocity and σᵏ = ρ v⊗v
-        assert!(
-            (avg.density[c] - 0.5 * (a.density[c] + b.density[c])).abs()
-                <= 1e-15 * a.density[c].max(1e-300)
-        );
+        assert!((avg.density[c] - 0.5 * (a.density[c] + b.density[c])).abs() <= 1e-15 * a.density[c].max(1e-300));
         assert!(avg.velocity(c).norm() <= 1e-15);
         let expect = v * v.transpose() * avg.density[c];
         assert!(

@@ -6,9 +6,8 @@ mod common;
 
 use common::random_snapshot;
 use dem_analysis::{
-    cg_from_config_file, compute_fields, time_averaged_fields, write_contact_network,
-    write_fields_csv, write_fields_profile_png, write_fields_vti, CgConfig, Kernel, Snapshot,
-    VtkFormat,
+    cg_from_config_file, compute_fields, time_averaged_fields, write_contact_network, write_fields_csv, write_fields_profile_png,
+    write_fields_vti, CgConfig, Kernel, Snapshot, VtkFormat,
 };
 use std::path::PathBuf;
 use std::process::Command;
@@ -22,10 +21,7 @@ fn tmp(name: &str) -> PathBuf {
 /// Runs a python3 script that imports `vtk`; fails the test with a clear message when python3
 /// or the `vtk` package is missing. Returns stdout.
 fn python_vtk(script: &str) -> String {
-    let out = Command::new("python3")
-        .arg("-c")
-        .arg(format!("import vtk\n{script}"))
-        .output();
+    let out = Command::new("python3").arg("-c").arg(format!("import vtk\n{script}")).output();
     let out = match out {
         Ok(o) => o,
         Err(e) => panic!("python3 is required to read the VTK files back with the real VTK reader, but it cannot be run: {e}. Install python3 and `pip install vtk`."),
@@ -33,7 +29,9 @@ fn python_vtk(script: &str) -> String {
     let err = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() {
         if err.contains("No module named 'vtk'") {
-            panic!("the Python package `vtk` is required to read the VTK files back with the real VTK reader: `python3 -m pip install vtk`");
+            panic!(
+                "the Python package `vtk` is required to read the VTK files back with the real VTK reader: `python3 -m pip install vtk`"
+            );
         }
         panic!("python3 VTK reader failed:\n{err}");
     }
@@ -53,9 +51,7 @@ fn vti_reads_back_with_vtk_in_ascii_and_binary() {
     let f = fields_3d();
     let d = tmp("vti");
     // the densest cell and a cell with shear stress, to compare
-    let c = (0..f.len())
-        .max_by(|&a, &b| f.density[a].total_cmp(&f.density[b]))
-        .unwrap();
+    let c = (0..f.len()).max_by(|&a, &b| f.density[a].total_cmp(&f.density[b])).unwrap();
     let s = f.stress(c);
     for fmt in [VtkFormat::Ascii, VtkFormat::Binary] {
         let path = d.join(format!("f_{fmt:?}.vti"));
@@ -84,22 +80,10 @@ print(repr(im.GetFieldData().GetArray("TimeValue").GetValue(0)))
             .collect();
         let g = &f.grid;
         let h = g.spacing();
-        assert_eq!(
-            l[0],
-            vec![6.0, 5.0, 7.0],
-            "{fmt:?}: dimensions (points) = cells + 1"
-        );
+        assert_eq!(l[0], vec![6.0, 5.0, 7.0], "{fmt:?}: dimensions (points) = cells + 1");
         for a in 0..3 {
-            assert!(
-                (l[1][a] - h[a]).abs() <= 1e-15 * h[a],
-                "{fmt:?}: spacing {:?} vs {h}",
-                l[1]
-            );
-            assert!(
-                (l[2][a] - g.lo[a]).abs() <= 1e-15,
-                "{fmt:?}: origin {:?}",
-                l[2]
-            );
+            assert!((l[1][a] - h[a]).abs() <= 1e-15 * h[a], "{fmt:?}: spacing {:?} vs {h}", l[1]);
+            assert!((l[2][a] - g.lo[a]).abs() <= 1e-15, "{fmt:?}: origin {:?}", l[2]);
         }
         assert_eq!(l[3], vec![120.0, 10.0], "{fmt:?}: cells and arrays");
         assert!(
@@ -119,10 +103,7 @@ print(repr(im.GetFieldData().GetArray("TimeValue").GetValue(0)))
             }
         }
         assert_eq!(l[6][0], 0.5);
-        println!(
-            "{fmt:?}: VTK read dims {:?}, spacing {:?}, density[{c}] = {}",
-            l[0], l[1], l[4][0]
-        );
+        println!("{fmt:?}: VTK read dims {:?}, spacing {:?}, density[{c}] = {}", l[0], l[1], l[4][0]);
     }
 }
 
@@ -154,11 +135,7 @@ print(repr(p[0]), repr(p[1]), repr(p[2]))
             .lines()
             .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
             .collect();
-        assert_eq!(
-            l[0],
-            vec![2.0 * n as f64, n as f64, 3.0],
-            "{fmt:?}: points, cells, VTK_LINE"
-        );
+        assert_eq!(l[0], vec![2.0 * n as f64, n as f64, 3.0], "{fmt:?}: points, cells, VTK_LINE");
         let f0 = snap.pairs[0].force.norm();
         let fl = snap.walls.last().unwrap().force.norm();
         assert!(
@@ -187,12 +164,13 @@ fn csv_dumps_round_trip_bit_for_bit() {
     let back = Snapshot::read_csv(&p, &c).unwrap();
     assert_eq!(back, snap);
     // a broken line is reported with its file and line
-    std::fs::write(&c, "# time = 0\n# domain = 0 0 0 1 1 1 0 0 0\nkind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz\npair,1,2,0,0,x,0,0,0,0,0,0\n").unwrap();
+    std::fs::write(
+        &c,
+        "# time = 0\n# domain = 0 0 0 1 1 1 0 0 0\nkind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz\npair,1,2,0,0,x,0,0,0,0,0,0\n",
+    )
+    .unwrap();
     let e = format!("{:#}", Snapshot::read_csv(&p, &c).unwrap_err());
-    assert!(
-        e.contains("c.csv:4") && e.contains("`x` is not a number"),
-        "{e}"
-    );
+    assert!(e.contains("c.csv:4") && e.contains("`x` is not a number"), "{e}");
 }
 
 #[test]
@@ -215,9 +193,7 @@ fn fields_csv_and_png_profile() {
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
     assert_eq!(rows.len(), 30);
     let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
     for (c, r) in rows.iter().enumerate() {
@@ -238,14 +214,8 @@ fn fields_csv_and_png_profile() {
     let red = px.chunks(3).filter(|p| p == &[214, 39, 40]).count();
     let black = px.chunks(3).filter(|p| p == &[0, 0, 0]).count();
     println!("png: {blue} blue, {red} red, {black} black pixels");
-    assert!(
-        blue > 300 && red > 300,
-        "both curves drawn: {blue} blue, {red} red pixels"
-    );
-    assert!(
-        black > 1500,
-        "frame, ticks and labels drawn: {black} black pixels"
-    );
+    assert!(blue > 300 && red > 300, "both curves drawn: {blue} blue, {red} red pixels");
+    assert!(black > 1500, "frame, ticks and labels drawn: {black} black pixels");
     assert!(write_fields_profile_png(&f, 2, &["nonsense".into()], &png).is_err());
 }
 
@@ -286,24 +256,15 @@ format = "ascii"
     cfg.lo = Some([0.0, 0.0, -0.002]);
     cfg.hi = Some([0.01, 0.01, 0.012]);
     let live = time_averaged_fields(&[s1, s2], &cfg).unwrap();
-    assert_eq!(
-        f, live,
-        "fields from the dump files differ from the live fields"
-    );
+    assert_eq!(f, live, "fields from the dump files differ from the live fields");
     for n in ["cg.vti", "cg.csv", "cg.png"] {
-        assert!(
-            std::fs::metadata(d.join(n)).unwrap().len() > 100,
-            "{n} written"
-        );
+        assert!(std::fs::metadata(d.join(n)).unwrap().len() > 100, "{n} written");
     }
     std::fs::write(
         d.join("bad.toml"),
         "snapshots = []\n[cg]\nkernel = { type = \"lucy\", cutoff = 1e-3 }\nbogus = 1\n",
     )
     .unwrap();
-    let e = format!(
-        "{:#}",
-        cg_from_config_file(&d.join("bad.toml")).unwrap_err()
-    );
+    let e = format!("{:#}", cg_from_config_file(&d.join("bad.toml")).unwrap_err());
     assert!(e.contains("bogus"), "{e}");
 }

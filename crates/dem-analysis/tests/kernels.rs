@@ -20,10 +20,7 @@ fn nodes(c: f64, cells: usize, pts: usize) -> Vec<(f64, f64)> {
     let gl = gauss_legendre_01(pts);
     let h = 2.0 * c / cells as f64;
     (0..cells)
-        .flat_map(|k| {
-            gl.iter()
-                .map(move |&(t, w)| (-c + (k as f64 + t) * h, w * h))
-        })
+        .flat_map(|k| gl.iter().map(move |&(t, w)| (-c + (k as f64 + t) * h, w * h)))
         .collect()
 }
 
@@ -36,10 +33,7 @@ fn gauss_legendre_is_exact_for_polynomials() {
         for deg in 0..(2 * n) {
             let q: f64 = r.iter().map(|&(x, w)| w * x.powi(deg as i32)).sum();
             let exact = 1.0 / (deg as f64 + 1.0);
-            assert!(
-                (q - exact).abs() < 1e-13,
-                "n = {n}, degree {deg}: {q} vs {exact}"
-            );
+            assert!((q - exact).abs() < 1e-13, "n = {n}, degree {deg}: {q} vs {exact}");
         }
     }
 }
@@ -85,13 +79,8 @@ fn every_kernel_integrates_to_one_in_1d_2d_3d() {
             let gl = gauss_legendre_01(12);
             let exact: f64 = (0..200)
                 .flat_map(|j| {
-                    let (a, b) = (
-                        -c + (x + c) * j as f64 / 200.0,
-                        -c + (x + c) * (j + 1) as f64 / 200.0,
-                    );
-                    gl.iter()
-                        .map(move |&(t, w)| (a + t * (b - a), w * (b - a)))
-                        .collect::<Vec<_>>()
+                    let (a, b) = (-c + (x + c) * j as f64 / 200.0, -c + (x + c) * (j + 1) as f64 / 200.0);
+                    gl.iter().map(move |&(t, w)| (a + t * (b - a), w * (b - a))).collect::<Vec<_>>()
                 })
                 .map(|(t, w)| w * k.value_1d(t))
                 .sum();
@@ -117,25 +106,15 @@ fn lucy_marginals_equal_the_integrated_3d_kernel() {
         let rho2: f64 = x * x + z * z;
         let h = (1.0 - rho2).sqrt();
         // symmetric in y: twice the integral over [0, h] (the integrand's |y|³ term is not smooth at 0)
-        let num: f64 = gl
-            .iter()
-            .map(|&(t, w)| 2.0 * h * w * k.value_3d(x, h * t, z))
-            .sum();
+        let num: f64 = gl.iter().map(|&(t, w)| 2.0 * h * w * k.value_3d(x, h * t, z)).sum();
         let err = (num - k.value_2d(x, z)).abs() / peak;
         worst = worst.max(err);
-        assert!(
-            err < 1e-10,
-            "φ₂({x}, {z}) = {} vs ∫φ dy = {num}",
-            k.value_2d(x, z)
-        );
+        assert!(err < 1e-10, "φ₂({x}, {z}) = {} vs ∫φ dy = {num}", k.value_2d(x, z));
     }
     for &z in &[0.0f64, 0.25, 0.5, 0.8, 0.99] {
         // ∫∫ φ dx dy = ∫ φ₂(x, z) dx over the chord
         let hx = (1.0 - z * z).sqrt();
-        let num: f64 = gl
-            .iter()
-            .map(|&(t, w)| 2.0 * hx * w * k.value_2d(hx * t, z))
-            .sum();
+        let num: f64 = gl.iter().map(|&(t, w)| 2.0 * hx * w * k.value_2d(hx * t, z)).sum();
         let err = (num - k.value_1d(z)).abs() / k.value_1d(0.0);
         worst = worst.max(err);
         assert!(err < 1e-8, "φ₁({z}) = {} vs ∫φ₂ dx = {num}", k.value_1d(z));

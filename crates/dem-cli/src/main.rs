@@ -158,9 +158,7 @@ fn main() -> ExitCode {
         &cli.command,
         Command::Run(RunArgs { quiet: true, .. }) | Command::Resume(ResumeArgs { quiet: true, .. })
     );
-    let filter =
-        std::env::var("RUST_LOG")
-            .unwrap_or_else(|_| if quiet { "warn".into() } else { "info".into() });
+    let filter = std::env::var("RUST_LOG").unwrap_or_else(|_| if quiet { "warn".into() } else { "info".into() });
     let _ = tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::new(filter))
         .with_writer(std::io::stderr)
@@ -230,7 +228,9 @@ fn check_ept_out(dir: &Path, text: &str, force: bool) -> anyhow::Result<()> {
         return Err(OutDirError(format!("output folder {}: exists and is not a folder", dir.display())).into());
     }
     let empty = std::fs::read_dir(dir).map(|mut d| d.next().is_none()).unwrap_or(false);
-    let same = std::fs::read_to_string(dir.join("material.toml")).map(|t| t == text).unwrap_or(false);
+    let same = std::fs::read_to_string(dir.join("material.toml"))
+        .map(|t| t == text)
+        .unwrap_or(false);
     if empty || same {
         return Ok(());
     }
@@ -253,7 +253,8 @@ impl dem_lab::ept::Progress for EptBar {
     }
     fn fill_done(&self, seed: u64, steps: u64, particles: usize, _seconds: f64) {
         self.add(steps as f64 * particles as f64);
-        self.bar.println(format!("fill of seed {seed} settled ({particles} particles, {steps} steps)"));
+        self.bar
+            .println(format!("fill of seed {seed} settled ({particles} particles, {steps} steps)"));
     }
     fn run_done(&self, r: &dem_lab::RunResult) {
         self.add(r.steps as f64 * r.particles as f64);
@@ -284,10 +285,13 @@ fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
     set_threads(a.threads)?;
     let text = std::fs::read_to_string(&a.material)
         .map_err(|e| InputError(format!("{}: cannot read the material file: {e}", a.material.display())))?;
-    let m = dem_lab::EptMaterial::from_str_named(&text, &a.material.display().to_string())
-        .map_err(|e| InputError(format!("{e:#}")))?;
+    let m = dem_lab::EptMaterial::from_str_named(&text, &a.material.display().to_string()).map_err(|e| InputError(format!("{e:#}")))?;
     let out = a.out.clone().unwrap_or_else(|| {
-        let stem = a.material.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "material".into());
+        let stem = a
+            .material
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "material".into());
         PathBuf::from(format!("{stem}_ept"))
     });
     check_ept_out(&out, &text, a.force)?;
@@ -302,7 +306,11 @@ fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar.enable_steady_tick(Duration::from_millis(500));
-    let eb = EptBar { bar, t0: Instant::now(), steps: std::sync::Mutex::new(0.0) };
+    let eb = EptBar {
+        bar,
+        t0: Instant::now(),
+        steps: std::sync::Mutex::new(0.0),
+    };
     let lines = dem_lab::ept::LineProgress;
     let progress: Option<&dyn dem_lab::ept::Progress> = if a.quiet {
         None
@@ -381,11 +389,7 @@ fn cmd_check(path: &Path) -> anyhow::Result<ExitCode> {
         .map(|(m, n)| format!("{} {n}", m.name))
         .collect();
     println!("particles: {} ({})", sim.particles.len(), mats.join(", "));
-    println!(
-        "walls: {}, contact laws: {}",
-        sim.walls.len(),
-        sim.laws.len()
-    );
+    println!("walls: {}, contact laws: {}", sim.walls.len(), sim.laws.len());
     if limit.is_finite() {
         println!(
             "time step: {:.4e} s = {:.3} × the stability limit {:.4e} s (set by {by})",
@@ -394,10 +398,7 @@ fn cmd_check(path: &Path) -> anyhow::Result<ExitCode> {
             limit
         );
     } else {
-        println!(
-            "time step: {:.4e} s (no contact law sets a stability limit)",
-            sim.dt
-        );
+        println!("time step: {:.4e} s (no contact law sets a stability limit)", sim.dt);
     }
     let mut total = 0u64;
     for (i, s) in sc.stages.iter().enumerate() {
@@ -416,12 +417,7 @@ fn cmd_check(path: &Path) -> anyhow::Result<ExitCode> {
         if let Some(r) = s.ke_ratio_below {
             until.push(format!("kinetic energy < {r:e} × peak"));
         }
-        println!(
-            "stage {}: `{}` until {} (at most {n} steps)",
-            i + 1,
-            s.name,
-            until.join(" or ")
-        );
+        println!("stage {}: `{}` until {} (at most {n} steps)", i + 1, s.name, until.join(" or "));
     }
     let cost = total as f64 * sim.particles.len() as f64;
     println!(
@@ -477,8 +473,7 @@ fn cmd_resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
         a.checkpoint.display(),
         out.display()
     );
-    let runner = Runner::resume(ck, &out)
-        .map_err(|e| InputError(format!("{}: {e:#}", a.checkpoint.display())))?;
+    let runner = Runner::resume(ck, &out).map_err(|e| InputError(format!("{}: {e:#}", a.checkpoint.display())))?;
     drive(runner, &stop, a.quiet)
 }
 
@@ -501,10 +496,8 @@ fn drive(mut runner: Runner, stop: &AtomicUsize, quiet: bool) -> anyhow::Result<
     } else {
         let b = indicatif::ProgressBar::new(runner.planned_steps());
         b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} steps, ETA {eta} | {msg}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} steps, ETA {eta} | {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         b.set_position(runner.scenario.sim.step_count);
         b.enable_steady_tick(Duration::from_millis(200));
@@ -516,12 +509,7 @@ fn drive(mut runner: Runner, stop: &AtomicUsize, quiet: bool) -> anyhow::Result<
     let mut progress = |p: &Progress<'_>| {
         let secs = start.elapsed().as_secs_f64().max(1e-9);
         let rate = (p.step - p.first_step) as f64 * p.particles as f64 / secs;
-        let msg = format!(
-            "t = {:.5} s | {} particle-steps/s | stage {}",
-            p.time,
-            human(rate),
-            p.stage
-        );
+        let msg = format!("t = {:.5} s | {} particle-steps/s | stage {}", p.time, human(rate), p.stage);
         if !bar.is_hidden() {
             bar.set_length(p.planned_steps);
             bar.set_position(p.step);
@@ -556,15 +544,11 @@ fn drive(mut runner: Runner, stop: &AtomicUsize, quiet: bool) -> anyhow::Result<
                     s["state_hash"].as_str().unwrap_or("")
                 );
                 print!("{}", runner.scenario.sim.timers.report());
-                println!(
-                    "output: {out}/ (particles.pvd, series.csv, summary.json, checkpoint.ckpt)"
-                );
+                println!("output: {out}/ (particles.pvd, series.csv, summary.json, checkpoint.ckpt)");
             }
             Ok(ExitCode::SUCCESS)
         }
-        Outcome::Interrupted {
-            signal, checkpoint, ..
-        } => {
+        Outcome::Interrupted { signal, checkpoint, .. } => {
             let sim = &runner.scenario.sim;
             eprintln!(
                 "interrupted by signal {signal} at step {} (t = {:.6} s); checkpoint written to {}\ncontinue with: dem resume {}",

@@ -64,11 +64,7 @@ struct Case {
     at: Loc,
 }
 
-const fn case(
-    name: &'static str,
-    edits: &'static [(&'static str, &'static str)],
-    expect: &'static [&'static str],
-) -> Case {
+const fn case(name: &'static str, edits: &'static [(&'static str, &'static str)], expect: &'static [&'static str]) -> Case {
     Case {
         name,
         edits,
@@ -184,10 +180,7 @@ fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
         .unwrap()
         .map(|e| {
             let e = e.unwrap();
-            (
-                e.file_name().to_string_lossy().to_string(),
-                std::fs::read(e.path()).unwrap(),
-            )
+            (e.file_name().to_string_lossy().to_string(), std::fs::read(e.path()).unwrap())
         })
         .collect()
 }
@@ -254,19 +247,10 @@ fn every_broken_scenario_is_refused_with_file_line_and_key() {
         std::fs::write(out_dir.join("particles_000000.vtu"), "old snapshot").unwrap();
         std::fs::write(out_dir.join("notes.txt"), "keep me").unwrap();
         let before = snapshot(&out_dir);
-        let run = dem(&[
-            "run",
-            &p,
-            "--out",
-            &out_dir.display().to_string(),
-            "--quiet",
-        ]);
+        let run = dem(&["run", &p, "--out", &out_dir.display().to_string(), "--quiet"]);
         let run_err = String::from_utf8_lossy(&run.stderr).to_string();
         if run.status.code() != Some(2) || run_err.contains("panicked") {
-            bad.push(format!(
-                "dem run: exit code {:?}: {run_err}",
-                run.status.code()
-            ));
+            bad.push(format!("dem run: exit code {:?}: {run_err}", run.status.code()));
         }
         if snapshot(&out_dir) != before {
             bad.push("dem run changed the existing output folder".into());
@@ -298,11 +282,7 @@ fn the_base_scenario_is_valid() {
     std::fs::write(&path, BASE).unwrap();
     let out = dem(&["check", &path.display().to_string()]);
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("particles: 32"), "{stdout}");
     assert!(stdout.contains("stability limit"), "{stdout}");
     assert!(stdout.contains("particle-steps"), "{stdout}");
@@ -324,10 +304,7 @@ fn a_foreign_output_folder_is_refused_unless_forced() {
     let r = dem(&["run", &p, "--out", &o, "--quiet"]);
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("different scenario") && err.contains("--force"),
-        "{err}"
-    );
+    assert!(err.contains("different scenario") && err.contains("--force"), "{err}");
     assert_eq!(snapshot(&out_dir), before);
     // the same scenario's own folder may be rerun; --force takes a foreign one
     let r = dem(&["run", &p, "--out", &o, "--quiet", "--force"]);

@@ -61,10 +61,7 @@ checkpoint_every = 25000
 "#;
 
 fn dem(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dem"))
-        .args(args)
-        .output()
-        .unwrap()
+    Command::new(env!("CARGO_BIN_EXE_dem")).args(args).output().unwrap()
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -91,27 +88,12 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
     let (reference, cut) = (dir.join("ref"), dir.join("cut"));
 
     let t0 = Instant::now();
-    let r = dem(&[
-        "run",
-        &s,
-        "--out",
-        &reference.display().to_string(),
-        "--quiet",
-        "--threads",
-        "1",
-    ]);
+    let r = dem(&["run", &s, "--out", &reference.display().to_string(), "--quiet", "--threads", "1"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let t_ref = t0.elapsed();
 
     let child = Command::new(env!("CARGO_BIN_EXE_dem"))
-        .args([
-            "run",
-            &s,
-            "--out",
-            &cut.display().to_string(),
-            "--threads",
-            "1",
-        ])
+        .args(["run", &s, "--out", &cut.display().to_string(), "--threads", "1"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -119,17 +101,11 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
     // the step-0 CSV row is written after the signal handlers are installed
     let started = Instant::now();
     while !cut.join("series.csv").exists() {
-        assert!(
-            started.elapsed() < Duration::from_secs(120),
-            "the run did not start"
-        );
+        assert!(started.elapsed() < Duration::from_secs(120), "the run did not start");
         std::thread::sleep(Duration::from_millis(5));
     }
     std::thread::sleep(t_ref.mul_f64(0.4));
-    let k = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
+    let k = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
     assert!(k.success(), "kill -TERM failed");
     let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
@@ -138,11 +114,7 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
         Some(0),
         "the run finished before SIGTERM arrived (reference took {t_ref:?}); make it longer"
     );
-    assert_eq!(
-        out.status.code(),
-        Some(128 + 15),
-        "exit code after SIGTERM: {stderr}"
-    );
+    assert_eq!(out.status.code(), Some(128 + 15), "exit code after SIGTERM: {stderr}");
     assert!(
         stderr.contains("interrupted by signal 15") && stderr.contains("checkpoint written"),
         "{stderr}"
@@ -150,25 +122,12 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     let ck_path = cut.join("checkpoint.ckpt");
     let ck = dem_io::checkpoint::read(&ck_path).unwrap();
-    assert!(
-        ck.step_count > 0 && ck.step_count < 80000,
-        "stopped at step {}",
-        ck.step_count
-    );
+    assert!(ck.step_count > 0 && ck.step_count < 80000, "stopped at step {}", ck.step_count);
     assert_eq!(summary(&cut)["interrupted"], true);
-    println!(
-        "reference {t_ref:?}; SIGTERM at step {} (stage {})",
-        ck.step_count, ck.run.stage
-    );
+    println!("reference {t_ref:?}; SIGTERM at step {} (stage {})", ck.step_count, ck.run.stage);
 
     // resume with another thread count: results do not depend on it
-    let r = dem(&[
-        "resume",
-        &ck_path.display().to_string(),
-        "--quiet",
-        "--threads",
-        "2",
-    ]);
+    let r = dem(&["resume", &ck_path.display().to_string(), "--quiet", "--threads", "2"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 
     let (a, b) = (summary(&reference), summary(&cut));
@@ -180,11 +139,7 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
     let cb = dem_io::checkpoint::read(&ck_path).unwrap();
     assert_eq!(ca.step_count, cb.step_count);
     assert_eq!(ca.time.to_bits(), cb.time.to_bits());
-    assert_eq!(
-        bits(&ca.particles),
-        bits(&cb.particles),
-        "every particle array"
-    );
+    assert_eq!(bits(&ca.particles), bits(&cb.particles), "every particle array");
     assert_eq!(
         bits(&ca.neighbours),
         bits(&cb.neighbours),
@@ -201,11 +156,7 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
         .flat_map(|l| [&l.pairs, &l.walls])
         .map(|st| {
             (0..st.len())
-                .filter(|&k| {
-                    st.hist[k * st.stride..k * st.stride + 3]
-                        .iter()
-                        .any(|x| *x != 0.0)
-                })
+                .filter(|&k| st.hist[k * st.stride..k * st.stride + 3].iter().any(|x| *x != 0.0))
                 .count()
         })
         .sum();
@@ -249,10 +200,7 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
         err.contains("checkpoint format version 7") && err.contains("reads version 1"),
         "{err}"
     );
-    assert!(
-        !dir.join("old").exists(),
-        "nothing written for a refused checkpoint"
-    );
+    assert!(!dir.join("old").exists(), "nothing written for a refused checkpoint");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -261,23 +209,13 @@ fn models_lists_every_plugin_crate() {
     let r = dem(&["models"]);
     let out = String::from_utf8_lossy(&r.stdout);
     assert!(r.status.success());
-    for name in [
-        "hertz_mindlin",
-        "linear",
-        "plane",
-        "Contact laws:",
-        "Walls:",
-        "Bond models:",
-    ] {
+    for name in ["hertz_mindlin", "linear", "plane", "Contact laws:", "Walls:", "Bond models:"] {
         assert!(
             out.contains(name),
             "`dem models` lacks `{name}`: a plugin crate is not linked into the binary\n{out}"
         );
     }
-    assert!(
-        out.contains("restitution") && out.contains("[m]"),
-        "parameters with units\n{out}"
-    );
+    assert!(out.contains("restitution") && out.contains("[m]"), "parameters with units\n{out}");
 }
 
 #[test]
@@ -288,5 +226,8 @@ fn docs_models_md_is_up_to_date() {
     assert!(md.contains("### `hertz_mindlin`") && md.contains("| `restitution` |"));
     let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/models.md");
     let doc = std::fs::read_to_string(&committed).unwrap_or_default();
-    assert!(doc == md, "docs/models.md is stale: regenerate it with `cargo run -p dem-cli -- models --markdown > docs/models.md`");
+    assert!(
+        doc == md,
+        "docs/models.md is stale: regenerate it with `cargo run -p dem-cli -- models --markdown > docs/models.md`"
+    );
 }

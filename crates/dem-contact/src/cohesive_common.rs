@@ -109,14 +109,20 @@ pub(crate) fn check_pos(key: &str, x: f64, unit: &str) -> anyhow::Result<()> {
 
 /// (G, ν) of the deformable materials among `a` and `b`, for the Rayleigh time (Pa, -).
 pub(crate) fn deformable(a: &Material, b: &Material) -> Vec<(f64, f64)> {
-    [a, b].iter().filter(|m| m.youngs_modulus.is_finite()).map(|m| (m.shear_modulus(), m.poisson_ratio)).collect()
+    [a, b]
+        .iter()
+        .filter(|m| m.youngs_modulus.is_finite())
+        .map(|m| (m.shear_modulus(), m.poisson_ratio))
+        .collect()
 }
 
 /// Smallest Rayleigh time (s) over the materials `mats` (G in Pa, ν) for the smallest particle
 /// of radius `r_min` (m) and mass `m_min` (kg); ∞ when `mats` is empty.
 pub(crate) fn rayleigh_limit(mats: &[(f64, f64)], r_min: f64, m_min: f64) -> f64 {
     let rho = m_min / (4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3));
-    mats.iter().map(|&(g, nu)| rayleigh_time(r_min, rho, g, nu)).fold(f64::INFINITY, f64::min)
+    mats.iter()
+        .map(|&(g, nu)| rayleigh_time(r_min, rho, g, nu))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// One fifth of the undamped half period, 0.2 π √(m*/S) (s), for the stiffness `s` (N/m) and

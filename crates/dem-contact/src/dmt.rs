@@ -46,8 +46,18 @@ pub const PARAMS: &[ParamDoc] = &[
         default: "",
         doc: "work of adhesion w ≥ 0 (= 2γ for identical surfaces; not the surface energy γ)",
     },
-    ParamDoc { name: "restitution", unit: "-", default: "", doc: "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1" },
-    ParamDoc { name: "friction", unit: "-", default: "0", doc: "sliding friction μ ≥ 0; limit μ (F + 4π w R*)" },
+    ParamDoc {
+        name: "restitution",
+        unit: "-",
+        default: "",
+        doc: "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1",
+    },
+    ParamDoc {
+        name: "friction",
+        unit: "-",
+        default: "0",
+        doc: "sliding friction μ ≥ 0; limit μ (F + 4π w R*)",
+    },
     ParamDoc {
         name: "rolling",
         unit: "-",
@@ -172,7 +182,11 @@ impl PairLaw for Dmt {
             h.m_roll = mk.into();
             t
         };
-        ContactForce { normal: f_n, tangential: ft, torque }
+        ContactForce {
+            normal: f_n,
+            tangential: ft,
+            torque,
+        }
     }
 
     fn max_time_step(&self, r_min: f64, m_min: f64) -> f64 {
@@ -180,6 +194,8 @@ impl PairLaw for Dmt {
     }
 
     fn history_names(&self) -> Vec<String> {
-        ["xi_x", "xi_y", "xi_z", "m_roll_x", "m_roll_y", "m_roll_z"].map(String::from).to_vec()
+        ["xi_x", "xi_y", "xi_z", "m_roll_x", "m_roll_y", "m_roll_z"]
+            .map(String::from)
+            .to_vec()
     }
 }

@@ -198,10 +198,23 @@ pub const PARAMS: &[ParamDoc] = &[
         doc: "contact plasticity ratio λp = 1 − k1/k2, 0 ≤ λp < 1 (exclusive with k2)",
     },
     ParamDoc {
-        name: "k2", unit: "N/m^n", default: "", doc: "unloading stiffness k2 ≥ k1 (only with k1; exclusive with plasticity_ratio)"
+        name: "k2",
+        unit: "N/m^n",
+        default: "",
+        doc: "unloading stiffness k2 ≥ k1 (only with k1; exclusive with plasticity_ratio)",
     },
-    ParamDoc { name: "n", unit: "-", default: "1.5", doc: "load/unload exponent, 1 ≤ n ≤ 3" },
-    ParamDoc { name: "x", unit: "-", default: "1.5", doc: "adhesive-branch exponent, 1 ≤ x ≤ 3" },
+    ParamDoc {
+        name: "n",
+        unit: "-",
+        default: "1.5",
+        doc: "load/unload exponent, 1 ≤ n ≤ 3",
+    },
+    ParamDoc {
+        name: "x",
+        unit: "-",
+        default: "1.5",
+        doc: "adhesive-branch exponent, 1 ≤ x ≤ 3",
+    },
     ParamDoc {
         name: "pull_off_force",
         unit: "N",
@@ -214,21 +227,42 @@ pub const PARAMS: &[ParamDoc] = &[
         default: "",
         doc: "surface energy Δγ ≥ 0: Δf_adh = 3/2 π Δγ a_p (exclusive with k_adh)",
     },
-    ParamDoc { name: "k_adh", unit: "N/m^x", default: "", doc: "constant adhesive stiffness k_adh ≥ 0 (exclusive with surface_energy)" },
+    ParamDoc {
+        name: "k_adh",
+        unit: "N/m^x",
+        default: "",
+        doc: "constant adhesive stiffness k_adh ≥ 0 (exclusive with surface_energy)",
+    },
     ParamDoc {
         name: "contact_radius",
         unit: "-",
         default: "\"geometric\"",
         doc: "a_p of δp for Δγ: \"geometric\" (walls as half-spaces) | \"hertzian\" (√(R* δp))",
     },
-    ParamDoc { name: "restitution", unit: "-", default: "", doc: "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1" },
     ParamDoc {
-        name: "friction", unit: "-", default: "0", doc: "sliding friction μ ≥ 0; limit μ N_eff, N_eff = F_hys − f0 + k_adh δ^x"
+        name: "restitution",
+        unit: "-",
+        default: "",
+        doc: "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1",
     },
     ParamDoc {
-        name: "tangential", unit: "-", default: "\"mindlin\"", doc: "\"mindlin\" (κt 8G*√(R*δ)) | \"linear\" (κt n k1 δ^(n−1))"
+        name: "friction",
+        unit: "-",
+        default: "0",
+        doc: "sliding friction μ ≥ 0; limit μ N_eff, N_eff = F_hys − f0 + k_adh δ^x",
     },
-    ParamDoc { name: "tangential_stiffness_multiplier", unit: "-", default: "1 (mindlin), 2/7 (linear)", doc: "κt ≥ 0" },
+    ParamDoc {
+        name: "tangential",
+        unit: "-",
+        default: "\"mindlin\"",
+        doc: "\"mindlin\" (κt 8G*√(R*δ)) | \"linear\" (κt n k1 δ^(n−1))",
+    },
+    ParamDoc {
+        name: "tangential_stiffness_multiplier",
+        unit: "-",
+        default: "1 (mindlin), 2/7 (linear)",
+        doc: "κt ≥ 0",
+    },
     ParamDoc {
         name: "rolling",
         unit: "-",
@@ -329,7 +363,10 @@ impl EepaConfig {
             crate::check_range("tangential_stiffness_multiplier", k, 0.0, 100.0, "-")?;
         }
         if !(self.dt_reference_overlap > 0.0 && self.dt_reference_overlap <= 1.0) {
-            anyhow::bail!("`dt_reference_overlap` = {}; allowed: 0 < dt_reference_overlap ≤ 1", self.dt_reference_overlap);
+            anyhow::bail!(
+                "`dt_reference_overlap` = {}; allowed: 0 < dt_reference_overlap ≤ 1",
+                self.dt_reference_overlap
+            );
         }
         self.rolling.validate()
     }
@@ -356,7 +393,10 @@ impl EepaConfig {
         }
         let lambda_p = self.lambda_p();
         let adhesion = match (self.surface_energy, self.k_adh) {
-            (Some(g), _) if g > 0.0 => Adhesion::SurfaceEnergy { dgamma: g, radius: self.contact_radius },
+            (Some(g), _) if g > 0.0 => Adhesion::SurfaceEnergy {
+                dgamma: g,
+                radius: self.contact_radius,
+            },
             (_, Some(k)) if k > 0.0 => Adhesion::Constant(k),
             _ => Adhesion::None,
         };
@@ -530,7 +570,13 @@ impl Eepa {
         let d = c.delta;
         if d <= 0.0 {
             *h = EepaHistory::default();
-            return EepaNormal { f_hys: 0.0, s_n: 0.0, n_eff: 0.0, k_adh: 0.0, branch: Branch::Detached };
+            return EepaNormal {
+                f_hys: 0.0,
+                s_n: 0.0,
+                n_eff: 0.0,
+                k_adh: 0.0,
+                branch: Branch::Detached,
+            };
         }
         let k1 = self.k1_of(c.rstar);
         let k2 = k1 * self.k2_ratio;
@@ -613,7 +659,11 @@ impl PairLaw for Eepa {
             h.m_roll = mk.into();
             t
         };
-        ContactForce { normal: f_n, tangential: ft, torque }
+        ContactForce {
+            normal: f_n,
+            tangential: ft,
+            torque,
+        }
     }
 
     fn max_time_step(&self, r_min: f64, m_min: f64) -> f64 {
@@ -628,6 +678,19 @@ impl PairLaw for Eepa {
     }
 
     fn history_names(&self) -> Vec<String> {
-        ["p_line", "p_hist", "k_adh", "delta_prev", "xi_x", "xi_y", "xi_z", "m_roll_x", "m_roll_y", "m_roll_z"].map(String::from).to_vec()
+        [
+            "p_line",
+            "p_hist",
+            "k_adh",
+            "delta_prev",
+            "xi_x",
+            "xi_y",
+            "xi_z",
+            "m_roll_x",
+            "m_roll_y",
+            "m_roll_z",
+        ]
+        .map(String::from)
+        .to_vec()
     }
 }

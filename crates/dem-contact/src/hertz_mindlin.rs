@@ -33,9 +33,24 @@ pub struct HertzMindlinConfig {
 
 /// Parameters of `hertz_mindlin`, for `dem models`.
 pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc { name: "restitution", unit: "-", default: "", doc: "coefficient of restitution e, 0 ≤ e ≤ 1" },
-    ParamDoc { name: "friction", unit: "-", default: "0", doc: "sliding friction coefficient μ ≥ 0" },
-    ParamDoc { name: "rolling", unit: "-", default: "{ model = \"none\" }", doc: "rolling resistance: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }" },
+    ParamDoc {
+        name: "restitution",
+        unit: "-",
+        default: "",
+        doc: "coefficient of restitution e, 0 ≤ e ≤ 1",
+    },
+    ParamDoc {
+        name: "friction",
+        unit: "-",
+        default: "0",
+        doc: "sliding friction coefficient μ ≥ 0",
+    },
+    ParamDoc {
+        name: "rolling",
+        unit: "-",
+        default: "{ model = \"none\" }",
+        doc: "rolling resistance: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }",
+    },
 ];
 
 /// Descriptor of `hertz_mindlin`.
@@ -175,7 +190,11 @@ impl PairLaw for HertzMindlin {
             h.m_roll = mk.into();
             t
         };
-        ContactForce { normal: f_n, tangential: ft, torque }
+        ContactForce {
+            normal: f_n,
+            tangential: ft,
+            torque,
+        }
     }
 
     fn max_time_step(&self, r_min: f64, m_min: f64) -> f64 {
@@ -187,6 +206,8 @@ impl PairLaw for HertzMindlin {
     }
 
     fn history_names(&self) -> Vec<String> {
-        ["xi_x", "xi_y", "xi_z", "m_roll_x", "m_roll_y", "m_roll_z"].map(String::from).to_vec()
+        ["xi_x", "xi_y", "xi_z", "m_roll_x", "m_roll_y", "m_roll_z"]
+            .map(String::from)
+            .to_vec()
     }
 }

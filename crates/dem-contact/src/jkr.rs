@@ -81,8 +81,18 @@ pub const PARAMS: &[ParamDoc] = &[
         default: "",
         doc: "work of adhesion w ≥ 0 (= 2γ for identical surfaces; not the surface energy γ)",
     },
-    ParamDoc { name: "restitution", unit: "-", default: "", doc: "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1" },
-    ParamDoc { name: "friction", unit: "-", default: "0", doc: "sliding friction μ ≥ 0; limit μ (F + 3π w R*)" },
+    ParamDoc {
+        name: "restitution",
+        unit: "-",
+        default: "",
+        doc: "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1",
+    },
+    ParamDoc {
+        name: "friction",
+        unit: "-",
+        default: "0",
+        doc: "sliding friction μ ≥ 0; limit μ (F + 3π w R*)",
+    },
     ParamDoc {
         name: "rolling",
         unit: "-",
@@ -194,7 +204,11 @@ pub fn jkr_contact_radius_from(delta: f64, rstar: f64, k: f64, guess: f64) -> f6
     let ac = a1 * 0.396_850_262_992_049_9;
     let inv_r = 1.0 / rstar;
     let right_of_root = |a: f64| a > ac && a * a * inv_r - k * a.sqrt() - delta >= 0.0;
-    let mut a = if guess.is_finite() && right_of_root(guess) { guess } else { a1 + (rstar * delta.max(0.0)).sqrt() };
+    let mut a = if guess.is_finite() && right_of_root(guess) {
+        guess
+    } else {
+        a1 + (rstar * delta.max(0.0)).sqrt()
+    };
     for _ in 0..100 {
         let s = a.sqrt();
         let f = a * a * inv_r - k * s - delta;
@@ -286,7 +300,11 @@ impl PairLaw for Jkr {
             h.m_roll = mk.into();
             t
         };
-        ContactForce { normal: f_n, tangential: ft, torque }
+        ContactForce {
+            normal: f_n,
+            tangential: ft,
+            torque,
+        }
     }
 
     fn range(&self) -> f64 {
@@ -298,6 +316,8 @@ impl PairLaw for Jkr {
     }
 
     fn history_names(&self) -> Vec<String> {
-        ["in_contact", "a", "xi_x", "xi_y", "xi_z", "m_roll_x", "m_roll_y", "m_roll_z"].map(String::from).to_vec()
+        ["in_contact", "a", "xi_x", "xi_y", "xi_z", "m_roll_x", "m_roll_y", "m_roll_z"]
+            .map(String::from)
+            .to_vec()
     }
 }

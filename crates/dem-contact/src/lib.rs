@@ -22,13 +22,13 @@ pub mod luding;
 pub mod rolling;
 pub mod tangential;
 
-pub use hertz_mindlin::{HertzMindlin, HertzMindlinConfig};
-pub use linear::{LinearSpringDashpot, LinearConfig};
-pub use rolling::RollingConfig;
-pub use eepa::{Eepa, EepaConfig};
-pub use luding::{Luding, LudingConfig};
-pub use jkr::{Jkr, JkrConfig};
 pub use dmt::{Dmt, DmtConfig};
+pub use eepa::{Eepa, EepaConfig};
+pub use hertz_mindlin::{HertzMindlin, HertzMindlinConfig};
+pub use jkr::{Jkr, JkrConfig};
+pub use linear::{LinearConfig, LinearSpringDashpot};
+pub use luding::{Luding, LudingConfig};
+pub use rolling::RollingConfig;
 
 /// Call once from a binary so the linker keeps this crate's law registrations.
 #[inline(never)]

@@ -37,11 +37,36 @@ fn default_kt_ratio() -> f64 {
 
 /// Parameters of `linear`.
 pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc { name: "kn", unit: "N/m", default: "", doc: "normal stiffness k_n > 0" },
-    ParamDoc { name: "kt_ratio", unit: "-", default: "0.285714", doc: "k_t / k_n, ≥ 0 (2/7 gives equal periods)" },
-    ParamDoc { name: "restitution", unit: "-", default: "", doc: "coefficient of restitution e, 0 ≤ e ≤ 1" },
-    ParamDoc { name: "friction", unit: "-", default: "0", doc: "sliding friction coefficient μ ≥ 0" },
-    ParamDoc { name: "rolling", unit: "-", default: "{ model = \"none\" }", doc: "rolling resistance: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }" },
+    ParamDoc {
+        name: "kn",
+        unit: "N/m",
+        default: "",
+        doc: "normal stiffness k_n > 0",
+    },
+    ParamDoc {
+        name: "kt_ratio",
+        unit: "-",
+        default: "0.285714",
+        doc: "k_t / k_n, ≥ 0 (2/7 gives equal periods)",
+    },
+    ParamDoc {
+        name: "restitution",
+        unit: "-",
+        default: "",
+        doc: "coefficient of restitution e, 0 ≤ e ≤ 1",
+    },
+    ParamDoc {
+        name: "friction",
+        unit: "-",
+        default: "0",
+        doc: "sliding friction coefficient μ ≥ 0",
+    },
+    ParamDoc {
+        name: "rolling",
+        unit: "-",
+        default: "{ model = \"none\" }",
+        doc: "rolling resistance: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }",
+    },
 ];
 
 /// Descriptor of `linear`.
@@ -129,7 +154,11 @@ impl PairLaw for LinearSpringDashpot {
             h.m_roll = mk.into();
             t
         };
-        ContactForce { normal: f_n, tangential: ft, torque }
+        ContactForce {
+            normal: f_n,
+            tangential: ft,
+            torque,
+        }
     }
 
     fn max_time_step(&self, _r_min: f64, m_min: f64) -> f64 {
@@ -138,6 +167,8 @@ impl PairLaw for LinearSpringDashpot {
     }
 
     fn history_names(&self) -> Vec<String> {
-        ["xi_x", "xi_y", "xi_z", "m_roll_x", "m_roll_y", "m_roll_z"].map(String::from).to_vec()
+        ["xi_x", "xi_y", "xi_z", "m_roll_x", "m_roll_y", "m_roll_z"]
+            .map(String::from)
+            .to_vec()
     }
 }

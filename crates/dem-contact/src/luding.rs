@@ -95,11 +95,29 @@ fn default_kt_ratio() -> f64 {
 
 /// Parameters of `luding`, for `dem models`.
 pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc { name: "k1", unit: "N/m", default: "", doc: "loading stiffness k1 > 0" },
-    ParamDoc { name: "k2_max", unit: "N/m", default: "", doc: "maximum unloading stiffness k̂2 ≥ k1" },
-    ParamDoc { name: "kc", unit: "N/m", default: "0", doc: "adhesive stiffness kc ≥ 0" },
     ParamDoc {
-        name: "phi_f", unit: "-", default: "", doc: "plastic-overlap depth φf, 0 ≤ φf ≤ 1 (δ*max = k̂2/(k̂2−k1) φf 2R*)"
+        name: "k1",
+        unit: "N/m",
+        default: "",
+        doc: "loading stiffness k1 > 0",
+    },
+    ParamDoc {
+        name: "k2_max",
+        unit: "N/m",
+        default: "",
+        doc: "maximum unloading stiffness k̂2 ≥ k1",
+    },
+    ParamDoc {
+        name: "kc",
+        unit: "N/m",
+        default: "0",
+        doc: "adhesive stiffness kc ≥ 0",
+    },
+    ParamDoc {
+        name: "phi_f",
+        unit: "-",
+        default: "",
+        doc: "plastic-overlap depth φf, 0 ≤ φf ≤ 1 (δ*max = k̂2/(k̂2−k1) φf 2R*)",
     },
     ParamDoc {
         name: "pull_off_force",
@@ -113,9 +131,24 @@ pub const PARAMS: &[ParamDoc] = &[
         default: "\"consistent\"",
         doc: "\"consistent\" (quadratic, no jump) | \"constant_k2\" (MercuryDPM/Yade)",
     },
-    ParamDoc { name: "restitution", unit: "-", default: "", doc: "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1" },
-    ParamDoc { name: "friction", unit: "-", default: "0", doc: "sliding friction μ ≥ 0; limit μ (F_hys − f0 + kc δ)" },
-    ParamDoc { name: "kt_ratio", unit: "-", default: "0.285714", doc: "k_t / k1 ≥ 0" },
+    ParamDoc {
+        name: "restitution",
+        unit: "-",
+        default: "",
+        doc: "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1",
+    },
+    ParamDoc {
+        name: "friction",
+        unit: "-",
+        default: "0",
+        doc: "sliding friction μ ≥ 0; limit μ (F_hys − f0 + kc δ)",
+    },
+    ParamDoc {
+        name: "kt_ratio",
+        unit: "-",
+        default: "0.285714",
+        doc: "k_t / k1 ≥ 0",
+    },
     ParamDoc {
         name: "rolling",
         unit: "-",
@@ -285,7 +318,11 @@ impl Luding {
             };
             h.delta_max = new.min(dstar);
         }
-        LudingNormal { f_hys: self.f0 + f_el, s_n: s, n_eff: (f_el + self.kc * d).max(0.0) }
+        LudingNormal {
+            f_hys: self.f0 + f_el,
+            s_n: s,
+            n_eff: (f_el + self.kc * d).max(0.0),
+        }
     }
 }
 
@@ -316,7 +353,11 @@ impl PairLaw for Luding {
             h.m_roll = mk.into();
             t
         };
-        ContactForce { normal: f_n, tangential: ft, torque }
+        ContactForce {
+            normal: f_n,
+            tangential: ft,
+            torque,
+        }
     }
 
     fn max_time_step(&self, _r_min: f64, m_min: f64) -> f64 {
@@ -324,6 +365,8 @@ impl PairLaw for Luding {
     }
 
     fn history_names(&self) -> Vec<String> {
-        ["delta_max", "xi_x", "xi_y", "xi_z", "m_roll_x", "m_roll_y", "m_roll_z"].map(String::from).to_vec()
+        ["delta_max", "xi_x", "xi_y", "xi_z", "m_roll_x", "m_roll_y", "m_roll_z"]
+            .map(String::from)
+            .to_vec()
     }
 }

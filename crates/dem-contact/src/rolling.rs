@@ -60,7 +60,11 @@ pub fn epsd_stiffness(s_n: f64, mu_r: f64, rstar: f64) -> f64 {
 #[inline(always)]
 pub fn epsd_inertia(mi: f64, ri: f64, mj: f64, rj: f64) -> f64 {
     let a = 1.0 / (1.4 * mi * ri * ri);
-    let b = if mj.is_finite() && rj.is_finite() { 1.0 / (1.4 * mj * rj * rj) } else { 0.0 };
+    let b = if mj.is_finite() && rj.is_finite() {
+        1.0 / (1.4 * mj * rj * rj)
+    } else {
+        0.0
+    };
     1.0 / (a + b)
 }
 

@@ -84,7 +84,12 @@ fn case_a_linear_thakur_table() {
             assert_eq!(nf.branch, branch, "step {}: δ = {d_um} µm", step + 1);
         }
         // table values are exact to 1e-3 mN; assert to 1e-12 N absolute
-        assert!((nf.f_hys - f).abs() < 1e-12, "step {}: δ = {d_um} µm, F = {} N, expected {f} N", step + 1, nf.f_hys);
+        assert!(
+            (nf.f_hys - f).abs() < 1e-12,
+            "step {}: δ = {d_um} µm, F = {} N, expected {f} N",
+            step + 1,
+            nf.f_hys
+        );
         let full = law.interact(&c, &mut h.clone());
         assert!((full.normal - f).abs() < 1e-12, "interact agrees with normal()");
         if step == 3 {
@@ -132,7 +137,11 @@ const CASE_B_LOAD: [(f64, Branch, f64); 10] = [
 fn run_case_b(radius: ContactRadius, adhesive: [f64; 4], kadh: f64, dmin: f64) {
     let law = case_b_law(radius);
     let c0 = contact(1e-6, 1e-3, 1e-3);
-    assert!((law.k1_of(c0.rstar) - 7.950464e5).abs() / 7.950464e5 < 1e-6, "k1 = {}", law.k1_of(c0.rstar));
+    assert!(
+        (law.k1_of(c0.rstar) - 7.950464e5).abs() / 7.950464e5 < 1e-6,
+        "k1 = {}",
+        law.k1_of(c0.rstar)
+    );
     let mut h = EepaHistory::default();
     let mut rows: Vec<(f64, Branch, f64)> = CASE_B_LOAD.to_vec();
     for (d, f) in [12.0, 10.0, 5.0, 2.0].into_iter().zip(adhesive) {
@@ -144,34 +153,60 @@ fn run_case_b(radius: ContactRadius, adhesive: [f64; 4], kadh: f64, dmin: f64) {
         assert_eq!(nf.branch, branch, "{radius:?}: δ = {d_um} µm");
         // 7 significant digits in the table: relative 1e-6
         let tol = 1e-6 * f.abs() + 1e-15;
-        assert!((nf.f_hys - f).abs() <= tol, "{radius:?}: δ = {d_um} µm: F = {:.7e} N, expected {f:.7e} N", nf.f_hys);
+        assert!(
+            (nf.f_hys - f).abs() <= tol,
+            "{radius:?}: δ = {d_um} µm: F = {:.7e} N, expected {f:.7e} N",
+            nf.f_hys
+        );
         if d_um == 20.0 {
-            assert!((h.p_line.powf(1.0 / 1.5) - 12.59921e-6).abs() < 1e-11, "δp = {}", h.p_line.powf(1.0 / 1.5));
-            assert!((h.k_adh - kadh).abs() / kadh < 1e-6, "{radius:?}: k_adh = {}, expected {kadh}", h.k_adh);
+            assert!(
+                (h.p_line.powf(1.0 / 1.5) - 12.59921e-6).abs() < 1e-11,
+                "δp = {}",
+                h.p_line.powf(1.0 / 1.5)
+            );
+            assert!(
+                (h.k_adh - kadh).abs() / kadh < 1e-6,
+                "{radius:?}: k_adh = {}, expected {kadh}",
+                h.k_adh
+            );
             // δmin where the unloading line meets the adhesive curve: k2(δⁿ − δpⁿ) = −k_adh δⁿ
             let k2 = 2.0 * law.k1_of(5e-4);
             let dmin_law = (k2 * h.p_line / (k2 + h.k_adh)).powf(1.0 / 1.5);
-            assert!((dmin_law - dmin).abs() / dmin < 1e-6, "{radius:?}: δmin = {dmin_law}, expected {dmin}");
+            assert!(
+                (dmin_law - dmin).abs() / dmin < 1e-6,
+                "{radius:?}: δmin = {dmin_law}, expected {dmin}"
+            );
         }
     }
 }
 
 #[test]
 fn case_b_delta_gamma_geometric_table() {
-    run_case_b(ContactRadius::Geometric, [-2.649109e-3, -2.039173e-3, -7.856010e-4, -2.734449e-4], 6.132202e4, 12.28535e-6);
+    run_case_b(
+        ContactRadius::Geometric,
+        [-2.649109e-3, -2.039173e-3, -7.856010e-4, -2.734449e-4],
+        6.132202e4,
+        12.28535e-6,
+    );
 }
 
 #[test]
 fn case_b_prime_delta_gamma_hertzian_table() {
-    run_case_b(ContactRadius::Hertzian, [-1.885249e-3, -1.458085e-3, -5.801556e-4, -2.214708e-4], 4.294642e4, 12.37734e-6);
+    run_case_b(
+        ContactRadius::Hertzian,
+        [-1.885249e-3, -1.458085e-3, -5.801556e-4, -2.214708e-4],
+        4.294642e4,
+        12.37734e-6,
+    );
 }
 
 #[test]
 fn case_b_pull_off_force_is_f0_minus_delta_f_adh() {
     // f_min = f0 − Δf_adh: −2.740570e-3 N (geometric), −1.970113e-3 N (hertzian); reached at δmin
-    for (radius, f_min, dmin) in
-        [(ContactRadius::Geometric, -2.740570e-3, 12.28535e-6), (ContactRadius::Hertzian, -1.970113e-3, 12.37734e-6)]
-    {
+    for (radius, f_min, dmin) in [
+        (ContactRadius::Geometric, -2.740570e-3, 12.28535e-6),
+        (ContactRadius::Hertzian, -1.970113e-3, 12.37734e-6),
+    ] {
         let law = case_b_law(radius);
         let mut h = EepaHistory::default();
         for k in 1..=200 {
@@ -179,14 +214,23 @@ fn case_b_pull_off_force_is_f0_minus_delta_f_adh() {
         }
         let k2 = 2.0 * law.k1_of(5e-4);
         let dmin_law = (k2 * h.p_line / (k2 + h.k_adh)).powf(1.0 / 1.5);
-        assert!((dmin_law - dmin).abs() / dmin < 1e-6, "{radius:?}: δmin = {dmin_law}, expected {dmin}");
+        assert!(
+            (dmin_law - dmin).abs() / dmin < 1e-6,
+            "{radius:?}: δmin = {dmin_law}, expected {dmin}"
+        );
         let f = law.normal(&contact(dmin_law, 1e-3, 1e-3), &mut h.clone()).f_hys;
-        assert!((f - f_min).abs() / f_min.abs() < 1e-6, "{radius:?}: F(δmin) = {f}, expected {f_min}");
+        assert!(
+            (f - f_min).abs() / f_min.abs() < 1e-6,
+            "{radius:?}: F(δmin) = {f}, expected {f_min}"
+        );
         // and it is the most tensile force of the unloading path (displacement control)
         let lowest = (1..=2000)
             .map(|k| law.normal(&contact(20e-6 * k as f64 / 2000.0, 1e-3, 1e-3), &mut h.clone()).f_hys)
             .fold(f64::INFINITY, f64::min);
-        assert!(lowest >= f - 1e-15 && (lowest - f).abs() < 2e-3 * f.abs(), "{radius:?}: path minimum {lowest} vs F(δmin) = {f}");
+        assert!(
+            lowest >= f - 1e-15 && (lowest - f).abs() < 2e-3 * f.abs(),
+            "{radius:?}: path minimum {lowest} vs F(δmin) = {f}"
+        );
     }
 }
 
@@ -216,9 +260,16 @@ fn wall_contact_gets_delta_gamma_adhesion() {
 
 /// W_ret / W_load along a quasi-static path 0 → δmax → 0 (midpoint rule, N steps each way).
 fn hysteretic_restitution(n: f64, lambda_p: f64) -> f64 {
-    let law = EepaConfig { k1: Some(1e5), plasticity_ratio: Some(lambda_p), n, x: n, restitution: 1.0, ..Default::default() }
-        .law(&mat(), &mat())
-        .unwrap();
+    let law = EepaConfig {
+        k1: Some(1e5),
+        plasticity_ratio: Some(lambda_p),
+        n,
+        x: n,
+        restitution: 1.0,
+        ..Default::default()
+    }
+    .law(&mat(), &mat())
+    .unwrap();
     let dmax = 1e-5;
     let steps = 100_000;
     let hstep = dmax / steps as f64;
@@ -310,8 +361,12 @@ fn oracle_law() -> Eepa {
 fn oracle_pull_off_vs_pre_load() {
     let law = oracle_law();
     assert!((law.lambda_p - 0.8).abs() < 1e-15);
-    let table: [(f64, f64, f64, f64); 4] =
-        [(0.02, 21.0, 16.8, -1.832e-3), (0.05, 51.0, 40.8, -3.020e-3), (0.1, 101.0, 80.8, -5.000e-3), (0.2, 201.0, 160.8, -8.960e-3)];
+    let table: [(f64, f64, f64, f64); 4] = [
+        (0.02, 21.0, 16.8, -1.832e-3),
+        (0.05, 51.0, 40.8, -3.020e-3),
+        (0.1, 101.0, 80.8, -5.000e-3),
+        (0.2, 201.0, 160.8, -8.960e-3),
+    ];
     for (f_max, dmax_um, dp_um, f_min_tab) in table {
         let (k1, k2, ka, f0) = (1e3, 5e3, 50.0, -1e-3);
         let dmax = (f_max - f0) / k1;
@@ -340,15 +395,28 @@ fn oracle_pull_off_vs_pre_load() {
         let f_min = f_of(0.5 * (lo + hi));
         let f_min_exact = f0 - ka * k2 * 0.8 * dmax / (k2 + ka);
         eprintln!("pull-off after F_max = {f_max} N: {f_min:.9e} N (exact {f_min_exact:.9e}, table {f_min_tab})");
-        assert!((f_min - f_min_exact).abs() / f_min_exact.abs() < 1e-6, "F_max = {f_max}: pull-off {f_min} vs {f_min_exact}");
-        assert!((f_min - f_min_tab).abs() < 0.6e-6, "F_max = {f_max}: pull-off {f_min} vs table {f_min_tab} (4 digits)");
+        assert!(
+            (f_min - f_min_exact).abs() / f_min_exact.abs() < 1e-6,
+            "F_max = {f_max}: pull-off {f_min} vs {f_min_exact}"
+        );
+        assert!(
+            (f_min - f_min_tab).abs() < 0.6e-6,
+            "F_max = {f_max}: pull-off {f_min} vs table {f_min_tab} (4 digits)"
+        );
     }
 }
 
 #[test]
 fn oracle_impact_restitution_table() {
     let law = oracle_law();
-    let table = [(0.02, 0.2844), (0.05, 0.3666), (0.1, 0.3893), (0.2, 0.3999), (0.5, 0.4062), (1.0, 0.4082)];
+    let table = [
+        (0.02, 0.2844),
+        (0.05, 0.3666),
+        (0.1, 0.3893),
+        (0.2, 0.3999),
+        (0.5, 0.4062),
+        (1.0, 0.4082),
+    ];
     for (v, e_tab) in table {
         let e = impact(&law, 1e-3, v, 2e-8);
         eprintln!("oracle impact v = {v} m/s: e = {e:.5} (table {e_tab})");
@@ -372,7 +440,10 @@ fn oracle_sticking_velocity() {
     }
     let v_crit = 0.5 * (lo + hi);
     eprintln!("critical sticking velocity {v_crit:.6} m/s (expected 0.01084)");
-    assert!((v_crit - 0.01084).abs() / 0.01084 < 1e-3, "critical sticking velocity {v_crit} m/s, expected 0.01084");
+    assert!(
+        (v_crit - 0.01084).abs() / 0.01084 < 1e-3,
+        "critical sticking velocity {v_crit} m/s, expected 0.01084"
+    );
 }
 
 #[test]
@@ -403,7 +474,14 @@ fn oracle_strong_adhesion_sticks_at_every_speed() {
 #[test]
 fn undamped_hertzian_impact_restitution() {
     // n = 1.5, λp = 0.5: a dynamic impact restitutes e_hys = 0.667039 (closed form)
-    let law = EepaConfig { k1: None, plasticity_ratio: Some(0.5), restitution: 1.0, ..Default::default() }.law(&mat(), &mat()).unwrap();
+    let law = EepaConfig {
+        k1: None,
+        plasticity_ratio: Some(0.5),
+        restitution: 1.0,
+        ..Default::default()
+    }
+    .law(&mat(), &mat())
+    .unwrap();
     let e = impact(&law, 5.235988e-6, 0.5, 2e-9);
     eprintln!("undamped Hertzian EEPA impact λp = 0.5: e = {e:.6} (closed form 0.667039)");
     assert!((e - 0.667039).abs() / 0.667039 < 1e-3, "e = {e}");
@@ -412,13 +490,26 @@ fn undamped_hertzian_impact_restitution() {
 #[test]
 fn damped_restitution_matches_input_for_lambda_zero() {
     // λp = 0, no adhesion: EEPA is Hertz with Hertzian damping; e = 0.5 is restituted (to 1 %)
-    let law = EepaConfig { plasticity_ratio: Some(0.0), restitution: 0.5, ..Default::default() }.law(&mat(), &mat()).unwrap();
+    let law = EepaConfig {
+        plasticity_ratio: Some(0.0),
+        restitution: 0.5,
+        ..Default::default()
+    }
+    .law(&mat(), &mat())
+    .unwrap();
     let e = impact(&law, 5.235988e-6, 0.5, 2e-9);
     assert!((e - 0.5).abs() < 0.01, "e = {e}");
     // n = 1 uses the exact linear-dashpot coefficient: e = 0.5 to 0.5 %
-    let lin = EepaConfig { k1: Some(1e4), plasticity_ratio: Some(0.0), n: 1.0, x: 1.0, restitution: 0.5, ..Default::default() }
-        .law(&mat(), &mat())
-        .unwrap();
+    let lin = EepaConfig {
+        k1: Some(1e4),
+        plasticity_ratio: Some(0.0),
+        n: 1.0,
+        x: 1.0,
+        restitution: 0.5,
+        ..Default::default()
+    }
+    .law(&mat(), &mat())
+    .unwrap();
     let e = impact(&lin, 5.235988e-6, 0.5, 1e-8);
     assert!((e - 0.5).abs() < 0.005, "linear e = {e}");
 }
@@ -446,38 +537,122 @@ fn friction_limit_uses_n_eff() {
     c.vt = Vec3::new(0.0, 1e3, 0.0); // large slip: the limit is reached
     let f = law.interact(&c, &mut h.clone());
     let n_eff = -0.011 + 1e-3 + 500.0 * 45e-6; // = 0.0125 N
-    assert!((f.tangential.norm() - 0.5 * n_eff).abs() < 1e-12, "F_t = {}, expected μ N_eff = {}", f.tangential.norm(), 0.5 * n_eff);
+    assert!(
+        (f.tangential.norm() - 0.5 * n_eff).abs() < 1e-12,
+        "F_t = {}, expected μ N_eff = {}",
+        f.tangential.norm(),
+        0.5 * n_eff
+    );
     let mut c = contact(30e-6, 1e-3, 1e-3);
     c.vt = Vec3::new(0.0, 1e3, 0.0);
     let mut h2 = h;
     law.normal(&contact(40e-6, 1e-3, 1e-3), &mut h2);
     let f = law.interact(&c, &mut h2);
-    assert!(f.tangential.norm() < 1e-15, "no friction on the adhesive branch: {}", f.tangential.norm());
+    assert!(
+        f.tangential.norm() < 1e-15,
+        "no friction on the adhesive branch: {}",
+        f.tangential.norm()
+    );
 }
 
 #[test]
 fn bad_parameters_name_the_key() {
     let m = mat();
     let cases: Vec<(EepaConfig, &str)> = vec![
-        (EepaConfig { k1: Some(1e3), k2: Some(500.0), ..Default::default() }, "`k2`"),
-        (EepaConfig { k2: Some(500.0), ..Default::default() }, "`k2`"),
-        (EepaConfig { plasticity_ratio: Some(1.0), ..Default::default() }, "`plasticity_ratio`"),
-        (EepaConfig { k1: Some(-1.0), ..Default::default() }, "`k1`"),
-        (EepaConfig { n: 0.5, ..Default::default() }, "`n`"),
-        (EepaConfig { x: 4.0, ..Default::default() }, "`x`"),
-        (EepaConfig { pull_off_force: -1.0, ..Default::default() }, "`pull_off_force`"),
-        (EepaConfig { surface_energy: Some(-1.0), ..Default::default() }, "`surface_energy`"),
-        (EepaConfig { surface_energy: Some(1.0), k_adh: Some(1.0), ..Default::default() }, "`k_adh`"),
-        (EepaConfig { restitution: 1.5, ..Default::default() }, "`restitution`"),
-        (EepaConfig { dt_reference_overlap: 0.0, ..Default::default() }, "`dt_reference_overlap`"),
+        (
+            EepaConfig {
+                k1: Some(1e3),
+                k2: Some(500.0),
+                ..Default::default()
+            },
+            "`k2`",
+        ),
+        (
+            EepaConfig {
+                k2: Some(500.0),
+                ..Default::default()
+            },
+            "`k2`",
+        ),
+        (
+            EepaConfig {
+                plasticity_ratio: Some(1.0),
+                ..Default::default()
+            },
+            "`plasticity_ratio`",
+        ),
+        (
+            EepaConfig {
+                k1: Some(-1.0),
+                ..Default::default()
+            },
+            "`k1`",
+        ),
+        (
+            EepaConfig {
+                n: 0.5,
+                ..Default::default()
+            },
+            "`n`",
+        ),
+        (
+            EepaConfig {
+                x: 4.0,
+                ..Default::default()
+            },
+            "`x`",
+        ),
+        (
+            EepaConfig {
+                pull_off_force: -1.0,
+                ..Default::default()
+            },
+            "`pull_off_force`",
+        ),
+        (
+            EepaConfig {
+                surface_energy: Some(-1.0),
+                ..Default::default()
+            },
+            "`surface_energy`",
+        ),
+        (
+            EepaConfig {
+                surface_energy: Some(1.0),
+                k_adh: Some(1.0),
+                ..Default::default()
+            },
+            "`k_adh`",
+        ),
+        (
+            EepaConfig {
+                restitution: 1.5,
+                ..Default::default()
+            },
+            "`restitution`",
+        ),
+        (
+            EepaConfig {
+                dt_reference_overlap: 0.0,
+                ..Default::default()
+            },
+            "`dt_reference_overlap`",
+        ),
     ];
     for (cfg, key) in cases {
         let e = cfg.law(&m, &m).err().map(|e| e.to_string()).unwrap_or_default();
         assert!(e.contains(key), "error for {key}: `{e}`");
-        assert!(e.contains("allowed") || e.contains("exclusive") || e.contains("needs"), "error states the range: `{e}`");
+        assert!(
+            e.contains("allowed") || e.contains("exclusive") || e.contains("needs"),
+            "error states the range: `{e}`"
+        );
     }
     let rigid = Material::new("wall", 2500.0, f64::INFINITY, 0.25);
-    let e = EepaConfig::default().law(&rigid, &rigid).err().map(|e| e.to_string()).unwrap_or_default();
+    let e = EepaConfig::default()
+        .law(&rigid, &rigid)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
     assert!(e.contains("`k1`"), "{e}");
 }
 

@@ -35,9 +35,15 @@ fn soft() -> Material {
 const W: f64 = 0.05;
 
 fn jkr() -> dem_contact::Jkr {
-    JkrConfig { work_of_adhesion: W, restitution: 1.0, friction: 0.0, rolling: Default::default(), range_radius: 1e-3 }
-        .law(&soft(), &soft())
-        .unwrap()
+    JkrConfig {
+        work_of_adhesion: W,
+        restitution: 1.0,
+        friction: 0.0,
+        rolling: Default::default(),
+        range_radius: 1e-3,
+    }
+    .law(&soft(), &soft())
+    .unwrap()
 }
 
 #[test]
@@ -49,7 +55,10 @@ fn jkr_pull_off_under_force_control() {
     assert!((fc + 1.5 * PI * W * r).abs() < 1e-18);
     // minimum of F(δ) on the stable branch: scan, then golden-section refine
     let f_of = |d: f64| {
-        let mut h = JkrHistory { in_contact: 1.0, ..Default::default() };
+        let mut h = JkrHistory {
+            in_contact: 1.0,
+            ..Default::default()
+        };
         law.interact(&contact(d, 1e-3, 1e-3), &mut h).normal
     };
     let dc = jkr_break_off_overlap(W, estar, r);
@@ -81,7 +90,10 @@ fn jkr_zero_load_radius_and_newton_inverse() {
     let d0 = jkr_overlap(estar, W, r, a0);
     let a = jkr_contact_radius(d0, r, k);
     assert!((a - a0).abs() / a0 < 1e-12, "a(δ0) = {a}, a0 = {a0}");
-    let mut h = JkrHistory { in_contact: 1.0, ..Default::default() };
+    let mut h = JkrHistory {
+        in_contact: 1.0,
+        ..Default::default()
+    };
     let f = jkr().interact(&contact(d0, 1e-3, 1e-3), &mut h).normal;
     assert!(f.abs() < 1e-9 * 1.5 * PI * W * r, "F at zero-load radius = {f}");
     // inverse over the whole stable branch
@@ -104,7 +116,11 @@ fn jkr_contact_persists_to_break_off_overlap() {
     assert!((dc - dc_formula).abs() < 1e-18);
     // range for range_radius = 1 mm (the largest R*)
     let range_expected = 0.75 * (PI * PI * W * W * 1e-3 / (estar * estar)).cbrt();
-    assert!((law.range() - range_expected).abs() / range_expected < 1e-12, "range {}", law.range());
+    assert!(
+        (law.range() - range_expected).abs() / range_expected < 1e-12,
+        "range {}",
+        law.range()
+    );
     // approach: no force at negative overlap before touching
     let mut h = JkrHistory::default();
     assert_eq!(law.interact(&contact(0.5 * dc, 1e-3, 1e-3), &mut h).normal, 0.0);
@@ -115,7 +131,10 @@ fn jkr_contact_persists_to_break_off_overlap() {
     assert_eq!(h.in_contact, 1.0);
     // separation: still in contact just above δc, with F → −5/6 π w R*
     let f = law.interact(&contact(dc * (1.0 - 1e-10), 1e-3, 1e-3), &mut h).normal;
-    eprintln!("JKR δc = {dc:.9e} m; F just above δc = {f:.6e} N (−5/6 π w R* = {:.6e})", -5.0 / 6.0 * PI * W * r);
+    eprintln!(
+        "JKR δc = {dc:.9e} m; F just above δc = {f:.6e} N (−5/6 π w R* = {:.6e})",
+        -5.0 / 6.0 * PI * W * r
+    );
     assert!((f + 5.0 / 6.0 * PI * W * r).abs() / (PI * W * r) < 1e-3, "F near δc = {f}");
     assert_eq!(h.in_contact, 1.0);
     // and breaks just below it
@@ -130,9 +149,15 @@ fn jkr_wall_contact_and_zero_adhesion_is_hertz() {
     let mut h = JkrHistory::default();
     let f = law.interact(&contact(1e-6, 1e-3, f64::INFINITY), &mut h).normal;
     assert!(f.is_finite() && h.in_contact == 1.0, "wall: {f}");
-    let hertz = JkrConfig { work_of_adhesion: 0.0, restitution: 1.0, friction: 0.0, rolling: Default::default(), range_radius: 1e-3 }
-        .law(&soft(), &soft())
-        .unwrap();
+    let hertz = JkrConfig {
+        work_of_adhesion: 0.0,
+        restitution: 1.0,
+        friction: 0.0,
+        rolling: Default::default(),
+        range_radius: 1e-3,
+    }
+    .law(&soft(), &soft())
+    .unwrap();
     assert_eq!(hertz.range(), 0.0);
     let estar = effective_youngs(&soft(), &soft());
     let d = 2e-6;
@@ -144,8 +169,14 @@ fn jkr_wall_contact_and_zero_adhesion_is_hertz() {
 
 #[test]
 fn dmt_pull_off() {
-    let law =
-        DmtConfig { work_of_adhesion: W, restitution: 1.0, friction: 0.0, rolling: Default::default() }.law(&soft(), &soft()).unwrap();
+    let law = DmtConfig {
+        work_of_adhesion: W,
+        restitution: 1.0,
+        friction: 0.0,
+        rolling: Default::default(),
+    }
+    .law(&soft(), &soft())
+    .unwrap();
     let r = 5e-4;
     let fc = dmt_pull_off_force(W, r);
     assert!((fc - 2.0 * PI * W * r).abs() < 1e-18);
@@ -154,7 +185,10 @@ fn dmt_pull_off() {
     eprintln!("DMT pull-off {f0:.9e} N, expected −2π w R* = {:.9e} N", -fc);
     assert!((f0 + fc).abs() / fc < 1e-9, "DMT F(0⁺) = {f0}, expected {}", -fc);
     let f_min = (1..=1000)
-        .map(|k| law.interact(&contact(1e-9 * k as f64, 1e-3, 1e-3), &mut DmtHistory::default()).normal)
+        .map(|k| {
+            law.interact(&contact(1e-9 * k as f64, 1e-3, 1e-3), &mut DmtHistory::default())
+                .normal
+        })
         .fold(f64::INFINITY, f64::min);
     assert!(f_min > -fc && f_min + fc < 1e-3 * fc, "min over δ > 0: {f_min}");
     assert_eq!(law.interact(&contact(0.0, 1e-3, 1e-3), &mut DmtHistory::default()).normal, 0.0);
@@ -163,28 +197,48 @@ fn dmt_pull_off() {
     let d = 3e-6;
     let f = law.interact(&contact(d, 1e-3, 1e-3), &mut DmtHistory::default()).normal;
     let expected = 4.0 / 3.0 * estar * r.sqrt() * d.powf(1.5) - fc;
-    assert!((f - expected).abs() / expected.abs() < 1e-12, "DMT F({d}) = {f}, expected {expected}");
+    assert!(
+        (f - expected).abs() / expected.abs() < 1e-12,
+        "DMT F({d}) = {f}, expected {expected}"
+    );
 }
 
 #[test]
 fn bad_parameters_and_time_steps() {
-    let e = JkrConfig { work_of_adhesion: -1.0, restitution: 1.0, friction: 0.0, rolling: Default::default(), range_radius: 1.0 }
-        .law(&soft(), &soft())
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+    let e = JkrConfig {
+        work_of_adhesion: -1.0,
+        restitution: 1.0,
+        friction: 0.0,
+        rolling: Default::default(),
+        range_radius: 1.0,
+    }
+    .law(&soft(), &soft())
+    .err()
+    .map(|e| e.to_string())
+    .unwrap_or_default();
     assert!(e.contains("`work_of_adhesion`") && e.contains("allowed"), "{e}");
-    let e = JkrConfig { work_of_adhesion: 0.1, restitution: 1.0, friction: 0.0, rolling: Default::default(), range_radius: 0.0 }
-        .law(&soft(), &soft())
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+    let e = JkrConfig {
+        work_of_adhesion: 0.1,
+        restitution: 1.0,
+        friction: 0.0,
+        rolling: Default::default(),
+        range_radius: 0.0,
+    }
+    .law(&soft(), &soft())
+    .err()
+    .map(|e| e.to_string())
+    .unwrap_or_default();
     assert!(e.contains("`range_radius`") && e.contains("allowed"), "{e}");
-    let e = DmtConfig { work_of_adhesion: f64::NAN, restitution: 1.0, friction: 0.0, rolling: Default::default() }
-        .law(&soft(), &soft())
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+    let e = DmtConfig {
+        work_of_adhesion: f64::NAN,
+        restitution: 1.0,
+        friction: 0.0,
+        rolling: Default::default(),
+    }
+    .law(&soft(), &soft())
+    .err()
+    .map(|e| e.to_string())
+    .unwrap_or_default();
     assert!(e.contains("`work_of_adhesion`"), "{e}");
     // Rayleigh time of the smallest particle (as Hertz-Mindlin)
     let rho = 1000.0;

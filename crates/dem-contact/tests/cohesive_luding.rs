@@ -65,7 +65,11 @@ fn run(update: AdhesiveUpdate) -> Vec<(f64, f64)> {
     for (k, &(d, f_const, f_cons, tol)) in CASE_C.iter().enumerate() {
         let f = law.normal(&contact(d * 1e-6), &mut h).f_hys;
         let expected = if update == AdhesiveUpdate::Consistent { f_cons } else { f_const };
-        assert!((f - expected).abs() <= tol, "{update:?} row {}: δ = {d} µm, F = {f:.6e} N, expected {expected:.6e} ± {tol:e}", k + 1);
+        assert!(
+            (f - expected).abs() <= tol,
+            "{update:?} row {}: δ = {d} µm, F = {f:.6e} N, expected {expected:.6e} ± {tol:e}",
+            k + 1
+        );
         if k == 3 {
             // after δmax = 40 µm: k2 = 3560 N/m, δmin = 22.456 µm
             let k2 = law.k2_of(h.delta_max, law.delta_star(5e-4));
@@ -73,7 +77,11 @@ fn run(update: AdhesiveUpdate) -> Vec<(f64, f64)> {
         }
         if k == 9 {
             let expected_dmax = if update == AdhesiveUpdate::Consistent { 23.37e-6 } else { 18.77e-6 };
-            assert!((h.delta_max - expected_dmax).abs() < 0.006e-6, "{update:?}: δmax → {} µm", h.delta_max * 1e6);
+            assert!(
+                (h.delta_max - expected_dmax).abs() < 0.006e-6,
+                "{update:?}: δmax → {} µm",
+                h.delta_max * 1e6
+            );
         }
         out.push((d, f));
     }
@@ -158,8 +166,16 @@ fn pull_off_force_and_friction_limit() {
     // unloading: F_hys − f0 = 0.0044 (±5e-5), N_eff = 0.0044 + kc δ = 0.0344
     let f_el = out.normal + 2e-3;
     let n_eff = f_el + 1000.0 * 30e-6;
-    assert!((out.tangential.norm() - 0.4 * n_eff).abs() < 1e-12, "F_t = {}, μ N_eff = {}", out.tangential.norm(), 0.4 * n_eff);
-    assert!(law.interact(&contact(0.0), &mut h).normal == 0.0 && h == LudingHistory::default(), "reset at separation");
+    assert!(
+        (out.tangential.norm() - 0.4 * n_eff).abs() < 1e-12,
+        "F_t = {}, μ N_eff = {}",
+        out.tangential.norm(),
+        0.4 * n_eff
+    );
+    assert!(
+        law.interact(&contact(0.0), &mut h).normal == 0.0 && h == LudingHistory::default(),
+        "reset at separation"
+    );
 }
 
 #[test]
@@ -179,11 +195,29 @@ fn bad_parameters_name_the_key() {
     assert!(ok.law().is_ok());
     let cases = [
         (LudingConfig { k1: 0.0, ..ok.clone() }, "`k1`"),
-        (LudingConfig { k2_max: 500.0, ..ok.clone() }, "`k2_max`"),
+        (
+            LudingConfig {
+                k2_max: 500.0,
+                ..ok.clone()
+            },
+            "`k2_max`",
+        ),
         (LudingConfig { kc: -1.0, ..ok.clone() }, "`kc`"),
         (LudingConfig { phi_f: 1.5, ..ok.clone() }, "`phi_f`"),
-        (LudingConfig { pull_off_force: -1.0, ..ok.clone() }, "`pull_off_force`"),
-        (LudingConfig { restitution: -0.1, ..ok.clone() }, "`restitution`"),
+        (
+            LudingConfig {
+                pull_off_force: -1.0,
+                ..ok.clone()
+            },
+            "`pull_off_force`",
+        ),
+        (
+            LudingConfig {
+                restitution: -0.1,
+                ..ok.clone()
+            },
+            "`restitution`",
+        ),
     ];
     for (cfg, key) in cases {
         let e = cfg.law().err().map(|e| e.to_string()).unwrap_or_default();

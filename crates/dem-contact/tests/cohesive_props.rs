@@ -69,7 +69,10 @@ fn eepa_config() -> impl Strategy<Value = EepaConfig> {
 fn path() -> impl Strategy<Value = (f64, Vec<f64>)> {
     (
         prop_oneof![Just(1e-12), 1e-9..1e-4f64],
-        prop::collection::vec(prop_oneof![4 => 0.0..1.0f64, 1 => Just(0.0), 1 => Just(1e-300), 1 => Just(1e-15)], 1..120),
+        prop::collection::vec(
+            prop_oneof![4 => 0.0..1.0f64, 1 => Just(0.0), 1 => Just(1e-300), 1 => Just(1e-15)],
+            1..120,
+        ),
     )
 }
 

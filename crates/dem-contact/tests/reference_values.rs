@@ -12,15 +12,11 @@
 #![allow(clippy::unwrap_used)]
 
 use dem_contact::damping::{beta, hertz_coefficient, linear_coefficient, TWO_SQRT_5_6};
-use dem_contact::hertz_mindlin::{
-    hertz_force, hertz_normal_stiffness, mindlin_stiffness, HertzMindlinHistory,
-};
+use dem_contact::hertz_mindlin::{hertz_force, hertz_normal_stiffness, mindlin_stiffness, HertzMindlinHistory};
 use dem_contact::rolling::{epsd_damping, epsd_inertia, epsd_stiffness, rolling_torque};
 use dem_contact::{HertzMindlinConfig, RollingConfig};
 use dem_core::material::{effective_shear, effective_youngs};
-use dem_core::timestep::{
-    hertz_collision_time, hertz_max_overlap, linear_collision_time, rayleigh_time,
-};
+use dem_core::timestep::{hertz_collision_time, hertz_max_overlap, linear_collision_time, rayleigh_time};
 use dem_core::{Contact, Material, PairLaw, Vec3};
 use std::f64::consts::PI;
 
@@ -42,10 +38,7 @@ fn close(what: &str, got: f64, want: f64) {
 
 fn close_tol(what: &str, got: f64, want: f64, tol: f64) {
     let e = (got - want).abs() / want.abs();
-    assert!(
-        e <= tol,
-        "{what}: got {got:.9e}, want {want:.9e} (rel. error {e:.2e} > {tol:e})"
-    );
+    assert!(e <= tol, "{what}: got {got:.9e}, want {want:.9e} (rel. error {e:.2e} > {tol:e})");
 }
 
 /// Effective properties of §3.1.
@@ -79,22 +72,8 @@ fn hertz_mindlin_force_stiffness_damping_table() {
     let b = beta(0.5);
     // δ, F_n, S_n, S_t, c_n, c_t (§3.1 table)
     let table = [
-        (
-            1e-6,
-            7.950464e-4,
-            1.192570e3,
-            1.022203e3,
-            3.108384e-2,
-            2.877804e-2,
-        ),
-        (
-            10e-6,
-            2.514157e-2,
-            3.771236e3,
-            3.232488e3,
-            5.527575e-2,
-            5.117540e-2,
-        ),
+        (1e-6, 7.950464e-4, 1.192570e3, 1.022203e3, 3.108384e-2, 2.877804e-2),
+        (10e-6, 2.514157e-2, 3.771236e3, 3.232488e3, 5.527575e-2, 5.117540e-2),
     ];
     for (d, f, sn, st, cn, ct) in table {
         let tag = format!("δ = {d:e}");
@@ -107,8 +86,7 @@ fn hertz_mindlin_force_stiffness_damping_table() {
         close(&format!("{tag} c_t"), hertz_coefficient(b, s_t, mstar), ct);
         // S_n is the derivative of F_n (central difference)
         let h = d * 1e-5;
-        let dfdd =
-            (hertz_force(estar, rstar, d + h) - hertz_force(estar, rstar, d - h)) / (2.0 * h);
+        let dfdd = (hertz_force(estar, rstar, d + h) - hertz_force(estar, rstar, d - h)) / (2.0 * h);
         close_tol(&format!("{tag} dF/dδ = S_n"), dfdd, s_n, 1e-8);
     }
 }
@@ -125,11 +103,7 @@ fn hertz_time_scales() {
     // (§3.1 writes "t_c = 2.87 (...)^{1/5}"); `hertz_collision_time` uses the exact 2.868266 of
     // verification.md §1.2, so the spec value is matched after rescaling the constant, and the
     // function is checked against the independent form t_c = 2.943275 δ_max / v.
-    close(
-        "t_c(v = 0.5) × 2.87/2.868266",
-        tc * 2.87 / 2.868266,
-        1.245965e-4,
-    );
+    close("t_c(v = 0.5) × 2.87/2.868266", tc * 2.87 / 2.868266, 1.245965e-4);
     close("t_c = 2.943275 δ_max / v", tc, 2.943275 * dmax / 0.5);
 }
 
@@ -140,11 +114,7 @@ fn linear_spring_dashpot_reference() {
     close("γ_n", gamma, 9.860147e-2);
     let tc = linear_collision_time(kn, mstar, gamma);
     close("t_c", tc, 7.361574e-5);
-    close(
-        "exp(−γ t_c / 2m*) = e",
-        (-gamma * tc / (2.0 * mstar)).exp(),
-        e,
-    );
+    close("exp(−γ t_c / 2m*) = e", (-gamma * tc / (2.0 * mstar)).exp(), e);
 }
 
 #[test]
@@ -160,11 +130,7 @@ fn epsd_rolling_reference() {
     close_tol("C_r", cr, 7.482e-9, 6.7e-5);
     close("C_r (full precision)", cr, 0.3 * 2.0 * (ir * kr).sqrt());
     // a wall (m_j = ∞) contributes nothing to I_r
-    close(
-        "I_r wall",
-        epsd_inertia(m, R, f64::INFINITY, f64::INFINITY),
-        1.4 * m * R * R,
-    );
+    close("I_r wall", epsd_inertia(m, R, f64::INFINITY, f64::INFINITY), 1.4 * m * R * R);
 }
 
 /// A hand-made pair contact of two reference spheres along n = x̂.
@@ -202,11 +168,7 @@ fn full_law_normal_force_is_elastic_minus_damping() {
         let f = law.interact(&contact(d, vn, Vec3::zeros(), Vec3::zeros(), 1e-7), &mut h);
         let f_el = hertz_force(estar, rstar, d);
         let c_n = hertz_coefficient(beta(0.5), hertz_normal_stiffness(estar, rstar, d), mstar);
-        close(
-            &format!("F_n(δ={d:e}, v_n={vn})"),
-            f.normal,
-            f_el - c_n * vn,
-        );
+        close(&format!("F_n(δ={d:e}, v_n={vn})"), f.normal, f_el - c_n * vn);
         assert_eq!(f.tangential, Vec3::zeros());
         assert_eq!(f.torque, Vec3::zeros());
     }
@@ -216,10 +178,7 @@ fn full_law_normal_force_is_elastic_minus_damping() {
         m_roll: [4.0, 5.0, 6.0],
     };
     let f = law.interact(&contact(-1e-9, -0.1, Vec3::y(), Vec3::z(), 1e-7), &mut h);
-    assert_eq!(
-        (f.normal, f.tangential, f.torque),
-        (0.0, Vec3::zeros(), Vec3::zeros())
-    );
+    assert_eq!((f.normal, f.tangential, f.torque), (0.0, Vec3::zeros(), Vec3::zeros()));
     assert_eq!((h.xi, h.m_roll), ([0.0; 3], [0.0; 3]));
     // first step of a sticking tangential contact: F_t = −S_t v_t dt − c_t v_t (below μ F_n)
     let (d, dt) = (10e-6, 1e-7);
@@ -235,26 +194,14 @@ fn full_law_normal_force_is_elastic_minus_damping() {
         "F_t {:?} vs {want:?}",
         f.tangential
     );
-    close(
-        "ξ after one step",
-        Vec3::from(h.xi).norm(),
-        (vt * dt).norm(),
-    );
+    close("ξ after one step", Vec3::from(h.xi).norm(), (vt * dt).norm());
     // sliding: |F_t| = μ F_el (Coulomb limit on the elastic normal force), spring reset to −F_t/S_t
     let fast = Vec3::new(0.0, 10.0, 0.0);
     let mut h = HertzMindlinHistory::default();
     let f = law.interact(&contact(d, -0.1, fast, Vec3::zeros(), dt), &mut h);
-    close(
-        "|F_t| sliding = μ F_el",
-        f.tangential.norm(),
-        0.5 * hertz_force(estar, rstar, d),
-    );
+    close("|F_t| sliding = μ F_el", f.tangential.norm(), 0.5 * hertz_force(estar, rstar, d));
     assert!(f.tangential.dot(&fast) < 0.0, "friction opposes the slip");
-    close(
-        "ξ reset = |F_t|/S_t",
-        Vec3::from(h.xi).norm(),
-        f.tangential.norm() / s_t,
-    );
+    close("ξ reset = |F_t|/S_t", Vec3::from(h.xi).norm(), f.tangential.norm() / s_t);
 }
 
 #[test]
@@ -274,23 +221,11 @@ fn rolling_type_a_constant_torque() {
     );
     assert_eq!(mk, Vec3::zeros(), "type A keeps no history");
     // independent of the rotation rate
-    let m2 = rolling_torque(
-        &cfg,
-        &contact(10e-6, 0.0, Vec3::zeros(), w * 1e-3, 1e-7),
-        f_n,
-        s_n,
-        &mut mk,
-    );
+    let m2 = rolling_torque(&cfg, &contact(10e-6, 0.0, Vec3::zeros(), w * 1e-3, 1e-7), f_n, s_n, &mut mk);
     close("|M| at ω/1000", m2.norm(), m.norm());
     // no rotation, no torque; tension (F_N ≤ 0), no torque
     assert_eq!(
-        rolling_torque(
-            &cfg,
-            &contact(10e-6, 0.0, Vec3::zeros(), Vec3::zeros(), 1e-7),
-            f_n,
-            s_n,
-            &mut mk
-        ),
+        rolling_torque(&cfg, &contact(10e-6, 0.0, Vec3::zeros(), Vec3::zeros(), 1e-7), f_n, s_n, &mut mk),
         Vec3::zeros()
     );
     assert_eq!(rolling_torque(&cfg, &c, -1.0, s_n, &mut mk), Vec3::zeros());
@@ -335,12 +270,7 @@ fn rolling_type_c_epsd_spring_damper_and_saturation() {
     for k in 1..steps_to_full + 10 {
         last = rolling_torque(&cfg, &c, f_n, s_n, &mut mk);
         if k + 1 < steps_to_full {
-            close_tol(
-                "EPSD spring grows with k_r",
-                mk.norm(),
-                kr * w.norm() * dt * (k + 1) as f64,
-                1e-9,
-            );
+            close_tol("EPSD spring grows with k_r", mk.norm(), kr * w.norm() * dt * (k + 1) as f64, 1e-9);
         }
     }
     close("EPSD saturated |M| = μr R* F_N", last.norm(), mmax);
@@ -349,16 +279,8 @@ fn rolling_type_c_epsd_spring_damper_and_saturation() {
     // reversing the rotation unloads elastically with k_r (dashpot back on)
     let back = contact(10e-6, 0.0, Vec3::zeros(), -w, dt);
     let t = rolling_torque(&cfg, &back, f_n, s_n, &mut mk);
-    close(
-        "EPSD unloading spring",
-        mk.norm(),
-        mmax - kr * w.norm() * dt,
-    );
-    close(
-        "EPSD unloading torque",
-        t.z,
-        -(mmax - kr * w.norm() * dt) + cr * w.z,
-    );
+    close("EPSD unloading spring", mk.norm(), mmax - kr * w.norm() * dt);
+    close("EPSD unloading torque", t.z, -(mmax - kr * w.norm() * dt) + cr * w.z);
     // a smaller normal force caps the stored torque at once
     let t = rolling_torque(&cfg, &back, 0.5 * f_n, s_n, &mut mk);
     assert!(t.norm() <= 0.5 * mmax * (1.0 + 1e-12) && mk.norm() <= 0.5 * mmax * (1.0 + 1e-12));

@@ -34,10 +34,7 @@ impl Domain {
         for a in 0..3 {
             let l = self.hi[a] - self.lo[a];
             if !(l.is_finite() && l > 0.0) {
-                anyhow::bail!(
-                    "domain: axis {} has length {l} m; hi must be greater than lo",
-                    ["x", "y", "z"][a]
-                );
+                anyhow::bail!("domain: axis {} has length {l} m; hi must be greater than lo", ["x", "y", "z"][a]);
             }
         }
         Ok(())

@@ -91,9 +91,7 @@ pub trait PairLaw: Send + Sync + 'static {
     fn max_time_step(&self, r_min: f64, m_min: f64) -> f64;
     /// Names of the history fields, in memory order, for checkpoints and docs.
     fn history_names(&self) -> Vec<String> {
-        (0..std::mem::size_of::<Self::History>() / 8)
-            .map(|k| format!("h{k}"))
-            .collect()
+        (0..std::mem::size_of::<Self::History>() / 8).map(|k| format!("h{k}")).collect()
     }
 }
 
@@ -180,15 +178,7 @@ pub trait ContactModel: Send + Sync {
     fn probe_pull_off(&self, c: &Contact, hist: &[f64], steps: usize) -> f64;
     /// Forces of particle-wall contacts: `points[k]` is the wall point seen by particle
     /// `particles[k]`.
-    fn wall_pass(
-        &self,
-        p: &Particles,
-        dt: f64,
-        particles: &[u32],
-        points: &[WallPoint],
-        hist: &mut [f64],
-        out: &mut [WallOut],
-    );
+    fn wall_pass(&self, p: &Particles, dt: f64, particles: &[u32], points: &[WallPoint], hist: &mut [f64], out: &mut [WallOut]);
 }
 
 /// Wraps a [`PairLaw`] into a [`ContactModel`] with monomorphic, parallel loops.

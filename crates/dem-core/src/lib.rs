@@ -29,10 +29,7 @@ pub mod wall;
 
 pub use domain::Domain;
 pub use hook::{ForceHook, HookContext};
-pub use law::{
-    Contact, ContactForce, ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, ParamDoc,
-    PairLaw,
-};
+pub use law::{Contact, ContactForce, ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 pub use material::Material;
 pub use nalgebra::{UnitQuaternion, Vector3};
 pub use particles::Particles;

@@ -61,17 +61,7 @@ impl Particles {
 
     /// Appends a particle with given mass (kg) and moment of inertia (kg·m²).
     #[allow(clippy::too_many_arguments)]
-    pub fn push(
-        &mut self,
-        id: u64,
-        pos: Vec3,
-        vel: Vec3,
-        omega: Vec3,
-        r: f64,
-        mass: f64,
-        inertia: f64,
-        material: u16,
-    ) {
+    pub fn push(&mut self, id: u64, pos: Vec3, vel: Vec3, omega: Vec3, r: f64, mass: f64, inertia: f64, material: u16) {
         self.pos.push(pos);
         self.vel.push(vel);
         self.omega.push(omega);

@@ -157,11 +157,7 @@ impl Simulation {
 
         // 3. neighbour list
         let max_d = max_d2.sqrt();
-        if self.force_rebuild
-            || self.rebuild_every_step
-            || 2.0 * max_d > self.skin
-            || max_d + self.wall_moved > self.skin
-        {
+        if self.force_rebuild || self.rebuild_every_step || 2.0 * max_d > self.skin || max_d + self.wall_moved > self.skin {
             let t0 = Instant::now();
             self.rebuild()?;
             self.timers.add(Phase::Neighbour, t0);
@@ -225,7 +221,8 @@ impl Simulation {
             };
             for slot in &mut self.laws {
                 let r = slot.pair_range.clone();
-                slot.model.pair_pass(&input, &self.pairs[r.clone()], &mut slot.pairs.hist, &mut self.pair_out[r]);
+                slot.model
+                    .pair_pass(&input, &self.pairs[r.clone()], &mut slot.pairs.hist, &mut self.pair_out[r]);
             }
         }
         self.timers.add(Phase::Pair, t0);
@@ -294,7 +291,14 @@ impl Simulation {
                             }
                         };
                     });
-                slot.model.wall_pass(p, dt, &slot.wall_particles, &slot.wall_points, &mut slot.walls.hist, &mut slot.wall_out);
+                slot.model.wall_pass(
+                    p,
+                    dt,
+                    &slot.wall_particles,
+                    &slot.wall_points,
+                    &mut slot.walls.hist,
+                    &mut slot.wall_out,
+                );
                 for (o, &(w, k)) in slot.wall_out.iter().zip(&slot.wall_contacts) {
                     if o.f == Vec3::zeros() && o.t == Vec3::zeros() {
                         continue;
@@ -394,11 +398,18 @@ impl Simulation {
         drop(law_idx);
         let mut s0 = 0;
         for l in 0..nl {
-            let e = s0 + self.pairs[s0..].iter().take_while(|pr| {
-                let (i, j) = (pr[0] as usize, pr[1] as usize);
-                self.law_of[p.material[i] as usize * nm + p.material[j] as usize] == Some(l as u16)
-            }).count();
-            let keys: Vec<Key> = self.pairs[s0..e].iter().map(|pr| (p.id[pr[0] as usize], p.id[pr[1] as usize])).collect();
+            let e = s0
+                + self.pairs[s0..]
+                    .iter()
+                    .take_while(|pr| {
+                        let (i, j) = (pr[0] as usize, pr[1] as usize);
+                        self.law_of[p.material[i] as usize * nm + p.material[j] as usize] == Some(l as u16)
+                    })
+                    .count();
+            let keys: Vec<Key> = self.pairs[s0..e]
+                .iter()
+                .map(|pr| (p.id[pr[0] as usize], p.id[pr[1] as usize]))
+                .collect();
             self.laws[l].pair_range = s0..e;
             self.laws[l].pairs.rekey(keys);
             s0 = e;
@@ -486,13 +497,20 @@ impl Simulation {
         for k in 0..p.len() {
             let r = p.radius[k];
             if !(r > 0.0 && r.is_finite()) {
-                bail!("add_particles: particle id {}: radius = {r} m; allowed: a finite value > 0", p.id[k]);
+                bail!(
+                    "add_particles: particle id {}: radius = {r} m; allowed: a finite value > 0",
+                    p.id[k]
+                );
             }
             if p.mass[k].is_nan() || p.mass[k] <= 0.0 {
                 bail!("add_particles: particle id {}: mass = {} kg; allowed: > 0", p.id[k], p.mass[k]);
             }
             if p.material[k] as usize >= nm {
-                bail!("add_particles: particle id {}: material index {} out of range (0..{nm})", p.id[k], p.material[k]);
+                bail!(
+                    "add_particles: particle id {}: material index {} out of range (0..{nm})",
+                    p.id[k],
+                    p.material[k]
+                );
             }
             if !p.pos[k].iter().all(|c| c.is_finite()) {
                 bail!("add_particles: particle id {}: position is not finite", p.id[k]);
@@ -688,13 +706,20 @@ impl Simulation {
     pub fn restore_neighbour_snapshot(&mut self, s: NeighbourSnapshot) -> anyhow::Result<()> {
         let n = self.particles.len();
         if s.x_build.len() != n || s.laws.len() != self.laws.len() {
-            bail!("checkpoint: neighbour state does not match the scenario ({} particles, {} laws)", n, self.laws.len());
+            bail!(
+                "checkpoint: neighbour state does not match the scenario ({} particles, {} laws)",
+                n,
+                self.laws.len()
+            );
         }
         if s.pairs.iter().any(|p| p[0] as usize >= n || p[1] as usize >= n) {
             bail!("checkpoint: pair list refers to a particle out of range");
         }
         for (slot, l) in self.laws.iter_mut().zip(s.laws) {
-            if l.pairs.stride != slot.model.history_len() || l.pair_range.1 > s.pairs.len() || l.pair_range.1 - l.pair_range.0 != l.pairs.len() {
+            if l.pairs.stride != slot.model.history_len()
+                || l.pair_range.1 > s.pairs.len()
+                || l.pair_range.1 - l.pair_range.0 != l.pairs.len()
+            {
                 bail!("checkpoint: history of law `{}` does not match its layout", slot.model.name());
             }
             slot.pair_range = l.pair_range.0..l.pair_range.1;
@@ -888,8 +913,16 @@ impl SimulationBuilder {
         let mut law_of = vec![None; nm * nm];
         let mut laws = Vec::new();
         for (a, b, cfg) in self.interactions {
-            let ia = self.materials.iter().position(|m| m.name == a).with_context(|| format!("interaction: unknown material `{a}`"))?;
-            let ib = self.materials.iter().position(|m| m.name == b).with_context(|| format!("interaction: unknown material `{b}`"))?;
+            let ia = self
+                .materials
+                .iter()
+                .position(|m| m.name == a)
+                .with_context(|| format!("interaction: unknown material `{a}`"))?;
+            let ib = self
+                .materials
+                .iter()
+                .position(|m| m.name == b)
+                .with_context(|| format!("interaction: unknown material `{b}`"))?;
             if law_of[ia * nm + ib].is_some() {
                 bail!("interaction between `{a}` and `{b}` is defined twice");
             }
@@ -919,7 +952,11 @@ impl SimulationBuilder {
             }
         }
         let r_max = p.radius.iter().cloned().fold(0.0, f64::max);
-        let r_mean = if p.is_empty() { 0.0 } else { p.radius.iter().sum::<f64>() / p.len() as f64 };
+        let r_mean = if p.is_empty() {
+            0.0
+        } else {
+            p.radius.iter().sum::<f64>() / p.len() as f64
+        };
         let skin = self.skin.unwrap_or(0.2 * r_mean);
         if !(skin >= 0.0 && skin.is_finite()) {
             bail!("skin = {skin} m; allowed: a finite value ≥ 0");

@@ -120,11 +120,7 @@ impl Checkpoint {
             wall_loads: sim
                 .wall_loads
                 .iter()
-                .map(|l| {
-                    [
-                        l.force.x, l.force.y, l.force.z, l.torque.x, l.torque.y, l.torque.z,
-                    ]
-                })
+                .map(|l| [l.force.x, l.force.y, l.force.z, l.torque.x, l.torque.y, l.torque.z])
                 .collect(),
             hook_states: sim.hooks.iter().map(|h| h.state()).collect(),
             excluded: sim.excluded.iter().copied().collect(),
@@ -208,8 +204,7 @@ pub fn to_bytes(c: &Checkpoint) -> anyhow::Result<Vec<u8>> {
 /// Writes a checkpoint atomically (temporary file, then rename).
 pub fn write(path: &Path, c: &Checkpoint) -> anyhow::Result<()> {
     let bytes = to_bytes(c)?;
-    write_atomic(path, &bytes)
-        .map_err(|e| anyhow::anyhow!("cannot write the checkpoint {}: {e}", path.display()))
+    write_atomic(path, &bytes).map_err(|e| anyhow::anyhow!("cannot write the checkpoint {}: {e}", path.display()))
 }
 
 /// Parses a checkpoint file's bytes; `name` is used in messages.
@@ -243,14 +238,12 @@ pub fn from_bytes(name: &str, b: &[u8]) -> anyhow::Result<Checkpoint> {
     if sum != fnv(payload) {
         anyhow::bail!("{name}: checkpoint checksum mismatch (the file is corrupt)");
     }
-    bincode::deserialize(payload)
-        .map_err(|e| anyhow::anyhow!("{name}: cannot decode the checkpoint: {e}"))
+    bincode::deserialize(payload).map_err(|e| anyhow::anyhow!("{name}: cannot decode the checkpoint: {e}"))
 }
 
 /// Reads a checkpoint file.
 pub fn read(path: &Path) -> anyhow::Result<Checkpoint> {
     let name = path.display().to_string();
-    let b = std::fs::read(path)
-        .map_err(|e| anyhow::anyhow!("{name}: cannot read the checkpoint: {e}"))?;
+    let b = std::fs::read(path).map_err(|e| anyhow::anyhow!("{name}: cannot read the checkpoint: {e}"))?;
     from_bytes(&name, &b)
 }

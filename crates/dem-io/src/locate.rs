@@ -90,11 +90,7 @@ impl fmt::Display for ScenarioError {
         if self.line == 0 {
             write!(f, "{}: {}", self.file, self.message)?;
         } else {
-            write!(
-                f,
-                "{}:{}:{}: {}",
-                self.file, self.line, self.column, self.message
-            )?;
+            write!(f, "{}:{}:{}: {}", self.file, self.line, self.column, self.message)?;
         }
         if let Some(s) = &self.snippet {
             write!(f, "\n{s}")?;
@@ -209,10 +205,7 @@ impl Source {
         let (line, column) = self.line_col(offset);
         let src_line = self.text.lines().nth(line - 1).unwrap_or("");
         let pad = " ".repeat(format!("{line}").len());
-        let snippet = format!(
-            "{line} | {src_line}\n{pad} | {}^",
-            " ".repeat(column.saturating_sub(1))
-        );
+        let snippet = format!("{line} | {src_line}\n{pad} | {}^", " ".repeat(column.saturating_sub(1)));
         ScenarioError {
             file: self.name.clone(),
             line,
@@ -275,23 +268,12 @@ impl Source {
 
     /// The key named `key` whose position lies inside `within` (a span from a `toml` error that
     /// points at the enclosing table), with its full path.
-    pub fn find_key_in_span(
-        &self,
-        key: &str,
-        within: &Range<usize>,
-    ) -> Option<(Vec<Seg>, Range<usize>)> {
-        fn walk(
-            n: Node<'_>,
-            path: &mut Vec<Seg>,
-            key: &str,
-            within: &Range<usize>,
-            best: &mut Option<(Vec<Seg>, Range<usize>)>,
-        ) {
+    pub fn find_key_in_span(&self, key: &str, within: &Range<usize>) -> Option<(Vec<Seg>, Range<usize>)> {
+        fn walk(n: Node<'_>, path: &mut Vec<Seg>, key: &str, within: &Range<usize>, best: &mut Option<(Vec<Seg>, Range<usize>)>) {
             for (ks, seg, c) in n.children() {
                 path.push(seg.clone());
                 if let (Seg::Key(k), Some(s)) = (&seg, &ks) {
-                    if k == key && s.start >= within.start && s.end <= within.end && best.is_none()
-                    {
+                    if k == key && s.start >= within.start && s.end <= within.end && best.is_none() {
                         *best = Some((path.clone(), s.clone()));
                     }
                 }
@@ -307,11 +289,7 @@ impl Source {
     /// The first key inside `within` whose value is written exactly as `literal` (e.g. `"high"`
     /// or `1.5`), with its full path: locates type errors inside tables that `toml` reports as
     /// a whole.
-    pub fn find_value_in_span(
-        &self,
-        literal: &str,
-        within: &Range<usize>,
-    ) -> Option<(Vec<Seg>, Range<usize>)> {
+    pub fn find_value_in_span(&self, literal: &str, within: &Range<usize>) -> Option<(Vec<Seg>, Range<usize>)> {
         fn walk(
             src: &str,
             n: Node<'_>,
@@ -323,11 +301,7 @@ impl Source {
             for (ks, seg, c) in n.children() {
                 path.push(seg.clone());
                 if let (Some(k), Some(v)) = (&ks, c.span()) {
-                    if best.is_none()
-                        && k.start >= within.start
-                        && v.end <= within.end
-                        && src.get(v.clone()).map(str::trim) == Some(lit)
-                    {
+                    if best.is_none() && k.start >= within.start && v.end <= within.end && src.get(v.clone()).map(str::trim) == Some(lit) {
                         *best = Some((path.clone(), k.clone()));
                     }
                 }
@@ -336,25 +310,13 @@ impl Source {
             }
         }
         let mut best = None;
-        walk(
-            &self.text,
-            self.root()?,
-            &mut Vec::new(),
-            literal,
-            within,
-            &mut best,
-        );
+        walk(&self.text, self.root()?, &mut Vec::new(), literal, within, &mut best);
         best
     }
 
     /// The innermost key whose `key = value` text contains the byte `offset`, as a path.
     pub fn key_at(&self, offset: usize) -> Option<Vec<Seg>> {
-        fn walk(
-            n: Node<'_>,
-            path: &mut Vec<Seg>,
-            offset: usize,
-            best: &mut Option<(usize, Vec<Seg>)>,
-        ) {
+        fn walk(n: Node<'_>, path: &mut Vec<Seg>, offset: usize, best: &mut Option<(usize, Vec<Seg>)>) {
             for (ks, seg, c) in n.children() {
                 path.push(seg.clone());
                 let vs = c.span();

@@ -4,17 +4,10 @@
 use dem_core::law::{registered, LawDescriptor};
 
 /// Plugin kinds in the order they are listed, with their section titles.
-const KINDS: &[(&str, &str)] = &[
-    ("contact law", "Contact laws"),
-    ("bond model", "Bond models"),
-    ("wall", "Walls"),
-];
+const KINDS: &[(&str, &str)] = &[("contact law", "Contact laws"), ("bond model", "Bond models"), ("wall", "Walls")];
 
 fn of_kind(kind: &str) -> Vec<&'static LawDescriptor> {
-    registered()
-        .into_iter()
-        .filter(|d| d.kind == kind)
-        .collect()
+    registered().into_iter().filter(|d| d.kind == kind).collect()
 }
 
 /// Every registered plugin with its parameters, units and defaults, as plain text.
@@ -121,14 +114,7 @@ pub fn markdown() -> String {
           Every table rejects unknown keys. Errors name the file, line, column and key.\n\n\
           | table | key | unit | default | meaning |\n|---|---|---|---|---|\n";
     for (t, k, u, d, m) in crate::scenario::KEYS {
-        s += &format!(
-            "| `{}` | `{}` | {} | {} | {} |\n",
-            t,
-            k,
-            md_escape(u),
-            md_escape(d),
-            md_escape(m)
-        );
+        s += &format!("| `{}` | `{}` | {} | {} | {} |\n", t, k, md_escape(u), md_escape(d), md_escape(m));
     }
     s
 }

@@ -49,10 +49,7 @@ impl std::error::Error for OutDirError {}
 
 fn is_own_output(name: &str) -> bool {
     (name.starts_with("particles_") || name.starts_with("walls_")) && name.ends_with(".vtu")
-        || matches!(
-            name,
-            "particles.pvd" | "walls.pvd" | SERIES | SUMMARY | CHECKPOINT | SCENARIO_COPY
-        )
+        || matches!(name, "particles.pvd" | "walls.pvd" | SERIES | SUMMARY | CHECKPOINT | SCENARIO_COPY)
         || name.ends_with(".tmp")
 }
 
@@ -64,18 +61,10 @@ pub fn check_out_dir(dir: &Path, text: &str, force: bool) -> Result<(), OutDirEr
         return Ok(());
     }
     if !dir.is_dir() {
-        return Err(OutDirError(format!(
-            "output folder {}: exists and is not a folder",
-            dir.display()
-        )));
+        return Err(OutDirError(format!("output folder {}: exists and is not a folder", dir.display())));
     }
     let entries: Vec<_> = fs::read_dir(dir)
-        .map_err(|e| {
-            OutDirError(format!(
-                "output folder {}: cannot list it: {e}",
-                dir.display()
-            ))
-        })?
+        .map_err(|e| OutDirError(format!("output folder {}: cannot list it: {e}", dir.display())))?
         .filter_map(|e| e.ok())
         .collect();
     if entries.is_empty() || force {
@@ -145,11 +134,7 @@ pub struct Runner {
 
 fn abs_dir(p: &Path) -> String {
     let d = scenario::base_dir(p);
-    let d = if d.as_os_str().is_empty() {
-        PathBuf::from(".")
-    } else {
-        d
-    };
+    let d = if d.as_os_str().is_empty() { PathBuf::from(".") } else { d };
     fs::canonicalize(&d).unwrap_or(d).display().to_string()
 }
 
@@ -158,13 +143,11 @@ impl Runner {
     /// [`check_out_dir`]. Creates the folder, copies the scenario, removes stale outputs of a
     /// previous run of the same scenario and writes the step-0 outputs.
     pub fn new(scenario: Scenario, scenario_path: &Path, out: &Path) -> anyhow::Result<Self> {
-        fs::create_dir_all(out)
-            .with_context(|| format!("cannot create the output folder {}", out.display()))?;
+        fs::create_dir_all(out).with_context(|| format!("cannot create the output folder {}", out.display()))?;
         for e in fs::read_dir(out)?.filter_map(|e| e.ok()) {
             let name = e.file_name().to_string_lossy().to_string();
             if is_own_output(&name) && e.path().is_file() {
-                fs::remove_file(e.path())
-                    .with_context(|| format!("cannot remove the stale {}", e.path().display()))?;
+                fs::remove_file(e.path()).with_context(|| format!("cannot remove the stale {}", e.path().display()))?;
             }
         }
         write_atomic(&out.join(SCENARIO_COPY), scenario.text.as_bytes())?;
@@ -200,16 +183,13 @@ impl Runner {
             Path::new(&ck.scenario_dir),
             Some(ck.particles.clone()),
         )
-        .map_err(|e| {
-            anyhow::anyhow!("the scenario stored in the checkpoint no longer validates: {e}")
-        })?;
+        .map_err(|e| anyhow::anyhow!("the scenario stored in the checkpoint no longer validates: {e}"))?;
         let state = ck.run.clone();
         let scenario_dir = ck.scenario_dir.clone();
         let wall_before = ck.wall_seconds;
         sc.rng_state = ck.rng_state;
         ck.restore(&mut sc.sim)?;
-        fs::create_dir_all(out)
-            .with_context(|| format!("cannot create the output folder {}", out.display()))?;
+        fs::create_dir_all(out).with_context(|| format!("cannot create the output folder {}", out.display()))?;
         write_atomic(&out.join(SCENARIO_COPY), sc.text.as_bytes())?;
         let has_walls = !sc.sim.walls.is_empty();
         let mut r = Self {
@@ -238,11 +218,7 @@ impl Runner {
                 let old = fs::read_to_string(&path)?;
                 let mut kept = String::new();
                 for (i, l) in old.lines().enumerate() {
-                    let keep = i == 0
-                        || l.split(',')
-                            .next()
-                            .and_then(|s| s.parse::<u64>().ok())
-                            .is_some_and(|s| s <= step);
+                    let keep = i == 0 || l.split(',').next().and_then(|s| s.parse::<u64>().ok()).is_some_and(|s| s <= step);
                     if keep {
                         kept.push_str(l);
                         kept.push('\n');
@@ -289,12 +265,7 @@ impl Runner {
     }
 
     fn write_pvds(&self) -> anyhow::Result<()> {
-        let parts: Vec<(f64, String)> = self
-            .state
-            .snapshots
-            .iter()
-            .map(|(t, p, _)| (*t, p.clone()))
-            .collect();
+        let parts: Vec<(f64, String)> = self.state.snapshots.iter().map(|(t, p, _)| (*t, p.clone())).collect();
         vtu::write_pvd(&self.out.join("particles.pvd"), &parts)?;
         if self.has_walls {
             let walls: Vec<(f64, String)> = self
@@ -393,9 +364,7 @@ impl Runner {
                 return Some(format!("time = {tt} s reached"));
             }
         }
-        if (st.ke_below.is_some() || st.ke_ratio_below.is_some())
-            && n.is_multiple_of(st.check_every)
-        {
+        if (st.ke_below.is_some() || st.ke_ratio_below.is_some()) && n.is_multiple_of(st.check_every) {
             let ke = sim.particles.kinetic_energy();
             self.state.stage_peak_ke = self.state.stage_peak_ke.max(ke);
             if t >= st.min_time - 0.5 * sim.dt {
@@ -426,21 +395,12 @@ impl Runner {
         }
         let cur = st[self.state.stage].max_steps(sim.dt);
         let done = sim.step_count - self.state.stage_start_step;
-        sim.step_count
-            + cur.saturating_sub(done)
-            + st[self.state.stage + 1..]
-                .iter()
-                .map(|s| s.max_steps(sim.dt))
-                .sum::<u64>()
+        sim.step_count + cur.saturating_sub(done) + st[self.state.stage + 1..].iter().map(|s| s.max_steps(sim.dt)).sum::<u64>()
     }
 
     /// Runs the remaining stages. `stop` is polled after every step: a non-zero value (a signal
     /// number) makes the run write a checkpoint and return [`Outcome::Interrupted`].
-    pub fn run(
-        &mut self,
-        stop: &AtomicUsize,
-        progress: &mut dyn FnMut(&Progress<'_>),
-    ) -> anyhow::Result<Outcome> {
+    pub fn run(&mut self, stop: &AtomicUsize, progress: &mut dyn FnMut(&Progress<'_>)) -> anyhow::Result<Outcome> {
         let start = Instant::now();
         let first_step = self.scenario.sim.step_count;
         let mut reported = Instant::now();
@@ -451,14 +411,8 @@ impl Runner {
             if let Some(why) = self.stage_done() {
                 let sim = &self.scenario.sim;
                 let name = self.scenario.stages[self.state.stage].name.clone();
-                tracing::info!(
-                    "stage `{name}` ended at step {} (t = {:.6} s): {why}",
-                    sim.step_count,
-                    sim.time
-                );
-                self.state
-                    .finished
-                    .push((name, sim.step_count, sim.time, why));
+                tracing::info!("stage `{name}` ended at step {} (t = {:.6} s): {why}", sim.step_count, sim.time);
+                self.state.finished.push((name, sim.step_count, sim.time, why));
                 self.state.stage += 1;
                 self.state.stage_start_step = sim.step_count;
                 self.state.stage_start_time = sim.time;
@@ -472,9 +426,7 @@ impl Runner {
             {
                 self.write_vtu()?;
             }
-            if self.due(CSV)
-                || (finished && self.state.last_step[CSV] != self.scenario.sim.step_count)
-            {
+            if self.due(CSV) || (finished && self.state.last_step[CSV] != self.scenario.sim.step_count) {
                 self.write_csv_row()?;
             }
             let ck_due = self.due(CKPT);
@@ -515,12 +467,7 @@ impl Runner {
         Ok(Outcome::Finished(self.summary(start, first_step, false)?))
     }
 
-    fn summary(
-        &mut self,
-        start: Instant,
-        first_step: u64,
-        interrupted: bool,
-    ) -> anyhow::Result<serde_json::Value> {
+    fn summary(&mut self, start: Instant, first_step: u64, interrupted: bool) -> anyhow::Result<serde_json::Value> {
         if let Some(w) = self.csv.as_mut() {
             w.flush()?;
         }

@@ -56,9 +56,7 @@
 use crate::at;
 use crate::locate::{backticked, path_string, suggest, ScenarioError, Seg, Source};
 use crate::rng::SplitMix64;
-use dem_core::{
-    ContactLawConfig, Domain, Material, Particles, Simulation, SimulationBuilder, Vec3, WallConfig,
-};
+use dem_core::{ContactLawConfig, Domain, Material, Particles, Simulation, SimulationBuilder, Vec3, WallConfig};
 use serde::Deserialize;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -311,14 +309,8 @@ pub struct OutputPlan {
 /// Where a particle came from, for error messages.
 #[derive(Clone, Debug)]
 enum Origin {
-    Csv {
-        file: String,
-        line: usize,
-        source: usize,
-    },
-    Generated {
-        source: usize,
-    },
+    Csv { file: String, line: usize, source: usize },
+    Generated { source: usize },
 }
 
 impl Origin {
@@ -367,9 +359,8 @@ impl std::fmt::Debug for Scenario {
 /// Reads and validates a scenario file and builds its simulation. Nothing is written anywhere.
 pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        ScenarioError::file_level(&name, format!("cannot read the scenario file: {e}"))
-    })?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| ScenarioError::file_level(&name, format!("cannot read the scenario file: {e}")))?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     from_text(&name, &text, &base, None)
 }
@@ -386,23 +377,16 @@ fn toml_error(src: &Source, e: &toml::de::Error) -> ScenarioError {
     let mut out = msg.clone();
     let words = backticked(&msg);
     let mut path: Option<Vec<Seg>> = None;
-    if (msg.starts_with("unknown field") || msg.starts_with("unknown variant")) && !words.is_empty()
-    {
+    if (msg.starts_with("unknown field") || msg.starts_with("unknown variant")) && !words.is_empty() {
         let bad = words[0];
         let candidates: Vec<&str> = words[1..].to_vec();
         if let Some(s) = suggest(bad, candidates.iter().copied()) {
             out.push_str(&format!("; did you mean `{s}`?"));
         }
-        let key = if msg.starts_with("unknown field") {
-            Some(bad)
-        } else {
-            None
-        };
+        let key = if msg.starts_with("unknown field") { Some(bad) } else { None };
         let found = match key {
             Some(k) => src.find_key_in_span(k, &span),
-            None => src
-                .find_key_in_span("type", &span)
-                .or_else(|| src.find_key_in_span("model", &span)),
+            None => src.find_key_in_span("type", &span).or_else(|| src.find_key_in_span("model", &span)),
         };
         if let Some((p, s)) = found {
             offset = s.start;
@@ -430,12 +414,7 @@ fn toml_error(src: &Source, e: &toml::de::Error) -> ScenarioError {
         None => {
             // unparsable text: name what stands left of `=` on the line
             let (line, _) = src.line_col(offset);
-            if let Some((k, _)) = src
-                .text
-                .lines()
-                .nth(line - 1)
-                .and_then(|l| l.split_once('='))
-            {
+            if let Some((k, _)) = src.text.lines().nth(line - 1).and_then(|l| l.split_once('=')) {
                 let k = k.trim();
                 if !k.is_empty() && !k.starts_with('[') {
                     out = format!("key `{k}`: {out}");
@@ -449,12 +428,7 @@ fn toml_error(src: &Source, e: &toml::de::Error) -> ScenarioError {
 /// Validates `text` (the scenario file `name`, whose relative paths start at `base`) and builds
 /// the simulation. With `particles` given (resuming a checkpoint) the particle sources are not
 /// read or generated.
-pub fn from_text(
-    name: &str,
-    text: &str,
-    base: &Path,
-    particles: Option<Particles>,
-) -> Result<Scenario, ScenarioError> {
+pub fn from_text(name: &str, text: &str, base: &Path, particles: Option<Particles>) -> Result<Scenario, ScenarioError> {
     let src = Source::new(name, text);
     let spec = parse(&src)?;
     build(&src, spec, base, particles)
@@ -468,12 +442,7 @@ fn fmt3(v: &[f64; 3]) -> String {
     format!("[{}, {}, {}]", v[0], v[1], v[2])
 }
 
-fn build(
-    src: &Source,
-    spec: ScenarioFile,
-    base: &Path,
-    particles: Option<Particles>,
-) -> Result<Scenario, ScenarioError> {
+fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Particles>) -> Result<Scenario, ScenarioError> {
     let e = |p: Vec<Seg>, m: String| src.error_at(&p, m);
     // domain
     let d = &spec.domain;
@@ -503,43 +472,31 @@ fn build(
     if !finite3(&spec.gravity) {
         return Err(e(
             at!["gravity"],
-            format!(
-                "key `gravity` = {}; allowed: finite (m/s²)",
-                fmt3(&spec.gravity)
-            ),
+            format!("key `gravity` = {}; allowed: finite (m/s²)", fmt3(&spec.gravity)),
         ));
     }
     if let Some(dt) = spec.dt {
         if !(dt > 0.0 && dt.is_finite()) {
-            return Err(e(at!["dt"], format!("key `dt` = {dt} s; allowed: a finite value > 0 (or leave it out: 0.2 × the stability limit)")));
+            return Err(e(
+                at!["dt"],
+                format!("key `dt` = {dt} s; allowed: a finite value > 0 (or leave it out: 0.2 × the stability limit)"),
+            ));
         }
     }
     if let Some(s) = spec.skin {
         if !(s >= 0.0 && s.is_finite()) {
-            return Err(e(
-                at!["skin"],
-                format!("key `skin` = {s} m; allowed: a finite value ≥ 0"),
-            ));
+            return Err(e(at!["skin"], format!("key `skin` = {s} m; allowed: a finite value ≥ 0")));
         }
     }
     // materials
     if spec.materials.is_empty() {
-        return Err(src.error_at_offset(
-            0,
-            "no [[material]] table: at least one material is required",
-        ));
+        return Err(src.error_at_offset(0, "no [[material]] table: at least one material is required"));
     }
     let mut mat_index: HashMap<String, u16> = HashMap::new();
     for (i, m) in spec.materials.iter().enumerate() {
         let p = |k: &str| at!["material", i, k];
         if mat_index.insert(m.name.clone(), i as u16).is_some() {
-            return Err(e(
-                p("name"),
-                format!(
-                    "key `name` = \"{}\": this material is defined twice",
-                    m.name
-                ),
-            ));
+            return Err(e(p("name"), format!("key `name` = \"{}\": this material is defined twice", m.name)));
         }
         if !(m.density > 0.0 && m.density.is_finite()) {
             return Err(e(
@@ -553,7 +510,10 @@ fn build(
         if m.youngs_modulus.is_nan() || m.youngs_modulus <= 0.0 {
             return Err(e(
                 p("youngs_modulus"),
-                format!("key `youngs_modulus` = {} Pa (material `{}`); allowed: > 0 (inf for a rigid wall)", m.youngs_modulus, m.name),
+                format!(
+                    "key `youngs_modulus` = {} Pa (material `{}`); allowed: > 0 (inf for a rigid wall)",
+                    m.youngs_modulus, m.name
+                ),
             ));
         }
         if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5) {
@@ -576,11 +536,7 @@ fn build(
                 &p,
                 format!(
                     "key `{key}`: unknown material `{name}`; defined materials: {}{hint}",
-                    names
-                        .iter()
-                        .map(|n| format!("`{n}`"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
                 ),
             )
         })
@@ -588,16 +544,8 @@ fn build(
     // interactions
     let mut seen_pairs = HashMap::new();
     for (i, it) in spec.interactions.iter().enumerate() {
-        let ia = lookup(
-            &it.materials[0],
-            at!["interaction", i, "materials", 0],
-            "materials",
-        )?;
-        let ib = lookup(
-            &it.materials[1],
-            at!["interaction", i, "materials", 1],
-            "materials",
-        )?;
+        let ia = lookup(&it.materials[0], at!["interaction", i, "materials", 0], "materials")?;
+        let ib = lookup(&it.materials[1], at!["interaction", i, "materials", 1], "materials")?;
         if let Some(j) = seen_pairs.insert((ia.min(ib), ia.max(ib)), i) {
             return Err(e(
                 at!["interaction", i, "materials"],
@@ -633,9 +581,7 @@ fn build(
         let wall = w.build(m).map_err(|err| {
             let msg = format!("{err:#}");
             let wp = at!["wall", i];
-            let located = backticked(&msg)
-                .into_iter()
-                .find_map(|k| src.find_key_under(&wp, k));
+            let located = backticked(&msg).into_iter().find_map(|k| src.find_key_under(&wp, k));
             let m = format!("{} (wall[{i}])", plugin_message(&msg, &located, "type"));
             src.error_at(&located.map(|x| x.0).unwrap_or(wp), m)
         })?;
@@ -643,10 +589,7 @@ fn build(
     }
     // stages
     if spec.stages.is_empty() {
-        return Err(src.error_at_offset(
-            0,
-            "no [[stage]] table: at least one stage (with `time` or `steps`) is required",
-        ));
+        return Err(src.error_at_offset(0, "no [[stage]] table: at least one stage (with `time` or `steps`) is required"));
     }
     let mut stages = Vec::new();
     for (i, s) in spec.stages.iter().enumerate() {
@@ -667,35 +610,32 @@ fn build(
             }
         }
         if s.steps == Some(0) {
-            return Err(e(
-                p("steps"),
-                format!("key `steps` = 0 (stage `{name}`); allowed: ≥ 1"),
-            ));
+            return Err(e(p("steps"), format!("key `steps` = 0 (stage `{name}`); allowed: ≥ 1")));
         }
         if let Some(k) = s.kinetic_energy_below {
             if !(k >= 0.0 && k.is_finite()) {
-                return Err(e(p("kinetic_energy_below"), format!("key `kinetic_energy_below` = {k} J (stage `{name}`); allowed: a finite value ≥ 0")));
+                return Err(e(
+                    p("kinetic_energy_below"),
+                    format!("key `kinetic_energy_below` = {k} J (stage `{name}`); allowed: a finite value ≥ 0"),
+                ));
             }
         }
         if let Some(r) = s.kinetic_energy_ratio_below {
             if !(r > 0.0 && r < 1.0) {
-                return Err(e(p("kinetic_energy_ratio_below"), format!("key `kinetic_energy_ratio_below` = {r} (stage `{name}`); allowed: 0 < ratio < 1")));
+                return Err(e(
+                    p("kinetic_energy_ratio_below"),
+                    format!("key `kinetic_energy_ratio_below` = {r} (stage `{name}`); allowed: 0 < ratio < 1"),
+                ));
             }
         }
         if !(s.min_time >= 0.0 && s.min_time.is_finite()) {
             return Err(e(
                 p("min_time"),
-                format!(
-                    "key `min_time` = {} s (stage `{name}`); allowed: a finite value ≥ 0",
-                    s.min_time
-                ),
+                format!("key `min_time` = {} s (stage `{name}`); allowed: a finite value ≥ 0", s.min_time),
             ));
         }
         if s.check_every == Some(0) {
-            return Err(e(
-                p("check_every"),
-                format!("key `check_every` = 0 (stage `{name}`); allowed: ≥ 1"),
-            ));
+            return Err(e(p("check_every"), format!("key `check_every` = 0 (stage `{name}`); allowed: ≥ 1")));
         }
         stages.push(Stage {
             name,
@@ -709,45 +649,24 @@ fn build(
     }
     // output
     let o = &spec.output;
-    let every = |steps: Option<u64>,
-                 interval: Option<f64>,
-                 ks: &str,
-                 ki: &str,
-                 default: Every|
-     -> Result<Every, ScenarioError> {
+    let every = |steps: Option<u64>, interval: Option<f64>, ks: &str, ki: &str, default: Every| -> Result<Every, ScenarioError> {
         match (steps, interval) {
             (Some(_), Some(_)) => Err(e(
                 at!["output", ki],
                 format!("keys `{ks}` and `{ki}` are both given; allowed: one of them"),
             )),
-            (Some(0), None) => Err(e(
-                at!["output", ks],
-                format!("key `{ks}` = 0; allowed: ≥ 1 (steps)"),
-            )),
+            (Some(0), None) => Err(e(at!["output", ks], format!("key `{ks}` = 0; allowed: ≥ 1 (steps)"))),
             (Some(n), None) => Ok(Every::Steps(n)),
-            (None, Some(t)) if !(t > 0.0 && t.is_finite()) => Err(e(
-                at!["output", ki],
-                format!("key `{ki}` = {t} s; allowed: a finite value > 0"),
-            )),
+            (None, Some(t)) if !(t > 0.0 && t.is_finite()) => {
+                Err(e(at!["output", ki], format!("key `{ki}` = {t} s; allowed: a finite value > 0")))
+            }
             (None, Some(t)) => Ok(Every::Interval(t)),
             (None, None) => Ok(default),
         }
     };
     let output = OutputPlan {
-        vtu: every(
-            o.vtu_every,
-            o.vtu_interval,
-            "vtu_every",
-            "vtu_interval",
-            Every::Never,
-        )?,
-        csv: every(
-            o.csv_every,
-            o.csv_interval,
-            "csv_every",
-            "csv_interval",
-            Every::Steps(100),
-        )?,
+        vtu: every(o.vtu_every, o.vtu_interval, "vtu_every", "vtu_interval", Every::Never)?,
+        csv: every(o.csv_every, o.csv_interval, "csv_every", "csv_interval", Every::Steps(100))?,
         checkpoint: every(
             o.checkpoint_every,
             o.checkpoint_interval,
@@ -767,10 +686,7 @@ fn build(
         }
     };
     if particles.is_empty() {
-        return Err(src.error_at_offset(
-            0,
-            "the scenario has no particles: add a [[particles]] table",
-        ));
+        return Err(src.error_at_offset(0, "the scenario has no particles: add a [[particles]] table"));
     }
     // build
     let mut b = SimulationBuilder::new(domain);
@@ -794,9 +710,7 @@ fn build(
     for w in walls {
         b.wall(w);
     }
-    b.set_particles(particles)
-        .gravity(Vec3::from(gravity))
-        .force_dt(force_dt);
+    b.set_particles(particles).gravity(Vec3::from(gravity)).force_dt(force_dt);
     if let Some(dt) = dt {
         b.dt(dt);
     }
@@ -806,10 +720,7 @@ fn build(
     let sim = b.build().map_err(|err| {
         let msg = format!("{err:#}");
         if let (Some(rest), true) = (msg.strip_prefix("dt "), has_dt) {
-            src.error_at(
-                &at!["dt"],
-                format!("key `dt` {rest}; set `force_dt = true` to run it anyway"),
-            )
+            src.error_at(&at!["dt"], format!("key `dt` {rest}; set `force_dt = true` to run it anyway"))
         } else if msg.starts_with("domain: periodic") {
             src.error_at(&at!["domain", "periodic"], format!("key `periodic`: {msg}"))
         } else if let Some(rest) = msg.strip_prefix("skin ") {
@@ -819,10 +730,7 @@ fn build(
         }
     })?;
     if sim.laws.is_empty() {
-        tracing::warn!(
-            "{}: no [[interaction]]: particles will not touch each other or the walls",
-            src.name
-        );
+        tracing::warn!("{}: no [[interaction]]: particles will not touch each other or the walls", src.name);
     }
     let stability_limit = sim.stability_limit();
     if sim.dt > stability_limit.0 {
@@ -845,11 +753,7 @@ fn build(
 }
 
 /// A plugin's validation message as "key `k`: ..." when the key it names was found.
-fn plugin_message(
-    msg: &str,
-    located: &Option<(Vec<Seg>, std::ops::Range<usize>)>,
-    fallback: &str,
-) -> String {
+fn plugin_message(msg: &str, located: &Option<(Vec<Seg>, std::ops::Range<usize>)>, fallback: &str) -> String {
     let key = match located.as_ref().and_then(|(p, _)| p.last()) {
         Some(Seg::Key(k)) => k.clone(),
         _ => return format!("key `{fallback}`: {msg}"),
@@ -862,12 +766,7 @@ fn plugin_message(
 }
 
 /// Radius distribution of a source: (r_min, r_max), validated.
-fn radii(
-    src: &Source,
-    s: &ParticleSource,
-    i: usize,
-    needed: bool,
-) -> Result<Option<(f64, f64)>, ScenarioError> {
+fn radii(src: &Source, s: &ParticleSource, i: usize, needed: bool) -> Result<Option<(f64, f64)>, ScenarioError> {
     let p = |k: &str| at!["particles", i, k];
     match (s.radius, s.radius_range) {
         (Some(_), Some(_)) => Err(src.error_at(
@@ -876,10 +775,7 @@ fn radii(
         )),
         (Some(r), None) => {
             if !(r > 0.0 && r.is_finite()) {
-                return Err(src.error_at(
-                    &p("radius"),
-                    format!("key `radius` = {r} m; allowed: a finite value > 0"),
-                ));
+                return Err(src.error_at(&p("radius"), format!("key `radius` = {r} m; allowed: a finite value > 0")));
             }
             Ok(Some((r, r)))
         }
@@ -887,13 +783,14 @@ fn radii(
             if !(a > 0.0 && a.is_finite() && b.is_finite()) {
                 return Err(src.error_at(
                     &p("radius_range"),
-                    format!(
-                        "key `radius_range` = [{a}, {b}] m; allowed: 0 < r_min ≤ r_max, finite"
-                    ),
+                    format!("key `radius_range` = [{a}, {b}] m; allowed: 0 < r_min ≤ r_max, finite"),
                 ));
             }
             if b < a {
-                return Err(src.error_at(&p("radius_range"), format!("key `radius_range` = [{a}, {b}] m: r_max < r_min; allowed: 0 < r_min ≤ r_max")));
+                return Err(src.error_at(
+                    &p("radius_range"),
+                    format!("key `radius_range` = [{a}, {b}] m: r_max < r_min; allowed: 0 < r_min ≤ r_max"),
+                ));
             }
             Ok(Some((a, b)))
         }
@@ -905,22 +802,11 @@ fn radii(
     }
 }
 
-fn check_box(
-    src: &Source,
-    i: usize,
-    kind: &str,
-    lo: &[f64; 3],
-    hi: &[f64; 3],
-    domain: &Domain,
-    rmax: f64,
-) -> Result<(), ScenarioError> {
+fn check_box(src: &Source, i: usize, kind: &str, lo: &[f64; 3], hi: &[f64; 3], domain: &Domain, rmax: f64) -> Result<(), ScenarioError> {
     let p = |k: &str| at!["particles", i, kind, k];
     for (k, v) in [("lo", lo), ("hi", hi)] {
         if !finite3(v) {
-            return Err(src.error_at(
-                &p(k),
-                format!("key `{k}` = {}; allowed: finite coordinates (m)", fmt3(v)),
-            ));
+            return Err(src.error_at(&p(k), format!("key `{k}` = {}; allowed: finite coordinates (m)", fmt3(v))));
         }
     }
     for a in 0..3 {
@@ -989,11 +875,7 @@ impl Grid {
                 continue;
             }
             let c = ((x[a] - self.lo[a]) / self.cell).floor() as i64;
-            k[a] = if self.ncell[a] > 0 {
-                c.rem_euclid(self.ncell[a])
-            } else {
-                c
-            };
+            k[a] = if self.ncell[a] > 0 { c.rem_euclid(self.ncell[a]) } else { c };
         }
         k
     }
@@ -1021,11 +903,7 @@ impl Grid {
                     let mut k = [c[0] + dx, c[1] + dy, c[2] + dz];
                     for (a, ka) in k.iter_mut().enumerate() {
                         if self.periodic[a] {
-                            *ka = if self.ncell[a] == 0 {
-                                0
-                            } else {
-                                ka.rem_euclid(self.ncell[a])
-                            };
+                            *ka = if self.ncell[a] == 0 { 0 } else { ka.rem_euclid(self.ncell[a]) };
                         }
                     }
                     if !keys.contains(&k) {
@@ -1063,10 +941,7 @@ fn read_csv(file_name: &str, text: &str) -> Result<Vec<CsvRow>, ScenarioError> {
     for (ln, raw) in text.lines().enumerate() {
         let line = ln + 1;
         let l = raw.trim();
-        if l.is_empty()
-            || l.starts_with('#')
-            || (rows.is_empty() && l.to_ascii_lowercase().starts_with("id"))
-        {
+        if l.is_empty() || l.starts_with('#') || (rows.is_empty() && l.to_ascii_lowercase().starts_with("id")) {
             continue;
         }
         let fields: Vec<&str> = l.split(',').map(str::trim).collect();
@@ -1074,52 +949,26 @@ fn read_csv(file_name: &str, text: &str) -> Result<Vec<CsvRow>, ScenarioError> {
             return Err(fe(
                 line,
                 1,
-                format!(
-                    "{} columns; expected 4 (id,x,y,z) or 5 (id,x,y,z,r)",
-                    fields.len()
-                ),
+                format!("{} columns; expected 4 (id,x,y,z) or 5 (id,x,y,z,r)", fields.len()),
             ));
         }
-        let id: u64 = fields[0].parse().map_err(|_| {
-            fe(
-                line,
-                1,
-                format!(
-                    "column `id` = `{}` is not a non-negative integer",
-                    fields[0]
-                ),
-            )
-        })?;
+        let id: u64 = fields[0]
+            .parse()
+            .map_err(|_| fe(line, 1, format!("column `id` = `{}` is not a non-negative integer", fields[0])))?;
         let mut v = [0.0; 4];
         let names = ["x", "y", "z", "r"];
         for c in 1..fields.len() {
-            let x: f64 = fields[c].parse().map_err(|_| {
-                fe(
-                    line,
-                    c + 1,
-                    format!(
-                        "column `{}` = `{}` is not a number",
-                        names[c - 1],
-                        fields[c]
-                    ),
-                )
-            })?;
+            let x: f64 = fields[c]
+                .parse()
+                .map_err(|_| fe(line, c + 1, format!("column `{}` = `{}` is not a number", names[c - 1], fields[c])))?;
             if !x.is_finite() {
-                return Err(fe(
-                    line,
-                    c + 1,
-                    format!("column `{}` = {x}; allowed: finite", names[c - 1]),
-                ));
+                return Err(fe(line, c + 1, format!("column `{}` = {x}; allowed: finite", names[c - 1])));
             }
             v[c - 1] = x;
         }
         let r = if fields.len() == 5 {
             if v[3] <= 0.0 {
-                return Err(fe(
-                    line,
-                    5,
-                    format!("column `r` = {} m; allowed: radius > 0", v[3]),
-                ));
+                return Err(fe(line, 5, format!("column `r` = {} m; allowed: radius > 0", v[3])));
             }
             Some(v[3])
         } else {
@@ -1152,10 +1001,7 @@ fn make_particles(
             let hint = suggest(&s.material, names.iter().copied())
                 .map(|x| format!("; did you mean `{x}`?"))
                 .unwrap_or_default();
-            return Err(src.error_at(
-                &p("material"),
-                format!("key `material`: unknown material `{}`{hint}", s.material),
-            ));
+            return Err(src.error_at(&p("material"), format!("key `material`: unknown material `{}`{hint}", s.material)));
         }
         let n_kinds = s.file.is_some() as u8 + s.lattice.is_some() as u8 + s.random.is_some() as u8;
         if n_kinds != 1 {
@@ -1165,16 +1011,17 @@ fn make_particles(
             ));
         }
         if !(s.max_overlap >= 0.0 && s.max_overlap <= 0.5) {
-            return Err(src.error_at(&p("max_overlap"), format!("key `max_overlap` = {}; allowed: 0 ≤ max_overlap ≤ 0.5 (fraction of the smaller radius)", s.max_overlap)));
+            return Err(src.error_at(
+                &p("max_overlap"),
+                format!(
+                    "key `max_overlap` = {}; allowed: 0 ≤ max_overlap ≤ 0.5 (fraction of the smaller radius)",
+                    s.max_overlap
+                ),
+            ));
         }
-        for (k, v) in [
-            ("velocity", &s.velocity),
-            ("angular_velocity", &s.angular_velocity),
-        ] {
+        for (k, v) in [("velocity", &s.velocity), ("angular_velocity", &s.angular_velocity)] {
             if !finite3(v) {
-                return Err(
-                    src.error_at(&p(k), format!("key `{k}` = {}; allowed: finite", fmt3(v)))
-                );
+                return Err(src.error_at(&p(k), format!("key `{k}` = {}; allowed: finite", fmt3(v))));
             }
         }
         let rr = radii(src, s, i, s.file.is_none())?;
@@ -1183,10 +1030,7 @@ fn make_particles(
             let text = std::fs::read_to_string(&path).map_err(|err| {
                 src.error_at(
                     &p("file"),
-                    format!(
-                        "key `file` = \"{f}\": cannot read the particle file {}: {err}",
-                        path.display()
-                    ),
+                    format!("key `file` = \"{f}\": cannot read the particle file {}: {err}", path.display()),
                 )
             })?;
             let fname = path.display().to_string();
@@ -1232,13 +1076,7 @@ fn make_particles(
         let rho = spec.materials[mat as usize].density;
         let v = Vec3::from(s.velocity);
         let w = Vec3::from(s.angular_velocity);
-        let push = |particles: &mut Particles,
-                    origin: &mut Vec<Origin>,
-                    grid: &mut Grid,
-                    id: u64,
-                    x: Vec3,
-                    r: f64,
-                    o: Origin| {
+        let push = |particles: &mut Particles, origin: &mut Vec<Origin>, grid: &mut Grid, id: u64, x: Vec3, r: f64, o: Origin| {
             let k = particles.len();
             particles.push_sphere(id, x, r, rho, mat);
             particles.vel[k] = v;
@@ -1303,10 +1141,7 @@ fn make_particles(
             if !(sp >= 2.0 * rmax_s && sp.is_finite()) {
                 return Err(src.error_at(
                     &at!["particles", i, "lattice", "spacing"],
-                    format!(
-                        "key `spacing` = {sp} m; allowed: ≥ 2 r_max = {:.4e} m (no overlaps)",
-                        2.0 * rmax_s
-                    ),
+                    format!("key `spacing` = {sp} m; allowed: ≥ 2 r_max = {:.4e} m (no overlaps)", 2.0 * rmax_s),
                 ));
             }
             check_box(src, i, "lattice", &l.lo, &l.hi, domain, rmax_s)?;
@@ -1334,15 +1169,7 @@ fn make_particles(
                             l.lo[2] + rmax_s + kz as f64 * sp,
                         );
                         let r = radius(&mut rng);
-                        push(
-                            &mut particles,
-                            &mut origin,
-                            &mut grid,
-                            id,
-                            x,
-                            r,
-                            Origin::Generated { source: i },
-                        );
+                        push(&mut particles, &mut origin, &mut grid, id, x, r, Origin::Generated { source: i });
                         id += 1;
                     }
                 }
@@ -1350,10 +1177,7 @@ fn make_particles(
         } else if let Some(rs) = &s.random {
             check_box(src, i, "random", &rs.lo, &rs.hi, domain, rmax_s)?;
             if rs.count == 0 {
-                return Err(src.error_at(
-                    &at!["particles", i, "random", "count"],
-                    "key `count` = 0; allowed: ≥ 1",
-                ));
+                return Err(src.error_at(&at!["particles", i, "random", "count"], "key `count` = 0; allowed: ≥ 1"));
             }
             let attempts = rs.max_attempts.unwrap_or(1000).max(1);
             for q in 0..rs.count {
@@ -1366,9 +1190,10 @@ fn make_particles(
                         rng.range(rs.lo[2] + r, rs.hi[2] - r),
                     );
                     grid.near(&x, &mut near);
-                    if near.iter().all(|&k| {
-                        grid.sep(&x, &particles.pos[k as usize]) >= r + particles.radius[k as usize]
-                    }) {
+                    if near
+                        .iter()
+                        .all(|&k| grid.sep(&x, &particles.pos[k as usize]) >= r + particles.radius[k as usize])
+                    {
                         push(
                             &mut particles,
                             &mut origin,
@@ -1454,10 +1279,9 @@ fn located(src: &Source, o: &Origin, msg: String) -> ScenarioError {
         },
         Origin::Generated { source } => {
             let s = &at!["particles", *source];
-            let key = ["random", "lattice"].into_iter().find(|k| {
-                src.span_of(&[s[0].clone(), s[1].clone(), Seg::from(*k)])
-                    .is_some()
-            });
+            let key = ["random", "lattice"]
+                .into_iter()
+                .find(|k| src.span_of(&[s[0].clone(), s[1].clone(), Seg::from(*k)]).is_some());
             match key {
                 Some(k) => src.error_at(&at!["particles", *source, k], format!("key `{k}`: {msg}")),
                 None => src.error_at(s, msg),
@@ -1475,39 +1299,177 @@ pub fn base_dir(path: &Path) -> PathBuf {
 pub const KEYS: &[(&str, &str, &str, &str, &str)] = &[
     ("(top level)", "description", "-", "none", "free text describing the scenario"),
     ("(top level)", "gravity", "m/s²", "[0, 0, 0]", "gravitational acceleration"),
-    ("(top level)", "dt", "s", "0.2 × stability limit", "time step; refused above the stability limit unless `force_dt`"),
+    (
+        "(top level)",
+        "dt",
+        "s",
+        "0.2 × stability limit",
+        "time step; refused above the stability limit unless `force_dt`",
+    ),
     ("(top level)", "force_dt", "-", "false", "accept a `dt` above the stability limit"),
     ("(top level)", "skin", "m", "0.2 × mean radius", "neighbour-list skin, ≥ 0"),
     ("(top level)", "seed", "-", "0", "seed of the particle generators"),
     ("[domain]", "lo", "m", "required", "lower corner [x, y, z]"),
     ("[domain]", "hi", "m", "required", "upper corner; hi > lo on every axis"),
-    ("[domain]", "periodic", "-", "[false, false, false]", "periodicity per axis; a periodic axis must be ≥ 3 interaction cells long"),
-    ("[[material]]", "name", "-", "required", "name used by interactions, walls and particles"),
+    (
+        "[domain]",
+        "periodic",
+        "-",
+        "[false, false, false]",
+        "periodicity per axis; a periodic axis must be ≥ 3 interaction cells long",
+    ),
+    (
+        "[[material]]",
+        "name",
+        "-",
+        "required",
+        "name used by interactions, walls and particles",
+    ),
     ("[[material]]", "density", "kg/m³", "2500", "density, > 0"),
-    ("[[material]]", "youngs_modulus", "Pa", "required", "Young's modulus E > 0 (`inf`: rigid)"),
+    (
+        "[[material]]",
+        "youngs_modulus",
+        "Pa",
+        "required",
+        "Young's modulus E > 0 (`inf`: rigid)",
+    ),
     ("[[material]]", "poisson_ratio", "-", "required", "Poisson's ratio, −1 < ν < 0.5"),
-    ("[[interaction]]", "materials", "-", "required", "the two material names, [\"a\", \"b\"]"),
-    ("[[interaction]]", "law", "-", "required", "contact law `{ type = \"...\", ... }`; see the contact laws below"),
-    ("[[wall]]", "type", "-", "required", "wall type; see the walls below (other keys are the wall's parameters)"),
+    (
+        "[[interaction]]",
+        "materials",
+        "-",
+        "required",
+        "the two material names, [\"a\", \"b\"]",
+    ),
+    (
+        "[[interaction]]",
+        "law",
+        "-",
+        "required",
+        "contact law `{ type = \"...\", ... }`; see the contact laws below",
+    ),
+    (
+        "[[wall]]",
+        "type",
+        "-",
+        "required",
+        "wall type; see the walls below (other keys are the wall's parameters)",
+    ),
     ("[[particles]]", "material", "-", "required", "material name"),
-    ("[[particles]]", "file", "-", "-", "CSV `id,x,y,z[,r]` (m) relative to the scenario; `#` lines and an `id,...` header skipped"),
-    ("[[particles]]", "lattice", "-", "-", "`{ lo, hi, spacing = 2.1 r_max, count = all sites }`: simple cubic sites in a box (m)"),
-    ("[[particles]]", "random", "-", "-", "`{ lo, hi, count, max_attempts = 1000 }`: random sequential insertion in a box, no overlaps"),
-    ("[[particles]]", "radius", "m", "-", "radius, > 0 (one of `radius`, `radius_range` for generated particles)"),
-    ("[[particles]]", "radius_range", "m", "-", "uniform radii in [r_min, r_max], 0 < r_min ≤ r_max"),
+    (
+        "[[particles]]",
+        "file",
+        "-",
+        "-",
+        "CSV `id,x,y,z[,r]` (m) relative to the scenario; `#` lines and an `id,...` header skipped",
+    ),
+    (
+        "[[particles]]",
+        "lattice",
+        "-",
+        "-",
+        "`{ lo, hi, spacing = 2.1 r_max, count = all sites }`: simple cubic sites in a box (m)",
+    ),
+    (
+        "[[particles]]",
+        "random",
+        "-",
+        "-",
+        "`{ lo, hi, count, max_attempts = 1000 }`: random sequential insertion in a box, no overlaps",
+    ),
+    (
+        "[[particles]]",
+        "radius",
+        "m",
+        "-",
+        "radius, > 0 (one of `radius`, `radius_range` for generated particles)",
+    ),
+    (
+        "[[particles]]",
+        "radius_range",
+        "m",
+        "-",
+        "uniform radii in [r_min, r_max], 0 < r_min ≤ r_max",
+    ),
     ("[[particles]]", "velocity", "m/s", "[0, 0, 0]", "initial velocity"),
-    ("[[particles]]", "angular_velocity", "rad/s", "[0, 0, 0]", "initial angular velocity"),
-    ("[[particles]]", "seed", "-", "seed + source index", "seed of this source's generator"),
-    ("[[particles]]", "first_id", "-", "largest id so far + 1", "id of the first generated particle"),
-    ("[[particles]]", "max_overlap", "-", "0", "accepted overlap as a fraction of the smaller radius, in [0, 0.5]"),
+    (
+        "[[particles]]",
+        "angular_velocity",
+        "rad/s",
+        "[0, 0, 0]",
+        "initial angular velocity",
+    ),
+    (
+        "[[particles]]",
+        "seed",
+        "-",
+        "seed + source index",
+        "seed of this source's generator",
+    ),
+    (
+        "[[particles]]",
+        "first_id",
+        "-",
+        "largest id so far + 1",
+        "id of the first generated particle",
+    ),
+    (
+        "[[particles]]",
+        "max_overlap",
+        "-",
+        "0",
+        "accepted overlap as a fraction of the smaller radius, in [0, 0.5]",
+    ),
     ("[[stage]]", "name", "-", "stage N", "name for reports"),
-    ("[[stage]]", "time", "s", "-", "duration (upper bound); `time` or `steps` is required"),
+    (
+        "[[stage]]",
+        "time",
+        "s",
+        "-",
+        "duration (upper bound); `time` or `steps` is required",
+    ),
     ("[[stage]]", "steps", "-", "-", "number of steps (upper bound)"),
-    ("[[stage]]", "kinetic_energy_below", "J", "-", "end early when the kinetic energy is below this"),
-    ("[[stage]]", "kinetic_energy_ratio_below", "-", "-", "end early when the kinetic energy is below this fraction of its peak in the stage, in (0, 1)"),
-    ("[[stage]]", "min_time", "s", "0", "kinetic-energy conditions count only after this time into the stage"),
+    (
+        "[[stage]]",
+        "kinetic_energy_below",
+        "J",
+        "-",
+        "end early when the kinetic energy is below this",
+    ),
+    (
+        "[[stage]]",
+        "kinetic_energy_ratio_below",
+        "-",
+        "-",
+        "end early when the kinetic energy is below this fraction of its peak in the stage, in (0, 1)",
+    ),
+    (
+        "[[stage]]",
+        "min_time",
+        "s",
+        "0",
+        "kinetic-energy conditions count only after this time into the stage",
+    ),
     ("[[stage]]", "check_every", "-", "100", "steps between kinetic-energy tests"),
-    ("[output]", "vtu_every / vtu_interval", "steps / s", "first and last only", "VTU snapshots (particles and walls) with PVD series"),
-    ("[output]", "csv_every / csv_interval", "steps / s", "100 steps", "rows of series.csv (time, kinetic energy, contacts, wall forces)"),
-    ("[output]", "checkpoint_every / checkpoint_interval", "steps / s", "end and SIGINT/SIGTERM only", "checkpoint.ckpt (atomic rewrite)"),
+    (
+        "[output]",
+        "vtu_every / vtu_interval",
+        "steps / s",
+        "first and last only",
+        "VTU snapshots (particles and walls) with PVD series",
+    ),
+    (
+        "[output]",
+        "csv_every / csv_interval",
+        "steps / s",
+        "100 steps",
+        "rows of series.csv (time, kinetic energy, contacts, wall forces)",
+    ),
+    (
+        "[output]",
+        "checkpoint_every / checkpoint_interval",
+        "steps / s",
+        "end and SIGINT/SIGTERM only",
+        "checkpoint.ckpt (atomic rewrite)",
+    ),
 ];

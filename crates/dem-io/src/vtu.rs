@@ -55,13 +55,7 @@ fn vec3s<'a>(name: &'static str, v: impl IntoIterator<Item = &'a Vec3>) -> Array
 }
 
 /// Serialises an unstructured grid with appended raw binary data.
-fn grid_bytes(
-    points: Array,
-    cells: (Vec<i64>, Vec<i64>, Vec<u8>),
-    point_data: Vec<Array>,
-    cell_data: Vec<Array>,
-    time: f64,
-) -> Vec<u8> {
+fn grid_bytes(points: Array, cells: (Vec<i64>, Vec<i64>, Vec<u8>), point_data: Vec<Array>, cell_data: Vec<Array>, time: f64) -> Vec<u8> {
     let n_points = points.bytes.len() / 24;
     let n_cells = cells.2.len();
     let (conn, offs, types) = cells;
@@ -95,9 +89,7 @@ fn grid_bytes(
     xml.push_str("    <FieldData>\n");
     decl(&time_array, &mut xml, " NumberOfTuples=\"1\"");
     xml.push_str("    </FieldData>\n");
-    xml.push_str(&format!(
-        "    <Piece NumberOfPoints=\"{n_points}\" NumberOfCells=\"{n_cells}\">\n"
-    ));
+    xml.push_str(&format!("    <Piece NumberOfPoints=\"{n_points}\" NumberOfCells=\"{n_cells}\">\n"));
     xml.push_str("      <PointData>\n");
     for a in &point_data {
         decl(a, &mut xml, "");
@@ -122,18 +114,10 @@ fn grid_bytes(
 /// The particles as a VTU file (bytes), in stable-id order, as vertex cells.
 pub fn particles_vtu(sim: &Simulation) -> Vec<u8> {
     let p = &sim.particles;
-    let order: Vec<usize> = p
-        .index_by_id()
-        .into_iter()
-        .map(|(_, k)| k as usize)
-        .collect();
+    let order: Vec<usize> = p.index_by_id().into_iter().map(|(_, k)| k as usize).collect();
     let n = order.len();
     let points = vec3s("Points", order.iter().map(|&k| &p.pos[k]));
-    let cells = (
-        (0..n as i64).collect(),
-        (1..=n as i64).collect(),
-        vec![1u8; n],
-    );
+    let cells = ((0..n as i64).collect(), (1..=n as i64).collect(), vec![1u8; n]);
     let pd = vec![
         i64s("id", order.iter().map(|&k| p.id[k] as i64)),
         f64s("radius", 1, order.iter().map(|&k| p.radius[k])),
@@ -142,10 +126,7 @@ pub fn particles_vtu(sim: &Simulation) -> Vec<u8> {
         vec3s("angular_velocity", order.iter().map(|&k| &p.omega[k])),
         vec3s("force", order.iter().map(|&k| &p.force[k])),
         i32s("material", order.iter().map(|&k| p.material[k] as i32)),
-        i32s(
-            "coordination",
-            order.iter().map(|&k| p.coordination[k] as i32),
-        ),
+        i32s("coordination", order.iter().map(|&k| p.coordination[k] as i32)),
     ];
     grid_bytes(points, cells, pd, Vec::new(), sim.time)
 }
@@ -178,11 +159,11 @@ pub fn walls_vtu(sim: &Simulation) -> Vec<u8> {
 
 /// Writes a PVD collection listing `(time (s), file name relative to the PVD)` entries.
 pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> io::Result<()> {
-    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
+    let mut s = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+    );
     for (t, f) in entries {
-        s.push_str(&format!(
-            "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>\n"
-        ));
+        s.push_str(&format!("    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>\n"));
     }
     s.push_str("  </Collection>\n</VTKFile>\n");
     write_atomic(path, s.as_bytes())

@@ -87,23 +87,12 @@ fn two_n_steps_equal_n_checkpoint_resume_n() {
     let mut b = build(None);
     b.run(n).unwrap();
     let (lp, lw) = live_history(&b);
-    assert!(
-        lw > 20,
-        "sliding on the floor: {lw} wall contacts with a tangential spring"
-    );
+    assert!(lw > 20, "sliding on the floor: {lw} wall contacts with a tangential spring");
     assert!(
         lp > 10,
         "the upper layer slides over the lower: {lp} pair contacts with a tangential spring"
     );
-    let ck = Checkpoint::capture(
-        &b,
-        "sliding.toml",
-        ".",
-        SLIDING,
-        &RunState::default(),
-        0,
-        0.0,
-    );
+    let ck = Checkpoint::capture(&b, "sliding.toml", ".", SLIDING, &RunState::default(), 0, 0.0);
     let bytes = checkpoint::to_bytes(&ck).unwrap();
     drop(b);
     let ck = checkpoint::from_bytes("mem", &bytes).unwrap();
@@ -114,11 +103,7 @@ fn two_n_steps_equal_n_checkpoint_resume_n() {
     assert_eq!(a.step_count, c.step_count);
     assert_eq!(a.time.to_bits(), c.time.to_bits());
     assert_eq!(a.state_hash(), c.state_hash(), "state hash");
-    assert_eq!(
-        bits(&a.particles),
-        bits(&c.particles),
-        "every particle array, bit for bit"
-    );
+    assert_eq!(bits(&a.particles), bits(&c.particles), "every particle array, bit for bit");
     assert_eq!(
         bits(&a.neighbour_snapshot()),
         bits(&c.neighbour_snapshot()),
@@ -138,15 +123,7 @@ fn two_n_steps_equal_n_checkpoint_resume_n() {
 fn checkpoint_files_are_versioned_and_checked() {
     let mut b = build(None);
     b.run(10).unwrap();
-    let ck = Checkpoint::capture(
-        &b,
-        "sliding.toml",
-        ".",
-        SLIDING,
-        &RunState::default(),
-        0,
-        0.0,
-    );
+    let ck = Checkpoint::capture(&b, "sliding.toml", ".", SLIDING, &RunState::default(), 0, 0.0);
     let mut bytes = checkpoint::to_bytes(&ck).unwrap();
     let dir = std::env::temp_dir().join(format!("dem-io-ckpt-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -159,19 +136,12 @@ fn checkpoint_files_are_versioned_and_checked() {
     // a corrupt payload
     let last = bytes.len() - 20;
     bytes[last] ^= 1;
-    let e = checkpoint::from_bytes("x.ckpt", &bytes)
-        .unwrap_err()
-        .to_string();
+    let e = checkpoint::from_bytes("x.ckpt", &bytes).unwrap_err().to_string();
     assert!(e.contains("checksum"), "{e}");
     // another version
     bytes[8] = 99;
-    let e = checkpoint::from_bytes("x.ckpt", &bytes)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("format version 99") && e.contains("reads version 1"),
-        "{e}"
-    );
+    let e = checkpoint::from_bytes("x.ckpt", &bytes).unwrap_err().to_string();
+    assert!(e.contains("format version 99") && e.contains("reads version 1"), "{e}");
     let e = checkpoint::from_bytes("x.ckpt", b"not a checkpoint at all....")
         .unwrap_err()
         .to_string();

@@ -69,10 +69,7 @@ fn python_vtk(out: &Path) -> String {
         !stdout.starts_with("MISSING-VTK"),
         "this test needs the Python `vtk` package (pip install vtk): {stdout}"
     );
-    assert!(
-        res.status.success(),
-        "VTK failed to read the output:\n{stdout}\n{stderr}"
-    );
+    assert!(res.status.success(), "VTK failed to read the output:\n{stdout}\n{stderr}");
     stdout
 }
 
@@ -93,10 +90,7 @@ fn vtu_and_pvd_read_by_vtk_match_the_simulation() {
     let text = python_vtk(&out);
     let mut lines = text.lines();
     let first = lines.next().unwrap();
-    assert_eq!(
-        first, "PVD particles 4",
-        "snapshots at steps 0, 200, 400, 600"
-    );
+    assert_eq!(first, "PVD particles 4", "snapshots at steps 0, 200, 400, 600");
     // parse the datasets
     let mut files: Vec<(String, f64, usize, usize, Vec<Vec<String>>)> = Vec::new();
     let mut walls = Vec::new();
@@ -110,11 +104,7 @@ fn vtu_and_pvd_read_by_vtk_match_the_simulation() {
                 w[4].parse().unwrap(),
                 Vec::new(),
             )),
-            "ROW" => files
-                .last_mut()
-                .unwrap()
-                .4
-                .push(w[1..].iter().map(|s| s.to_string()).collect()),
+            "ROW" => files.last_mut().unwrap().4.push(w[1..].iter().map(|s| s.to_string()).collect()),
             "WALLS" => walls.push((
                 w[2].parse::<usize>().unwrap(),
                 w[3].parse::<usize>().unwrap(),
@@ -145,21 +135,9 @@ fn vtu_and_pvd_read_by_vtk_match_the_simulation() {
         assert_eq!(row[0].parse::<u64>().unwrap(), id);
         assert_eq!(f(1).to_bits(), p.radius[k].to_bits(), "radius of id {id}");
         for a in 0..3 {
-            assert_eq!(
-                f(2 + a).to_bits(),
-                p.vel[k][a].to_bits(),
-                "velocity of id {id}"
-            );
-            assert_eq!(
-                f(5 + a).to_bits(),
-                p.omega[k][a].to_bits(),
-                "angular velocity of id {id}"
-            );
-            assert_eq!(
-                f(8 + a).to_bits(),
-                p.force[k][a].to_bits(),
-                "force of id {id}"
-            );
+            assert_eq!(f(2 + a).to_bits(), p.vel[k][a].to_bits(), "velocity of id {id}");
+            assert_eq!(f(5 + a).to_bits(), p.omega[k][a].to_bits(), "angular velocity of id {id}");
+            assert_eq!(f(8 + a).to_bits(), p.force[k][a].to_bits(), "force of id {id}");
         }
         assert_eq!(row[11].parse::<u16>().unwrap(), p.material[k]);
         assert_eq!(row[12].parse::<u32>().unwrap(), p.coordination[k]);
@@ -170,11 +148,7 @@ fn vtu_and_pvd_read_by_vtk_match_the_simulation() {
         assert_eq!(row[3].parse::<f64>().unwrap(), -0.02);
         assert_eq!(row[7].parse::<f64>().unwrap(), 3.0);
     }
-    let moving = files[3]
-        .4
-        .iter()
-        .filter(|r| r[4].parse::<f64>().unwrap() != 0.0)
-        .count();
+    let moving = files[3].4.iter().filter(|r| r[4].parse::<f64>().unwrap() != 0.0).count();
     assert!(moving > 100, "particles fall under gravity");
     // walls: two planes, 2 triangles and 4 points each
     assert_eq!(walls.len(), 4);

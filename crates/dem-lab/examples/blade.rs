@@ -23,15 +23,8 @@ fn main() -> anyhow::Result<()> {
         eprintln!("blade: wrote {}", stl.display());
     }
     let out = match args.iter().position(|a| a == "--out") {
-        Some(k) => PathBuf::from(
-            args.get(k + 1)
-                .ok_or_else(|| anyhow::anyhow!("--out needs a folder"))?,
-        ),
-        None => PathBuf::from(if small {
-            "blade_out_small"
-        } else {
-            "blade_out"
-        }),
+        Some(k) => PathBuf::from(args.get(k + 1).ok_or_else(|| anyhow::anyhow!("--out needs a folder"))?),
+        None => PathBuf::from(if small { "blade_out_small" } else { "blade_out" }),
     };
     let m = dem_lab::EptMaterial::from_file(&root.join("examples/ept/material.toml"))?;
     let t = if small {

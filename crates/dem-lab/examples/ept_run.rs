@@ -14,6 +14,9 @@ fn main() -> anyhow::Result<()> {
     for f in &s.flow_function {
         println!("sigma_c = {:.0} Pa  sigma_u = {:.1} Pa  ffc = {:.2}", f.sigma_c, f.sigma_u, f.ffc);
     }
-    println!("slope = {:.4}, micro fit R² = {:.3}, {:.1} s", s.slope, s.micro_fit.2, s.wall_seconds);
+    println!(
+        "slope = {:.4}, micro fit R² = {:.3}, {:.1} s",
+        s.slope, s.micro_fit.2, s.wall_seconds
+    );
     Ok(())
 }

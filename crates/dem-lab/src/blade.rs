@@ -34,9 +34,7 @@
 use crate::ept::{write_atomic, EptMaterial};
 use anyhow::{bail, Context};
 use dem_analysis::{compute_fields, CgConfig, Fields, Kernel, Snapshot, TimeAverage};
-use dem_core::{
-    ContactLawConfig, Domain, Material, Particles, Simulation, SimulationBuilder, Vec3,
-};
+use dem_core::{ContactLawConfig, Domain, Material, Particles, Simulation, SimulationBuilder, Vec3};
 use dem_geometry::insertion::{place_spheres, push_spheres, Rng};
 use dem_geometry::{MeshWall, Motion, PlaneWall, PlatenWall, Region, ServoConfig};
 use plotters::prelude::*;
@@ -270,14 +268,7 @@ pub fn blade_triangles(thickness: f64, y_lo: f64, y_hi: f64, height: f64) -> Vec
             if i & 4 == 0 { lo.z } else { hi.z },
         )
     };
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
+    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
     quads
         .iter()
         .flat_map(|q| [[v(q[0]), v(q[1]), v(q[2])], [v(q[0]), v(q[2]), v(q[3])]])
@@ -329,51 +320,18 @@ fn build(
     );
     let mut b = SimulationBuilder::new(domain);
     let p = &m.particles;
-    b.material(Material::new(
-        "powder",
-        p.density,
-        p.youngs_modulus,
-        p.poisson_ratio,
-    ));
+    b.material(Material::new("powder", p.density, p.youngs_modulus, p.poisson_ratio));
     let w = m.walls.clone().unwrap_or(crate::ept::WallSpec {
         youngs_modulus: f64::INFINITY,
         poisson_ratio: 0.3,
     });
-    b.material(Material::new(
-        "platen",
-        7800.0,
-        w.youngs_modulus,
-        w.poisson_ratio,
-    ));
-    b.material(Material::new(
-        "side",
-        7800.0,
-        w.youngs_modulus,
-        w.poisson_ratio,
-    ));
+    b.material(Material::new("platen", 7800.0, w.youngs_modulus, w.poisson_ratio));
+    b.material(Material::new("side", 7800.0, w.youngs_modulus, w.poisson_ratio));
     b.interaction("powder", "powder", clone_law(m.law.as_ref())?);
-    b.interaction(
-        "powder",
-        "platen",
-        clone_law(m.platen_law.as_deref().unwrap_or(m.law.as_ref()))?,
-    );
-    b.interaction(
-        "powder",
-        "side",
-        clone_law(m.die_law.as_deref().unwrap_or(m.law.as_ref()))?,
-    );
-    b.wall(Box::new(PlaneWall::new(
-        Vec3::zeros(),
-        Vec3::z(),
-        Vec3::zeros(),
-        1,
-    )?));
-    b.wall(Box::new(PlaneWall::new(
-        Vec3::zeros(),
-        Vec3::x(),
-        Vec3::zeros(),
-        2,
-    )?));
+    b.interaction("powder", "platen", clone_law(m.platen_law.as_deref().unwrap_or(m.law.as_ref()))?);
+    b.interaction("powder", "side", clone_law(m.die_law.as_deref().unwrap_or(m.law.as_ref()))?);
+    b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), 1)?));
+    b.wall(Box::new(PlaneWall::new(Vec3::zeros(), Vec3::x(), Vec3::zeros(), 2)?));
     b.wall(Box::new(PlaneWall::new(
         Vec3::new(t.length, 0.0, 0.0),
         -Vec3::x(),
@@ -387,13 +345,9 @@ fn build(
         [t.length + 2.0 * d, t.width + 4.0 * d],
         1,
     )?));
-    let shifted: Vec<[Vec3; 3]> = blade
-        .iter()
-        .map(|tr| tr.map(|p| p + Vec3::new(-0.1 * d, 0.0, 0.0)))
-        .collect();
+    let shifted: Vec<[Vec3; 3]> = blade.iter().map(|tr| tr.map(|p| p + Vec3::new(-0.1 * d, 0.0, 0.0))).collect();
     b.wall(Box::new(MeshWall::new(shifted, 1)?));
-    b.set_particles(particles)
-        .gravity(Vec3::new(0.0, 0.0, -m.test.gravity));
+    b.set_particles(particles).gravity(Vec3::new(0.0, 0.0, -m.test.gravity));
     if let Some(dt) = m.test.dt {
         b.dt(dt);
     }
@@ -408,19 +362,12 @@ fn stress_on_platen(sim: &Simulation, area: f64) -> f64 {
 /// Σ t V_cell of `f` (N).
 fn integrated_t(f: &Fields) -> Vec3 {
     let v = f.grid.cell_volume();
-    f.interaction_force
-        .iter()
-        .fold(Vec3::zeros(), |a, t| a + t * v)
+    f.interaction_force.iter().fold(Vec3::zeros(), |a, t| a + t * v)
 }
 
 /// Runs the fill, consolidation and cut; writes outputs into `out` if given (see
 /// [`write_outputs`]). `progress` prints stage summaries to stderr.
-pub fn run(
-    m: &EptMaterial,
-    t: &BladeTest,
-    out: Option<&Path>,
-    progress: bool,
-) -> anyhow::Result<BladeResult> {
+pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -> anyhow::Result<BladeResult> {
     let t0 = Instant::now();
     let blade_tris = dem_geometry::mesh::read_stl(&t.blade_stl.display().to_string())?;
     let (mut blo, mut bhi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
@@ -431,17 +378,11 @@ pub fn run(
     let thickness = bhi.x - blo.x;
     // ---- 1. fill
     let mut rng = Rng::new(t.seed);
-    let radii: Vec<f64> = (0..t.count)
-        .map(|_| m.particles.distribution.sample(&mut rng))
-        .collect();
+    let radii: Vec<f64> = (0..t.count).map(|_| m.particles.distribution.sample(&mut rng)).collect();
     let n = radii.len() as f64;
     let d = 2.0 * radii.iter().sum::<f64>() / n;
     let rmax = radii.iter().copied().fold(0.0, f64::max);
-    if blo.y > -2.0 * d
-        || bhi.y < t.width + 2.0 * d
-        || bhi.x.abs() > 1e-6 * d
-        || blo.z.abs() > 1e-6 * d
-    {
+    if blo.y > -2.0 * d || bhi.y < t.width + 2.0 * d || bhi.x.abs() > 1e-6 * d || blo.z.abs() > 1e-6 * d {
         bail!(
             "blade: {}: the blade must have its front face at x = 0 and lower edge at z = 0 and span y ∈ [{:.2e}, {:.2e}] m; it spans {blo:?} .. {bhi:?}",
             t.blade_stl.display(),
@@ -482,18 +423,19 @@ pub fn run(
             break;
         }
         if sim.time > t.max_settle_time {
-            tracing::warn!(
-                "blade fill: not settled after {:.3} s (E_kin ratio {:.2e})",
-                sim.time,
-                ke / ke_ref
-            );
+            tracing::warn!("blade fill: not settled after {:.3} s (E_kin ratio {:.2e})", sim.time, ke / ke_ref);
             break;
         }
     }
     let h0 = surface_height(&sim.particles);
     let t_fill = t0.elapsed().as_secs_f64();
     if progress {
-        eprintln!("blade: fill of {} spheres settled at h0 = {:.2} mm after {:.3} s simulated ({t_fill:.1} s)", t.count, h0 * 1e3, sim.time);
+        eprintln!(
+            "blade: fill of {} spheres settled at h0 = {:.2} mm after {:.3} s simulated ({t_fill:.1} s)",
+            t.count,
+            h0 * 1e3,
+            sim.time
+        );
     }
 
     // ---- 2. consolidation: platen down at constant speed to σc, servo hold, unloading
@@ -527,7 +469,10 @@ pub fn run(
             break;
         }
         if k > max_steps {
-            bail!("blade: consolidation did not reach σc = {} Pa before 90 % strain (stress {s:.1} Pa)", t.sigma_c);
+            bail!(
+                "blade: consolidation did not reach σc = {} Pa before 90 % strain (stress {s:.1} Pa)",
+                t.sigma_c
+            );
         }
     }
     let h_now = platen_mut(&mut sim)?.current_centre().z;
@@ -563,9 +508,7 @@ pub fn run(
         }
     }
     let sigma_c_reached = held.iter().sum::<f64>() / held.len().max(1) as f64;
-    platen_mut(&mut sim)?.kin.motion = Motion::Velocity {
-        velocity: [0.0, 0.0, v_c],
-    };
+    platen_mut(&mut sim)?.kin.motion = Motion::Velocity { velocity: [0.0, 0.0, v_c] };
     let mut k = 0u64;
     loop {
         sim.step()?;
@@ -608,7 +551,10 @@ pub fn run(
     let t2 = Instant::now();
     let tip_z = bed_height - t.blade_depth;
     if tip_z < 2.0 * d {
-        bail!("blade: the blade tip would be {:.2e} m above the floor; allowed: ≥ 2 d̄ (reduce blade_depth)", tip_z);
+        bail!(
+            "blade: the blade tip would be {:.2e} m above the floor; allowed: ≥ 2 d̄ (reduce blade_depth)",
+            tip_z
+        );
     }
     let x_start = -0.1 * d;
     {
@@ -619,9 +565,7 @@ pub fn run(
         };
     }
     sim.force_rebuild = true;
-    let x_front = |sim: &mut Simulation| -> anyhow::Result<f64> {
-        Ok(x_start + blade_mut(sim)?.kin.offset.x)
-    };
+    let x_front = |sim: &mut Simulation| -> anyhow::Result<f64> { Ok(x_start + blade_mut(sim)?.kin.offset.x) };
     let cfg_at = |xf: f64| -> CgConfig {
         let mut c = CgConfig::new(
             Kernel::Gaussian {
@@ -678,11 +622,7 @@ pub fn run(
             blade_only.walls.retain(|w| w.wall as usize == BLADE);
             let tb = integrated_t(&compute_fields(&blade_only, &cfg)?);
             let drag = -f;
-            let (lo, hi, c) = (
-                cfg.lo.unwrap_or_default(),
-                cfg.hi.unwrap_or_default(),
-                3.0 * t.cg_width,
-            );
+            let (lo, hi, c) = (cfg.lo.unwrap_or_default(), cfg.hi.unwrap_or_default(), 3.0 * t.cg_width);
             let contacts_outside = blade_only
                 .walls
                 .iter()
@@ -712,15 +652,9 @@ pub fn run(
     let ns = steady.len().max(1) as f64;
     let drag_mean = -steady.iter().map(|r| r.force_on_blade[0]).sum::<f64>() / ns;
     let drag_z_mean = -steady.iter().map(|r| r.force_on_blade[2]).sum::<f64>() / ns;
-    let drag_std = (steady
-        .iter()
-        .map(|r| (-r.force_on_blade[0] - drag_mean).powi(2))
-        .sum::<f64>()
-        / (ns - 1.0).max(1.0))
-    .sqrt();
+    let drag_std = (steady.iter().map(|r| (-r.force_on_blade[0] - drag_mean).powi(2)).sum::<f64>() / (ns - 1.0).max(1.0)).sqrt();
     let t_cut = t2.elapsed().as_secs_f64();
-    let cg_mean_tx =
-        checks.iter().map(|c| c.integrated_t[0]).sum::<f64>() / checks.len().max(1) as f64;
+    let cg_mean_tx = checks.iter().map(|c| c.integrated_t[0]).sum::<f64>() / checks.len().max(1) as f64;
     let cg_max_rel_error = checks.iter().map(|c| c.rel_error).fold(0.0, f64::max);
     let travel = t.blade_stop - t.steady_from;
     let res = BladeResult {
@@ -771,38 +705,22 @@ pub fn run(
 /// `blade_fields.csv`, `stress_map.png` (σxx and σxz maps), `force.png` and `summary.json` into
 /// `out`.
 pub fn write_outputs(r: &BladeResult, out: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
-    let mut csv = String::from(
-        "time_s,x_front_m,fx_on_blade_n,fy_on_blade_n,fz_on_blade_n,work_j,fx_on_right_wall_n\n",
-    );
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    let mut csv = String::from("time_s,x_front_m,fx_on_blade_n,fy_on_blade_n,fz_on_blade_n,work_j,fx_on_right_wall_n\n");
     for w in &r.rows {
         csv += &format!(
             "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}\n",
-            w.time,
-            w.x_front,
-            w.force_on_blade[0],
-            w.force_on_blade[1],
-            w.force_on_blade[2],
-            w.work,
-            w.right_wall_fx
+            w.time, w.x_front, w.force_on_blade[0], w.force_on_blade[1], w.force_on_blade[2], w.work, w.right_wall_fx
         );
     }
     write_atomic(&out.join("force.csv"), csv.as_bytes())?;
     if let Some(f) = &r.fields {
-        dem_analysis::write_fields_vti(
-            f,
-            &out.join("blade_fields.vti"),
-            dem_analysis::VtkFormat::Ascii,
-        )?;
+        dem_analysis::write_fields_vti(f, &out.join("blade_fields.vti"), dem_analysis::VtkFormat::Ascii)?;
         dem_analysis::write_fields_csv(f, &out.join("blade_fields.csv"))?;
         stress_map_png(&out.join("stress_map.png"), f, r)?;
     }
     force_png(&out.join("force.png"), r)?;
-    write_atomic(
-        &out.join("summary.json"),
-        serde_json::to_string_pretty(r)?.as_bytes(),
-    )?;
+    write_atomic(&out.join("summary.json"), serde_json::to_string_pretty(r)?.as_bytes())?;
     Ok(())
 }
 
@@ -835,17 +753,9 @@ fn diverging(s: f64) -> RGBColor {
     let s = s.clamp(-1.0, 1.0);
     let mix = |a: f64, b: f64, u: f64| (a + (b - a) * u).round() as u8;
     if s >= 0.0 {
-        RGBColor(
-            mix(255.0, 180.0, s),
-            mix(255.0, 20.0, s),
-            mix(255.0, 30.0, s),
-        )
+        RGBColor(mix(255.0, 180.0, s), mix(255.0, 20.0, s), mix(255.0, 30.0, s))
     } else {
-        RGBColor(
-            mix(255.0, 30.0, -s),
-            mix(255.0, 60.0, -s),
-            mix(255.0, 190.0, -s),
-        )
+        RGBColor(mix(255.0, 30.0, -s), mix(255.0, 60.0, -s), mix(255.0, 190.0, -s))
     }
 }
 
@@ -857,10 +767,7 @@ pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Resul
     let root = BitMapBackend::new(path, (1100, 1000)).into_drawing_area();
     root.fill(&WHITE).map_err(perr)?;
     let panels = root.split_evenly((2, 1));
-    let comps = [
-        ((0usize, 0usize), "σxx (kPa), compressive positive"),
-        ((0, 2), "σxz (kPa)"),
-    ];
+    let comps = [((0usize, 0usize), "σxx (kPa), compressive positive"), ((0, 2), "σxz (kPa)")];
     for (area, ((rr, cc), name)) in panels.iter().zip(comps) {
         let vals: Vec<f64> = (0..f.len())
             .map(|c| {
@@ -871,17 +778,9 @@ pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Resul
                 }
             })
             .collect();
-        let mut mags: Vec<f64> = vals
-            .iter()
-            .filter(|v| v.is_finite())
-            .map(|v| v.abs())
-            .collect();
+        let mut mags: Vec<f64> = vals.iter().filter(|v| v.is_finite()).map(|v| v.abs()).collect();
         mags.sort_by(|a, b| a.total_cmp(b));
-        let vmax = mags
-            .get((mags.len() as f64 * 0.98) as usize)
-            .copied()
-            .unwrap_or(1.0)
-            .max(1e-9);
+        let vmax = mags.get((mags.len() as f64 * 0.98) as usize).copied().unwrap_or(1.0).max(1e-9);
         let (x0, x1) = (g.lo.x * 1e3, g.hi.x * 1e3);
         let (z0, z1) = (g.lo.z * 1e3, g.hi.z * 1e3);
         let (main, bar) = area.split_horizontally(960);
@@ -889,10 +788,7 @@ pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Resul
         b.margin(15);
         if text {
             b.caption(
-                format!(
-                    "{name}, blade frame, {} snapshots; colour range ±{vmax:.2} kPa",
-                    f.snapshots
-                ),
+                format!("{name}, blade frame, {} snapshots; colour range ±{vmax:.2} kPa", f.snapshots),
                 ("sans-serif", 20),
             )
             .x_label_area_size(40)
@@ -904,9 +800,7 @@ pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Resul
         let mut mesh = ch.configure_mesh();
         mesh.disable_mesh();
         if text {
-            mesh.x_desc("ξ = x − x_blade (mm)")
-                .y_desc("z (mm)")
-                .label_style(("sans-serif", 14));
+            mesh.x_desc("ξ = x − x_blade (mm)").y_desc("z (mm)").label_style(("sans-serif", 14));
         } else {
             mesh.disable_x_axis().disable_y_axis();
         }
@@ -915,25 +809,16 @@ pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Resul
         ch.draw_series((0..f.len()).filter(|c| vals[*c].is_finite()).map(|c| {
             let [i, _, k] = g.ijk(c);
             let (xa, za) = (x0 + i as f64 * h.x, z0 + k as f64 * h.z);
-            Rectangle::new(
-                [(xa, za), (xa + h.x, za + h.z)],
-                diverging(vals[c] / vmax).filled(),
-            )
+            Rectangle::new([(xa, za), (xa + h.x, za + h.z)], diverging(vals[c] / vmax).filled())
         }))
         .map_err(perr)?;
         // blade outline and bed surface
         let (bt, tz) = (r.blade_thickness * 1e3, r.blade_tip_z * 1e3);
-        ch.draw_series(std::iter::once(Rectangle::new(
-            [(-bt, tz), (0.0, z1)],
-            BLACK.mix(0.6).filled(),
-        )))
-        .map_err(perr)?;
+        ch.draw_series(std::iter::once(Rectangle::new([(-bt, tz), (0.0, z1)], BLACK.mix(0.6).filled())))
+            .map_err(perr)?;
         let hb = r.bed_height * 1e3;
-        ch.draw_series(std::iter::once(PathElement::new(
-            vec![(x0, hb), (x1, hb)],
-            BLACK.stroke_width(1),
-        )))
-        .map_err(perr)?;
+        ch.draw_series(std::iter::once(PathElement::new(vec![(x0, hb), (x1, hb)], BLACK.stroke_width(1))))
+            .map_err(perr)?;
         // colour bar
         let mut cb = ChartBuilder::on(&bar);
         cb.margin_top(40).margin_bottom(55).margin_right(10);
@@ -953,10 +838,7 @@ pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Resul
         cbc.draw_series((0..nseg).map(|s| {
             let a = -vmax + 2.0 * vmax * s as f64 / nseg as f64;
             let bb = a + 2.0 * vmax / nseg as f64;
-            Rectangle::new(
-                [(0.0, a), (1.0, bb)],
-                diverging((a + bb) / (2.0 * vmax)).filled(),
-            )
+            Rectangle::new([(0.0, a), (1.0, bb)], diverging((a + bb) / (2.0 * vmax)).filled())
         }))
         .map_err(perr)?;
     }
@@ -969,11 +851,7 @@ pub fn force_png(path: &Path, r: &BladeResult) -> anyhow::Result<()> {
     let text = font_ok();
     let root = BitMapBackend::new(path, (900, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(perr)?;
-    let xs: Vec<(f64, f64)> = r
-        .rows
-        .iter()
-        .map(|w| (w.x_front * 1e3, -w.force_on_blade[0]))
-        .collect();
+    let xs: Vec<(f64, f64)> = r.rows.iter().map(|w| (w.x_front * 1e3, -w.force_on_blade[0])).collect();
     let ymax = xs.iter().map(|p| p.1).fold(1e-9, f64::max) * 1.1;
     let ymin = xs.iter().map(|p| p.1).fold(0.0, f64::min);
     let x1 = r.setup.blade_stop * 1e3;

@@ -231,9 +231,14 @@ impl EptMaterial {
             bail!("`test.record_every` and `test.smooth` must be ≥ 1");
         }
         self.particles.distribution.validate().context("particles.distribution")?;
-        Material::new("powder", self.particles.density, self.particles.youngs_modulus, self.particles.poisson_ratio)
-            .validate()
-            .context("particles")?;
+        Material::new(
+            "powder",
+            self.particles.density,
+            self.particles.youngs_modulus,
+            self.particles.poisson_ratio,
+        )
+        .validate()
+        .context("particles")?;
         self.law.validate().context("law")?;
         if let Some(l) = &self.platen_law {
             l.validate().context("platen_law")?;
@@ -366,7 +371,10 @@ fn build(m: &EptMaterial, g: &Geometry, particles: Particles, platen_z: f64) -> 
     let mut b = SimulationBuilder::new(domain);
     let p = &m.particles;
     b.material(Material::new("powder", p.density, p.youngs_modulus, p.poisson_ratio));
-    let w = m.walls.clone().unwrap_or(WallSpec { youngs_modulus: f64::INFINITY, poisson_ratio: 0.3 });
+    let w = m.walls.clone().unwrap_or(WallSpec {
+        youngs_modulus: f64::INFINITY,
+        poisson_ratio: 0.3,
+    });
     b.material(Material::new("platen", 7800.0, w.youngs_modulus, w.poisson_ratio));
     b.material(Material::new("die", 7800.0, w.youngs_modulus, w.poisson_ratio));
     b.interaction("powder", "powder", clone_law(m.law.as_ref())?);
@@ -374,7 +382,14 @@ fn build(m: &EptMaterial, g: &Geometry, particles: Particles, platen_z: f64) -> 
     b.interaction("powder", "die", clone_law(m.die_law.as_deref().unwrap_or(m.law.as_ref()))?);
     b.wall(Box::new(PlatenWall::disc(Vec3::zeros(), Vec3::z(), r, 1)?));
     let die_len = g.fill_height + 2.0 * g.d_mean;
-    b.wall(Box::new(CylinderWall::new(Vec3::new(0.0, 0.0, -0.5 * g.d_mean), Vec3::z(), r, die_len, CylinderSide::Inside, 2)?));
+    b.wall(Box::new(CylinderWall::new(
+        Vec3::new(0.0, 0.0, -0.5 * g.d_mean),
+        Vec3::z(),
+        r,
+        die_len,
+        CylinderSide::Inside,
+        2,
+    )?));
     b.wall(Box::new(PlatenWall::disc(Vec3::new(0.0, 0.0, platen_z), -Vec3::z(), r, 1)?));
     b.set_particles(particles).gravity(Vec3::new(0.0, 0.0, -m.test.gravity));
     if let Some(dt) = m.test.dt {
@@ -478,7 +493,11 @@ pub fn fill(m: &EptMaterial, seed: u64) -> anyhow::Result<(Particles, f64, u64)>
     };
     let (placed, failed) = place_spheres(&region, &radii, &[], &mut rng, 20_000)?;
     if !failed.is_empty() {
-        bail!("ept fill: {} of {} particles found no place; lower `test.fill_solid_fraction`", failed.len(), radii.len());
+        bail!(
+            "ept fill: {} of {} particles found no place; lower `test.fill_solid_fraction`",
+            failed.len(),
+            radii.len()
+        );
     }
     let mut p = Particles::default();
     push_spheres(&mut p, &placed, 1, m.particles.density, 0, Vec3::zeros());
@@ -519,7 +538,11 @@ pub fn run_from_fill(
     let top = (0..filled.len()).map(|k| filled.pos[k].z + filled.radius[k]).fold(0.0, f64::max);
     let mut sim = build(m, &g, filled.clone(), top + 0.05 * g.d_mean)?;
     let dt = sim.dt;
-    let mut rec = Recorder { rows: Vec::new(), g: &g, every: t.record_every };
+    let mut rec = Recorder {
+        rows: Vec::new(),
+        g: &g,
+        every: t.record_every,
+    };
     let fill_porosity = 1.0 - g.v_solid / (g.area * h0);
     let mass: f64 = filled.mass.iter().sum();
     let snap = |sim: &Simulation, name: &str| -> anyhow::Result<()> {
@@ -535,7 +558,12 @@ pub fn run_from_fill(
 
     // 2. confined consolidation at constant speed, then a servo hold at σc
     let v_c = t.consolidation_strain_rate * h0;
-    set_motion(&mut platen_mut(&mut sim)?.kin, Motion::Velocity { velocity: [0.0, 0.0, -v_c] });
+    set_motion(
+        &mut platen_mut(&mut sim)?.kin,
+        Motion::Velocity {
+            velocity: [0.0, 0.0, -v_c],
+        },
+    );
     let max_steps = ((0.9 * h0 / v_c) / dt) as u64 + 1;
     let mut last: Option<Row> = None;
     let mut k = 0u64;
@@ -593,7 +621,11 @@ pub fn run_from_fill(
     let sigma_c_reached = held.iter().sum::<f64>() / held.len().max(1) as f64;
     let end_c = rec.record(&mut sim, "hold", h0)?;
     snap(&sim, "2_consolidated")?;
-    let k0 = if end_c.sigma_v > 0.0 { end_c.sigma_h / end_c.sigma_v } else { f64::NAN };
+    let k0 = if end_c.sigma_v > 0.0 {
+        end_c.sigma_h / end_c.sigma_v
+    } else {
+        f64::NAN
+    };
 
     // 3. unloading
     set_motion(&mut platen_mut(&mut sim)?.kin, Motion::Velocity { velocity: [0.0, 0.0, v_c] });
@@ -630,7 +662,12 @@ pub fn run_from_fill(
     }
     sim.force_rebuild = true;
     let travel = h_sample + 2.5 * g.d_mean;
-    set_motion(&mut die_mut(&mut sim)?.kin, Motion::Velocity { velocity: [0.0, 0.0, -v_die] });
+    set_motion(
+        &mut die_mut(&mut sim)?.kin,
+        Motion::Velocity {
+            velocity: [0.0, 0.0, -v_die],
+        },
+    );
     let die_steps = ((travel / v_die) / dt) as u64 + 1;
     for s in 0..die_steps {
         sim.step()?;
@@ -656,7 +693,12 @@ pub fn run_from_fill(
     // 5. unconfined compression past the peak
     let h_u = platen_height(&mut sim)?;
     let v_u = t.unconfined_strain_rate * h_u;
-    set_motion(&mut platen_mut(&mut sim)?.kin, Motion::Velocity { velocity: [0.0, 0.0, -v_u] });
+    set_motion(
+        &mut platen_mut(&mut sim)?.kin,
+        Motion::Velocity {
+            velocity: [0.0, 0.0, -v_u],
+        },
+    );
     let first_uc = rec.rows.len();
     let mut best = (f64::NEG_INFINITY, 0usize, 0.0f64); // smoothed σ, row index, pull-off
     let mut k = 0u64;
@@ -672,7 +714,11 @@ pub fn run_from_fill(
         let smooth = uc[uc.len() - w..].iter().map(|r| r.sigma_v).sum::<f64>() / w as f64;
         if smooth > best.0 {
             let po = sim.contact_pull_off_forces(40);
-            let mean_po = if po.is_empty() { 0.0 } else { -po.iter().sum::<f64>() / po.len() as f64 };
+            let mean_po = if po.is_empty() {
+                0.0
+            } else {
+                -po.iter().sum::<f64>() / po.len() as f64
+            };
             best = (smooth, rec.rows.len() - 1 - w / 2, mean_po);
         }
         let peak_strain = rec.rows[best.1].strain;
@@ -819,8 +865,7 @@ pub fn run_sweep(m: &EptMaterial, out: Option<&Path>, progress: Option<&dyn Prog
                 Some(o) if m.test.snapshots => Some(o.join(format!("run_sc{ci}_seed{seed}"))),
                 _ => None,
             };
-            let r = run_from_fill(m, p, sc, *seed, *steps, dir.as_deref())
-                .with_context(|| format!("ept run σc = {sc} Pa, seed {seed}"))?;
+            let r = run_from_fill(m, p, sc, *seed, *steps, dir.as_deref()).with_context(|| format!("ept run σc = {sc} Pa, seed {seed}"))?;
             if let Some(pr) = progress {
                 pr.run_done(&r);
             }
@@ -832,20 +877,44 @@ pub fn run_sweep(m: &EptMaterial, out: Option<&Path>, progress: Option<&dyn Prog
         let su: Vec<f64> = runs.iter().filter(|r| r.sigma_c == sc).map(|r| r.sigma_u).collect();
         let n = su.len() as f64;
         let mean = su.iter().sum::<f64>() / n;
-        let std = if su.len() > 1 { (su.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() } else { 0.0 };
-        flow.push(FlowPoint { sigma_c: sc, sigma_u: mean, ffc: sc / mean, sigma_u_std: std, sigma_u_cv: std / mean, n: su.len() });
+        let std = if su.len() > 1 {
+            (su.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+        } else {
+            0.0
+        };
+        flow.push(FlowPoint {
+            sigma_c: sc,
+            sigma_u: mean,
+            ffc: sc / mean,
+            sigma_u_std: std,
+            sigma_u_cv: std / mean,
+            n: su.len(),
+        });
     }
-    let (slope, intercept, _) = linear_fit(&flow.iter().map(|f| f.sigma_c).collect::<Vec<_>>(), &flow.iter().map(|f| f.sigma_u).collect::<Vec<_>>());
+    let (slope, intercept, _) = linear_fit(
+        &flow.iter().map(|f| f.sigma_c).collect::<Vec<_>>(),
+        &flow.iter().map(|f| f.sigma_u).collect::<Vec<_>>(),
+    );
     // σu d²/f_atp against (1 − η_c) Z
     let d2 = {
         let mut rng = Rng::new(0);
         let d: f64 = (0..1000).map(|_| 2.0 * m.particles.distribution.sample(&mut rng)).sum::<f64>() / 1000.0;
         d * d
     };
-    let xs: Vec<f64> = runs.iter().map(|r| (1.0 - r.porosity_consolidated) * r.coordination_at_peak).collect();
+    let xs: Vec<f64> = runs
+        .iter()
+        .map(|r| (1.0 - r.porosity_consolidated) * r.coordination_at_peak)
+        .collect();
     let ys: Vec<f64> = runs.iter().map(|r| r.sigma_u * d2 / r.pull_off_at_peak.max(1e-300)).collect();
     let micro_fit = linear_fit(&xs, &ys);
-    let sweep = Sweep { runs, flow_function: flow, slope, intercept, micro_fit, wall_seconds: t0.elapsed().as_secs_f64() };
+    let sweep = Sweep {
+        runs,
+        flow_function: flow,
+        slope,
+        intercept,
+        micro_fit,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+    };
     if let Some(o) = out {
         write_outputs(&sweep, o)?;
     }
@@ -867,7 +936,10 @@ pub fn write_outputs(s: &Sweep, out: &Path) -> anyhow::Result<()> {
     }
     let mut ff = String::from("sigma_c,sigma_u,ffc,sigma_u_std,sigma_u_cv,n\n");
     for f in &s.flow_function {
-        ff += &format!("{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{}\n", f.sigma_c, f.sigma_u, f.ffc, f.sigma_u_std, f.sigma_u_cv, f.n);
+        ff += &format!(
+            "{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{}\n",
+            f.sigma_c, f.sigma_u, f.ffc, f.sigma_u_std, f.sigma_u_cv, f.n
+        );
     }
     write_atomic(&out.join("flow_function.csv"), ff.as_bytes())?;
     plot::flow_function_png(&out.join("flow_function.png"), &s.flow_function, &s.runs)?;
@@ -887,10 +959,7 @@ pub fn write_outputs(s: &Sweep, out: &Path) -> anyhow::Result<()> {
 
 /// Writes `bytes` to `path` through a temporary name and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let tmp: PathBuf = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
+    let tmp: PathBuf = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
     std::fs::write(&tmp, bytes).with_context(|| format!("{}: cannot write", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot rename into place", path.display()))?;
     Ok(())

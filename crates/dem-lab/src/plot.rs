@@ -69,30 +69,44 @@ pub fn flow_function_png(path: &Path, flow: &[FlowPoint], runs: &[RunResult]) ->
     mesh.draw().map_err(err)?;
     for ffc in [1.0, 2.0, 4.0, 10.0].iter() {
         let s = chart
-            .draw_series(LineSeries::new(vec![(0.0, 0.0), (xmax, xmax / ffc)], ShapeStyle::from(&RGBColor(180, 180, 180)).stroke_width(1)))
+            .draw_series(LineSeries::new(
+                vec![(0.0, 0.0), (xmax, xmax / ffc)],
+                ShapeStyle::from(&RGBColor(180, 180, 180)).stroke_width(1),
+            ))
             .map_err(err)?;
         if text {
-            s.label(format!("ffc = {ffc}")).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(180, 180, 180).stroke_width(1))
-            });
+            s.label(format!("ffc = {ffc}"))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(180, 180, 180).stroke_width(1)));
         }
     }
     for r in runs {
         chart
-            .draw_series(std::iter::once(Circle::new((r.sigma_c * 1e-3, r.sigma_u * 1e-3), 3, COLORS[1].filled())))
+            .draw_series(std::iter::once(Circle::new(
+                (r.sigma_c * 1e-3, r.sigma_u * 1e-3),
+                3,
+                COLORS[1].filled(),
+            )))
             .map_err(err)?;
     }
     let pts: Vec<(f64, f64)> = flow.iter().map(|f| (f.sigma_c * 1e-3, f.sigma_u * 1e-3)).collect();
-    let s = chart.draw_series(LineSeries::new(pts.clone(), COLORS[0].stroke_width(3))).map_err(err)?;
+    let s = chart
+        .draw_series(LineSeries::new(pts.clone(), COLORS[0].stroke_width(3)))
+        .map_err(err)?;
     if text {
-        s.label("mean σu over seeds").legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], COLORS[0].stroke_width(3)));
+        s.label("mean σu over seeds")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], COLORS[0].stroke_width(3)));
     }
-    chart.draw_series(pts.iter().map(|p| Circle::new(*p, 5, COLORS[0].filled()))).map_err(err)?;
+    chart
+        .draw_series(pts.iter().map(|p| Circle::new(*p, 5, COLORS[0].filled())))
+        .map_err(err)?;
     for f in flow {
         if f.n > 1 {
             let (x, y, e) = (f.sigma_c * 1e-3, f.sigma_u * 1e-3, f.sigma_u_std * 1e-3);
             chart
-                .draw_series(std::iter::once(PathElement::new(vec![(x, y - e), (x, y + e)], COLORS[0].stroke_width(2))))
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x, y - e), (x, y + e)],
+                    COLORS[0].stroke_width(2),
+                )))
                 .map_err(err)?;
         }
     }
@@ -117,7 +131,13 @@ pub fn stress_strain_png(path: &Path, runs: &[RunResult]) -> anyhow::Result<()> 
     root.fill(&WHITE).map_err(err)?;
     let curves: Vec<Vec<(f64, f64)>> = runs
         .iter()
-        .map(|r| r.rows.iter().filter(|w| w.stage == "unconfined").map(|w| (w.strain * 100.0, w.sigma_v * 1e-3)).collect())
+        .map(|r| {
+            r.rows
+                .iter()
+                .filter(|w| w.stage == "unconfined")
+                .map(|w| (w.strain * 100.0, w.sigma_v * 1e-3))
+                .collect()
+        })
         .collect();
     let xmax = curves.iter().flatten().map(|p| p.0).fold(0.0, f64::max).max(1e-9);
     let ymax = curves.iter().flatten().map(|p| p.1).fold(0.0, f64::max).max(1e-9) * 1.15;

@@ -25,26 +25,12 @@ fn small_blade_cut() {
     let r = dem_lab::blade::run(&m, &t, Some(&out), false).unwrap();
 
     let sc_err = (r.sigma_c_reached - t.sigma_c).abs() / t.sigma_c;
-    assert!(
-        sc_err < 0.03,
-        "σc reached {} Pa ({:.2} %)",
-        r.sigma_c_reached,
-        100.0 * sc_err
-    );
+    assert!(sc_err < 0.03, "σc reached {} Pa ({:.2} %)", r.sigma_c_reached, 100.0 * sc_err);
 
     assert!(r.cg_checks.len() >= 4, "{} CG snapshots", r.cg_checks.len());
     for c in &r.cg_checks {
-        assert_eq!(
-            c.contacts_outside, 0,
-            "x_front = {}: blade contacts near the grid edge",
-            c.x_front
-        );
-        assert!(
-            c.drag[0] > 0.0,
-            "x_front = {}: drag {:?}",
-            c.x_front,
-            c.drag
-        );
+        assert_eq!(c.contacts_outside, 0, "x_front = {}: blade contacts near the grid edge", c.x_front);
+        assert!(c.drag[0] > 0.0, "x_front = {}: drag {:?}", c.x_front, c.drag);
         assert!(
             c.rel_error < 1e-9,
             "x_front = {}: Σ t V = {:?} vs D = {:?} (rel. {:.2e})",
@@ -55,17 +41,9 @@ fn small_blade_cut() {
         );
     }
 
-    assert!(
-        r.drag_mean.is_finite() && r.drag_mean > 0.0,
-        "mean drag {}",
-        r.drag_mean
-    );
+    assert!(r.drag_mean.is_finite() && r.drag_mean > 0.0, "mean drag {}", r.drag_mean);
     assert!(r.drag_std.is_finite());
-    assert!(
-        r.work_total.is_finite() && r.work_total > 0.0,
-        "work {}",
-        r.work_total
-    );
+    assert!(r.work_total.is_finite() && r.work_total > 0.0, "work {}", r.work_total);
     assert!(r.work_steady > 0.0 && r.work_steady < r.work_total);
     let travel = t.blade_stop - t.steady_from;
     let ratio = r.work_steady / (r.drag_mean * travel);

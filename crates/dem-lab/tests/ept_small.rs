@@ -18,19 +18,41 @@ fn small_ept_sweep() {
     assert_eq!(s.runs.len(), 2);
     for r in &s.runs {
         let err = (r.sigma_c_reached - r.sigma_c).abs() / r.sigma_c;
-        assert!(err < 0.02, "σc = {}: reached {} ({:.2} %)", r.sigma_c, r.sigma_c_reached, 100.0 * err);
+        assert!(
+            err < 0.02,
+            "σc = {}: reached {} ({:.2} %)",
+            r.sigma_c,
+            r.sigma_c_reached,
+            100.0 * err
+        );
         assert!(r.recovered_fraction < 0.2, "recovered fraction {}", r.recovered_fraction);
         assert!(r.sigma_u > 0.0 && r.sigma_u.is_finite(), "σu = {}", r.sigma_u);
-        assert!(r.strain_at_peak > 0.002 && r.strain_at_peak < 0.12, "peak strain {}", r.strain_at_peak);
+        assert!(
+            r.strain_at_peak > 0.002 && r.strain_at_peak < 0.12,
+            "peak strain {}",
+            r.strain_at_peak
+        );
         assert!(r.fill_porosity > 0.35 && r.fill_porosity < 0.8, "fill porosity {}", r.fill_porosity);
         assert!(r.k0 > 0.1 && r.k0 < 1.5, "K0 {}", r.k0);
         assert!(r.porosity_consolidated < r.fill_porosity);
     }
     let (lo, hi) = (&s.runs[0], &s.runs[1]);
     assert!(lo.sigma_c < hi.sigma_c);
-    assert!(hi.sigma_u > lo.sigma_u, "σu({}) = {} ≤ σu({}) = {}", hi.sigma_c, hi.sigma_u, lo.sigma_c, lo.sigma_u);
+    assert!(
+        hi.sigma_u > lo.sigma_u,
+        "σu({}) = {} ≤ σu({}) = {}",
+        hi.sigma_c,
+        hi.sigma_u,
+        lo.sigma_c,
+        lo.sigma_u
+    );
     assert!(hi.porosity_consolidated < lo.porosity_consolidated);
-    for f in ["flow_function.csv", "flow_function.png", "unconfined_stress_strain.png", "summary.json"] {
+    for f in [
+        "flow_function.csv",
+        "flow_function.png",
+        "unconfined_stress_strain.png",
+        "summary.json",
+    ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     let csv = std::fs::read_to_string(out.join("flow_function.csv")).unwrap();

@@ -35,8 +35,18 @@ pub struct CustomHystereticLinearConfig {
 
 /// Parameters of `custom_hysteretic_linear`.
 pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc { name: "k_load", unit: "N/m", default: "", doc: "loading stiffness > 0" },
-    ParamDoc { name: "k_unload", unit: "N/m", default: "", doc: "unloading stiffness ≥ k_load" },
+    ParamDoc {
+        name: "k_load",
+        unit: "N/m",
+        default: "",
+        doc: "loading stiffness > 0",
+    },
+    ParamDoc {
+        name: "k_unload",
+        unit: "N/m",
+        default: "",
+        doc: "unloading stiffness ≥ k_load",
+    },
 ];
 
 /// Descriptor of `custom_hysteretic_linear`.
@@ -62,7 +72,11 @@ impl CustomHystereticLinearConfig {
             anyhow::bail!("`k_load` = {} N/m; allowed: a finite value > 0", self.k_load);
         }
         if !(self.k_unload >= self.k_load && self.k_unload.is_finite()) {
-            anyhow::bail!("`k_unload` = {} N/m; allowed: a finite value ≥ k_load = {} N/m", self.k_unload, self.k_load);
+            anyhow::bail!(
+                "`k_unload` = {} N/m; allowed: a finite value ≥ k_load = {} N/m",
+                self.k_unload,
+                self.k_load
+            );
         }
         Ok(())
     }
@@ -75,7 +89,10 @@ impl ContactLawConfig for CustomHystereticLinearConfig {
     }
     fn build(&self, _a: &Material, _b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
         self.check()?;
-        Ok(Box::new(LawAdapter(CustomHystereticLinear { k_load: self.k_load, k_unload: self.k_unload })))
+        Ok(Box::new(LawAdapter(CustomHystereticLinear {
+            k_load: self.k_load,
+            k_unload: self.k_unload,
+        })))
     }
 }
 
@@ -115,7 +132,11 @@ impl PairLaw for CustomHystereticLinear {
             let d0 = (1.0 - self.k_load / self.k_unload) * h.delta_max;
             (self.k_unload * (c.delta - d0)).max(0.0)
         };
-        ContactForce { normal, tangential: Vec3::zeros(), torque: Vec3::zeros() }
+        ContactForce {
+            normal,
+            tangential: Vec3::zeros(),
+            torque: Vec3::zeros(),
+        }
     }
 
     fn max_time_step(&self, _r_min: f64, m_min: f64) -> f64 {

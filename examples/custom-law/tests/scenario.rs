@@ -15,7 +15,10 @@ fn registered_when_linked() {
     dem_custom_law::link();
     let names: Vec<&str> = dem_core::law::registered().iter().map(|d| d.name).collect();
     assert!(names.contains(&"custom_hysteretic_linear"), "registered: {names:?}");
-    let d = dem_core::law::registered().into_iter().find(|d| d.name == "custom_hysteretic_linear").unwrap();
+    let d = dem_core::law::registered()
+        .into_iter()
+        .find(|d| d.name == "custom_hysteretic_linear")
+        .unwrap();
     assert_eq!(d.kind, "contact law");
     assert_eq!(d.params.len(), 2);
 }
@@ -43,7 +46,10 @@ fn toml_config_drives_a_two_sphere_load_unload_cycle() {
     // the stability limit comes from the law: 0.2 π √(m/2 / k_unload)
     let mass = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
     let (limit, by) = sim.stability_limit();
-    assert!((limit - 0.2 * std::f64::consts::PI * (0.5 * mass / 4000.0).sqrt()).abs() / limit < 1e-12, "{limit} by {by}");
+    assert!(
+        (limit - 0.2 * std::f64::consts::PI * (0.5 * mass / 4000.0).sqrt()).abs() / limit < 1e-12,
+        "{limit} by {by}"
+    );
     // load to δ = 10 µm at 1 nm per step: F = k_load δ = 0.01 N
     let u = 1e-9 / dt;
     let run = |sim: &mut dem_core::Simulation, v: f64, n: usize| {
@@ -57,7 +63,11 @@ fn toml_config_drives_a_two_sphere_load_unload_cycle() {
     assert!((delta - 10e-6).abs() < 1e-12, "δ = {delta}");
     let f = sim.particles.force[k].x;
     assert!((f - 1000.0 * delta).abs() < 1e-9, "loading force {f} N, expected 0.01 N");
-    assert!((sim.laws[0].pairs.hist[0] - delta).abs() < 1e-15, "history δmax = {}", sim.laws[0].pairs.hist[0]);
+    assert!(
+        (sim.laws[0].pairs.hist[0] - delta).abs() < 1e-15,
+        "history δmax = {}",
+        sim.laws[0].pairs.hist[0]
+    );
     // unload to 8 µm: δ0 = 0.75 δmax = 7.5 µm, F = 4000 (8 − 7.5) µm = 2 mN
     run(&mut sim, u, 2_000);
     let f = sim.particles.force[k].x;

@@ -9,10 +9,7 @@ pub struct Lcg(pub u64);
 
 impl Lcg {
     pub fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
     pub fn range(&mut self, a: f64, b: f64) -> f64 {
@@ -29,18 +26,10 @@ impl Lcg {
 /// centre). Forces are random: only the bookkeeping is tested.
 pub fn random_snapshot(n: usize, seed: u64) -> Snapshot {
     let mut g = Lcg(seed);
-    let domain = Domain::new(
-        Vec3::zeros(),
-        Vec3::new(0.01, 0.01, 0.01),
-        [true, true, false],
-    );
+    let domain = Domain::new(Vec3::zeros(), Vec3::new(0.01, 0.01, 0.01), [true, true, false]);
     let mut particles = Vec::new();
     for k in 0..n {
-        let pos = Vec3::new(
-            g.range(0.0, 0.01),
-            g.range(0.0, 0.01),
-            g.range(0.0005, 0.0095),
-        );
+        let pos = Vec3::new(g.range(0.0, 0.01), g.range(0.0, 0.01), g.range(0.0005, 0.0095));
         particles.push(ParticleRecord {
             id: 100 + k as u64,
             pos,
@@ -77,11 +66,7 @@ pub fn random_snapshot(n: usize, seed: u64) -> Snapshot {
                 id: p.id,
                 x: p.pos,
                 point: Vec3::new(p.pos.x, p.pos.y, 0.0),
-                force: Vec3::new(
-                    g.range(-1e-4, 1e-4),
-                    g.range(-1e-4, 1e-4),
-                    g.range(0.0, 1e-3),
-                ),
+                force: Vec3::new(g.range(-1e-4, 1e-4), g.range(-1e-4, 1e-4), g.range(0.0, 1e-3)),
             });
         }
     }
