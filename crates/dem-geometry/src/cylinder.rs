@@ -6,7 +6,7 @@
 
 use crate::motion::{Kinematics, Motion};
 use dem_core::law::{LawDescriptor, ParamDoc};
-use dem_core::wall::{Wall, WallConfig, WallLoad, WallPoint};
+use dem_core::wall::{Wall, WallConfig, WallPoint};
 use dem_core::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -216,9 +216,7 @@ impl CylinderWall {
 }
 
 impl Wall for CylinderWall {
-    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
-        Some(self)
-    }
+    crate::motion::delegate_kinematics!();
     fn type_name(&self) -> &str {
         "cylinder"
     }
@@ -227,33 +225,10 @@ impl Wall for CylinderWall {
     }
     #[inline]
     fn query(&self, x: &Vec3) -> WallPoint {
-        let xb = self.kin.to_body(x);
-        let (distance, nb) = self.nearest_body(&xb);
-        let normal = self.kin.dir_to_world(&nb);
-        let q = x - normal * distance;
-        WallPoint {
-            distance,
-            normal,
-            velocity: self.kin.velocity_at(&q),
-        }
+        self.kin.query_with(x, |xb| self.nearest_body(xb))
     }
     fn reference_point(&self) -> Vec3 {
         self.kin.reference_point()
-    }
-    fn advance(&mut self, time: f64, dt: f64, load: &WallLoad) -> f64 {
-        self.kin.advance(time, dt, load)
-    }
-    fn prepare(&mut self, skin: f64, dt: f64) {
-        self.kin.prepare(skin, dt);
-    }
-    fn active(&self) -> bool {
-        self.kin.active
-    }
-    fn state(&self) -> Vec<f64> {
-        self.kin.state()
-    }
-    fn set_state(&mut self, s: &[f64]) -> anyhow::Result<()> {
-        self.kin.set_state("cylinder", s)
     }
     fn mesh(&self, _lo: &Vec3, _hi: &Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>) {
         let m = 48u32;
@@ -319,7 +294,7 @@ mod tests {
         let mut c = c;
         let mut t = 0.0;
         for _ in 0..24 {
-            c.advance(t, 0.125, &WallLoad::default());
+            c.advance(t, 0.125, &dem_core::wall::WallLoad::default());
             t += 0.125;
         }
         assert!((c.current_centre().z + 2.0).abs() < 1e-12, "{}", c.current_centre().z);

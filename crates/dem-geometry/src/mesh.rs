@@ -18,7 +18,7 @@
 
 use crate::motion::{Kinematics, Motion};
 use dem_core::law::{LawDescriptor, ParamDoc};
-use dem_core::wall::{Wall, WallConfig, WallLoad, WallPoint};
+use dem_core::wall::{Wall, WallConfig, WallPoint};
 use dem_core::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -401,9 +401,7 @@ impl MeshWall {
 }
 
 impl Wall for MeshWall {
-    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
-        Some(self)
-    }
+    crate::motion::delegate_kinematics!();
     fn type_name(&self) -> &str {
         "mesh"
     }
@@ -411,33 +409,10 @@ impl Wall for MeshWall {
         self.material
     }
     fn query(&self, x: &Vec3) -> WallPoint {
-        let xb = self.kin.to_body(x);
-        let (distance, nb) = self.nearest_body(&xb);
-        let normal = self.kin.dir_to_world(&nb);
-        let q = x - normal * distance;
-        WallPoint {
-            distance,
-            normal,
-            velocity: self.kin.velocity_at(&q),
-        }
+        self.kin.query_with(x, |xb| self.nearest_body(xb))
     }
     fn reference_point(&self) -> Vec3 {
         self.kin.reference_point()
-    }
-    fn advance(&mut self, time: f64, dt: f64, load: &WallLoad) -> f64 {
-        self.kin.advance(time, dt, load)
-    }
-    fn prepare(&mut self, skin: f64, dt: f64) {
-        self.kin.prepare(skin, dt);
-    }
-    fn active(&self) -> bool {
-        self.kin.active
-    }
-    fn state(&self) -> Vec<f64> {
-        self.kin.state()
-    }
-    fn set_state(&mut self, s: &[f64]) -> anyhow::Result<()> {
-        self.kin.set_state("mesh", s)
     }
     fn mesh(&self, _lo: &Vec3, _hi: &Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>) {
         let mut pts = Vec::with_capacity(3 * self.tris.len());

@@ -277,6 +277,33 @@ fn interp(times: &[f64], values: &[[f64; 3]], t: f64) -> Vec3 {
     Vec3::from(values[k]) * (1.0 - s) + Vec3::from(values[k + 1]) * s
 }
 
+/// The `Wall` methods that every wall type with a `kin: Kinematics` field delegates to it:
+/// `as_any_mut`, `advance`, `prepare`, `active`, `state` and `set_state`.
+macro_rules! delegate_kinematics {
+    () => {
+        fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+            Some(self)
+        }
+        fn advance(&mut self, time: f64, dt: f64, load: &dem_core::wall::WallLoad) -> f64 {
+            self.kin.advance(time, dt, load)
+        }
+        fn prepare(&mut self, skin: f64, dt: f64) {
+            self.kin.prepare(skin, dt);
+        }
+        fn active(&self) -> bool {
+            self.kin.active
+        }
+        fn state(&self) -> Vec<f64> {
+            self.kin.state()
+        }
+        fn set_state(&mut self, s: &[f64]) -> anyhow::Result<()> {
+            let name = dem_core::wall::Wall::type_name(self).to_string();
+            self.kin.set_state(&name, s)
+        }
+    };
+}
+pub(crate) use delegate_kinematics;
+
 /// The runtime pose, velocity and controller state of a wall (see the module docs).
 #[derive(Clone, Debug)]
 pub struct Kinematics {
@@ -374,6 +401,21 @@ impl Kinematics {
             self.velocity
         } else {
             self.velocity + self.omega.cross(&(q - self.centre - self.offset))
+        }
+    }
+
+    /// The nearest wall point seen from the world point `x`, for a wall whose body-frame nearest
+    /// point is `nearest_body(x_body) = (signed distance, unit normal towards x_body)`: the
+    /// normal is turned into the world frame and the surface velocity taken at the contact point.
+    #[inline]
+    pub fn query_with(&self, x: &Vec3, nearest_body: impl Fn(&Vec3) -> (f64, Vec3)) -> dem_core::wall::WallPoint {
+        let (distance, nb) = nearest_body(&self.to_body(x));
+        let normal = self.dir_to_world(&nb);
+        let q = x - normal * distance;
+        dem_core::wall::WallPoint {
+            distance,
+            normal,
+            velocity: self.velocity_at(&q),
         }
     }
 

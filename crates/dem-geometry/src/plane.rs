@@ -3,7 +3,7 @@
 
 use crate::motion::{Kinematics, Motion};
 use dem_core::law::{LawDescriptor, ParamDoc};
-use dem_core::wall::{Wall, WallConfig, WallLoad, WallPoint};
+use dem_core::wall::{Wall, WallConfig, WallPoint};
 use dem_core::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -163,9 +163,7 @@ impl PlaneWall {
 }
 
 impl Wall for PlaneWall {
-    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
-        Some(self)
-    }
+    crate::motion::delegate_kinematics!();
     fn type_name(&self) -> &str {
         "plane"
     }
@@ -182,21 +180,6 @@ impl Wall for PlaneWall {
     }
     fn reference_point(&self) -> Vec3 {
         self.point()
-    }
-    fn advance(&mut self, time: f64, dt: f64, load: &WallLoad) -> f64 {
-        self.kin.advance(time, dt, load)
-    }
-    fn prepare(&mut self, skin: f64, dt: f64) {
-        self.kin.prepare(skin, dt);
-    }
-    fn active(&self) -> bool {
-        self.kin.active
-    }
-    fn state(&self) -> Vec<f64> {
-        self.kin.state()
-    }
-    fn set_state(&mut self, s: &[f64]) -> anyhow::Result<()> {
-        self.kin.set_state("plane", s)
     }
     fn mesh(&self, lo: &Vec3, hi: &Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>) {
         let n = self.normal;
