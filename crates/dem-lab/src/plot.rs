@@ -49,7 +49,13 @@ pub fn flow_function_png(path: &Path, flow: &[FlowPoint], runs: &[RunResult]) ->
     let root = BitMapBackend::new(path, (900, 650)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let xmax = flow.iter().map(|f| f.sigma_c).fold(0.0, f64::max) * 1.1e-3;
-    let ymax = runs.iter().map(|r| r.sigma_u).fold(0.0, f64::max).max(1e-9) * 1.25e-3;
+    let ymax = runs
+        .iter()
+        .map(|r| r.sigma_u)
+        .chain(flow.iter().map(|f| f.sigma_u))
+        .fold(0.0, f64::max)
+        .max(1e-9)
+        * 1.25e-3;
     let mut b = ChartBuilder::on(&root);
     b.margin(20);
     if text {
@@ -70,7 +76,8 @@ pub fn flow_function_png(path: &Path, flow: &[FlowPoint], runs: &[RunResult]) ->
     for ffc in [1.0, 2.0, 4.0, 10.0].iter() {
         let s = chart
             .draw_series(LineSeries::new(
-                vec![(0.0, 0.0), (xmax, xmax / ffc)],
+                // clipped to the chart: plotters clamps points outside the range, which bends lines
+                vec![(0.0, 0.0), (xmax.min(ymax * ffc), xmax.min(ymax * ffc) / ffc)],
                 ShapeStyle::from(&RGBColor(180, 180, 180)).stroke_width(1),
             ))
             .map_err(err)?;
@@ -179,4 +186,31 @@ pub fn stress_strain_png(path: &Path, runs: &[RunResult]) -> anyhow::Result<()> 
     }
     root.present().map_err(err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// The flow-function plot is written for a synthetic sweep (with the Jenike lines clipped to
+    /// the chart, not clamped).
+    #[test]
+    fn flow_function_png_is_written() {
+        let flow: Vec<FlowPoint> = [(5e3, 900.0), (15e3, 2000.0), (25e3, 3200.0)]
+            .iter()
+            .map(|&(c, u)| FlowPoint {
+                sigma_c: c,
+                sigma_u: u,
+                ffc: c / u,
+                sigma_u_std: 0.0,
+                sigma_u_cv: 0.0,
+                n: 1,
+            })
+            .collect();
+        let path = std::env::temp_dir().join("dem_lab_flow_function_test.png");
+        flow_function_png(&path, &flow, &[]).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+    }
 }
