@@ -14,7 +14,7 @@
 
 use crate::cohesive_common::{check_nonneg, deformable, rayleigh_limit};
 use crate::damping::{beta, TWO_SQRT_5_6};
-use crate::rolling::{rolling_torque, RollingConfig};
+use crate::rolling::{rolling_torque_hist, RollingConfig};
 use crate::tangential::spring_coulomb;
 use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
@@ -174,14 +174,7 @@ impl PairLaw for Dmt {
         let mut xi = Vec3::from(h.xi);
         let ft = spring_coulomb(&mut xi, &c.n, st, ct, &c.vt, c.dt, self.friction * n_eff);
         h.xi = xi.into();
-        let torque = if matches!(self.rolling, RollingConfig::None) {
-            Vec3::zeros()
-        } else {
-            let mut mk = Vec3::from(h.m_roll);
-            let t = rolling_torque(&self.rolling, c, n_eff, sn, &mut mk);
-            h.m_roll = mk.into();
-            t
-        };
+        let torque = rolling_torque_hist(&self.rolling, c, n_eff, sn, &mut h.m_roll);
         ContactForce {
             normal: f_n,
             tangential: ft,

@@ -9,11 +9,10 @@
 //! * Rolling: none, constant torque or EPSD ([`RollingConfig`]), limited by the elastic normal force.
 
 use crate::damping::{beta, hertz_coefficient};
-use crate::rolling::{rolling_torque, RollingConfig};
+use crate::rolling::{rolling_torque_hist, RollingConfig};
 use crate::tangential::spring_coulomb;
 use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
-use dem_core::timestep::rayleigh_time;
 use dem_core::{Contact, ContactForce, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -182,14 +181,7 @@ impl PairLaw for HertzMindlin {
         // μ × the tensile impulse of the rebound (3.3 % at e = 0.5).
         let ft = spring_coulomb(&mut xi, &c.n, st, ct, &c.vt, c.dt, self.friction * f_el);
         h.xi = xi.into();
-        let torque = if matches!(self.rolling, RollingConfig::None) {
-            Vec3::zeros()
-        } else {
-            let mut mk = Vec3::from(h.m_roll);
-            let t = rolling_torque(&self.rolling, c, f_el, sn, &mut mk);
-            h.m_roll = mk.into();
-            t
-        };
+        let torque = rolling_torque_hist(&self.rolling, c, f_el, sn, &mut h.m_roll);
         ContactForce {
             normal: f_n,
             tangential: ft,
@@ -198,11 +190,7 @@ impl PairLaw for HertzMindlin {
     }
 
     fn max_time_step(&self, r_min: f64, m_min: f64) -> f64 {
-        let rho = m_min / (4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3));
-        self.rayleigh_mats
-            .iter()
-            .map(|&(g, nu)| rayleigh_time(r_min, rho, g, nu))
-            .fold(f64::INFINITY, f64::min)
+        crate::cohesive_common::rayleigh_limit(&self.rayleigh_mats, r_min, m_min)
     }
 
     fn history_names(&self) -> Vec<String> {

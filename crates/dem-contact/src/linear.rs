@@ -5,7 +5,7 @@
 //! rolling resistance.
 
 use crate::damping::{beta, linear_coefficient};
-use crate::rolling::{rolling_torque, RollingConfig};
+use crate::rolling::{rolling_torque_hist, RollingConfig};
 use crate::tangential::spring_coulomb;
 use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 use dem_core::material::Material;
@@ -146,14 +146,7 @@ impl PairLaw for LinearSpringDashpot {
         let mut xi = Vec3::from(h.xi);
         let ft = spring_coulomb(&mut xi, &c.n, self.kt, ct, &c.vt, c.dt, self.friction * f_el);
         h.xi = xi.into();
-        let torque = if matches!(self.rolling, RollingConfig::None) {
-            Vec3::zeros()
-        } else {
-            let mut mk = Vec3::from(h.m_roll);
-            let t = rolling_torque(&self.rolling, c, f_el, self.kn, &mut mk);
-            h.m_roll = mk.into();
-            t
-        };
+        let torque = rolling_torque_hist(&self.rolling, c, f_el, self.kn, &mut h.m_roll);
         ContactForce {
             normal: f_n,
             tangential: ft,

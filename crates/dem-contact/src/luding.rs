@@ -39,7 +39,7 @@
 
 use crate::cohesive_common::{check_nonneg, check_pos, spring_limit};
 use crate::damping::beta;
-use crate::rolling::{rolling_torque, RollingConfig};
+use crate::rolling::{rolling_torque_hist, RollingConfig};
 use crate::tangential::spring_coulomb;
 use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 use dem_core::material::Material;
@@ -345,14 +345,7 @@ impl PairLaw for Luding {
         let mut xi = Vec3::from(h.xi);
         let ft = spring_coulomb(&mut xi, &c.n, self.kt, ct, &c.vt, c.dt, self.friction * nf.n_eff);
         h.xi = xi.into();
-        let torque = if matches!(self.rolling, RollingConfig::None) {
-            Vec3::zeros()
-        } else {
-            let mut mk = Vec3::from(h.m_roll);
-            let t = rolling_torque(&self.rolling, c, nf.n_eff, nf.s_n, &mut mk);
-            h.m_roll = mk.into();
-            t
-        };
+        let torque = rolling_torque_hist(&self.rolling, c, nf.n_eff, nf.s_n, &mut h.m_roll);
         ContactForce {
             normal: f_n,
             tangential: ft,

@@ -107,3 +107,16 @@ pub fn rolling_torque(cfg: &RollingConfig, c: &Contact, f_n: f64, s_n: f64, m_k:
         }
     }
 }
+
+/// [`rolling_torque`] on a spring torque stored in a law's history as `[f64; 3]` (N·m): what
+/// every law calls. With no rolling model it returns zero without touching the history.
+#[inline(always)]
+pub fn rolling_torque_hist(cfg: &RollingConfig, c: &Contact, f_n: f64, s_n: f64, m_roll: &mut [f64; 3]) -> Vec3 {
+    if matches!(cfg, RollingConfig::None) {
+        return Vec3::zeros();
+    }
+    let mut mk = Vec3::from(*m_roll);
+    let t = rolling_torque(cfg, c, f_n, s_n, &mut mk);
+    *m_roll = mk.into();
+    t
+}

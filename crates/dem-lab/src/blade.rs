@@ -41,7 +41,6 @@ use plotters::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 use std::time::Instant;
 
 /// Wall index of the floor (plane z = 0, normal +z).
@@ -724,26 +723,6 @@ pub fn write_outputs(r: &BladeResult, out: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn font_ok() -> bool {
-    static OK: OnceLock<bool> = OnceLock::new();
-    *OK.get_or_init(|| {
-        let candidates = [
-            std::env::var("DEM_FONT").unwrap_or_default(),
-            "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf".to_string(),
-            "/usr/share/fonts/TTF/DejaVuSans.ttf".to_string(),
-        ];
-        for c in candidates.iter().filter(|c| !c.is_empty()) {
-            if let Ok(bytes) = std::fs::read(c) {
-                let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font("sans-serif", FontStyle::Normal, leaked).is_ok() {
-                    return true;
-                }
-            }
-        }
-        false
-    })
-}
-
 fn perr<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow::anyhow!("plot: {e:?}")
 }
@@ -762,7 +741,7 @@ fn diverging(s: f64) -> RGBColor {
 /// σxx and σxz maps (kPa, compressive positive) in the blade frame (ξ, z) in mm, masked where
 /// the volume fraction is below 0.1, with the blade outline and the bed surface before the cut.
 pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Result<()> {
-    let text = font_ok();
+    let text = crate::plot::font_ok();
     let g = &f.grid;
     let root = BitMapBackend::new(path, (1100, 1000)).into_drawing_area();
     root.fill(&WHITE).map_err(perr)?;
@@ -848,7 +827,7 @@ pub fn stress_map_png(path: &Path, f: &Fields, r: &BladeResult) -> anyhow::Resul
 
 /// Drag D_x = −F_x (N) against the blade position (mm), with the steady window marked.
 pub fn force_png(path: &Path, r: &BladeResult) -> anyhow::Result<()> {
-    let text = font_ok();
+    let text = crate::plot::font_ok();
     let root = BitMapBackend::new(path, (900, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(perr)?;
     let xs: Vec<(f64, f64)> = r.rows.iter().map(|w| (w.x_front * 1e3, -w.force_on_blade[0])).collect();

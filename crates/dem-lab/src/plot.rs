@@ -9,7 +9,8 @@ use plotters::prelude::*;
 use std::path::Path;
 use std::sync::OnceLock;
 
-fn font_ok() -> bool {
+/// Registers the system DejaVu Sans font for plot text once; false when none is found.
+pub(crate) fn font_ok() -> bool {
     static OK: OnceLock<bool> = OnceLock::new();
     *OK.get_or_init(|| {
         let candidates = [
