@@ -9,10 +9,14 @@
 //!    Poisson's ratio (middle-third radial strain), broken bonds by mode, platen force balance;
 //! 4. a Brazilian disc (D 100 mm × t 50 mm, §5.7) packed the same way: σ_t = 2P/(πDt), and
 //!    UCS/σ_t beside the Eurocode 2 relation (§5.6, §5.7);
-//! 5. prints every figure and the run times and writes `summary.json`.
+//! 5. prints every figure and the run times and writes `summary.json`;
+//! 6. writes the bonds, intact and broken, as VTU lines (crack maps; cell data `intact`, `mode`,
+//!    `break_time`, `axial_force`, `radius`) after bonding, at the peak and at the end:
+//!    `bonds_NNNNNN.vtu` (NNNNNN = step) and `bonds.pvd` for the compression test, the same in
+//!    `brazilian/` for the disc (`--no-vtu`: none).
 //!
 //! `cargo run --release -p dem-bond --example concrete_cylinder -- [--small | --scale S] [--out DIR]
-//! [--speed V] [--normal-cov C] [--lambda L] [--platen-friction MU] [--seed S]`.
+//! [--speed V] [--normal-cov C] [--lambda L] [--platen-friction MU] [--seed S] [--no-vtu]`.
 //! `--small` halves every length (50 mm × 100 mm cylinder, ~2 500 spheres; 50 mm × 25 mm disc)
 //! with the same radii; `--scale S` scales every length by S (e.g. 0.7 for a run that fits a
 //! few minutes on two cores); `--stop F` ends the loading once the stress is below F × peak
@@ -173,6 +177,7 @@ fn main() -> anyhow::Result<()> {
     let mut small = false;
     let mut scale = 1.0f64;
     let mut pack_only = false;
+    let mut vtu = true;
     let mut out: Option<String> = None;
     let mut params = Params::default();
     let mut k = 0;
@@ -201,6 +206,7 @@ fn main() -> anyhow::Result<()> {
                 k += 1;
             }
             "--pack-only" => pack_only = true,
+            "--no-vtu" => vtu = false,
             "--scale" => {
                 scale = val(k)?.parse()?;
                 k += 1;
@@ -226,7 +232,7 @@ fn main() -> anyhow::Result<()> {
                 k += 1;
             }
             a => anyhow::bail!(
-                "unknown argument `{a}`; allowed: --small, --out DIR, --speed V, --normal-cov C, --lambda L, --platen-friction MU, --seed S"
+                "unknown argument `{a}`; allowed: --small, --out DIR, --speed V, --normal-cov C, --lambda L, --platen-friction MU, --seed S, --no-vtu"
             ),
         }
         k += 1;
@@ -244,6 +250,9 @@ fn main() -> anyhow::Result<()> {
         }
     }));
     std::fs::create_dir_all(&out)?;
+    if vtu {
+        params.vtu_dir = Some(out.clone());
+    }
     let mut log = |s: &str| println!("{s}");
     let strength_law = match params.normal_cov {
         Some(c) => format!("normal, CoV {c}"),
@@ -414,8 +423,9 @@ fn main() -> anyhow::Result<()> {
     });
     std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
     println!(
-        "files: compression.csv, brazilian.csv, stress_strain.png{}, summary.json in {}; total run time {total:.1} s",
+        "files: compression.csv, brazilian.csv, stress_strain.png{}, summary.json{} in {}; total run time {total:.1} s",
         if text { "" } else { " (no font: no text)" },
+        if vtu { ", bonds_*.vtu + bonds.pvd (and in brazilian/)" } else { "" },
         out.display()
     );
     Ok(())

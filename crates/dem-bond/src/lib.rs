@@ -8,19 +8,22 @@
 //! * [`runtime`]: bonds as arrays, creation, failure and the force hook ([`attach`]);
 //! * [`strength`]: per-bond strength distributions, reproducible for any thread count;
 //! * [`config`]: the scenario configuration and its descriptor;
-//! * [`damping`]: Cundall local damping for quasi-static runs.
+//! * [`damping`]: Cundall local damping for quasi-static runs;
+//! * [`vtu`]: the bonds, intact and broken, as VTK line cells (crack maps) and PVD series.
 
 pub mod config;
 pub mod damping;
 pub mod runtime;
 pub mod strength;
 pub mod timoshenko;
+pub mod vtu;
 
 pub use config::TimoshenkoBondConfig;
 pub use damping::LocalDamping;
 pub use runtime::{attach, lock, BondHook, BondSet, Bonds, BreakEvent, Creation, Criterion, FailureMode, Strengths};
 pub use strength::Strength;
 pub use timoshenko::{stiffness_matrix, Coefficients, Section, TimoshenkoBond};
+pub use vtu::{bonds_vtu, write_bonds_vtu, VtuEncoding};
 
 /// Call once from a binary so the linker keeps this crate's bond-model registrations.
 #[inline(never)]

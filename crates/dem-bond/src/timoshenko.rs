@@ -118,17 +118,34 @@ pub fn stiffness_matrix(c: &Coefficients) -> SMatrix<f64, 12, 12> {
     k
 }
 
-/// Rotation vector (axis × angle, |angle| ≤ π) of a unit quaternion: the SO(3) logarithm.
+/// Below this value of tan²(φ/2) (φ the rotation angle, here φ < 0.063 rad) the SO(3)
+/// logarithm uses the series of atan(t)/t instead of atan2.
+const LOG_SERIES_LIMIT: f64 = 1e-3;
+
+/// Rotation vector (rad) of the quaternion (w, v) of any positive norm: axis × angle with the
+/// angle 2 atan2(|v|, |w|) ∈ [0, π], on the short way round (the sign of w is divided out).
+#[inline(always)]
+fn log_quat(w: f64, v: Vec3) -> Vec3 {
+    let s2 = v.norm_squared();
+    if s2 < LOG_SERIES_LIMIT * (w * w) {
+        // 2 atan(t)/(t w) with t = |v|/|w|: atan(t)/t = Σ (−x)ᵏ/(2k+1), x = t² < 1e-3; the series
+        // alternates, so the first omitted term x⁵/11 < 1e-16 bounds the relative error. A
+        // negative w flips the vector, as the short way round requires.
+        let iw = 1.0 / w;
+        let x = s2 * iw * iw;
+        let f = 1.0 + x * (-1.0 / 3.0 + x * (1.0 / 5.0 + x * (-1.0 / 7.0 + x * (1.0 / 9.0))));
+        v * (2.0 * f * iw)
+    } else {
+        let s = s2.sqrt();
+        let a = 2.0 * s.atan2(w.abs()) / s;
+        v * if w < 0.0 { -a } else { a }
+    }
+}
+
+/// Rotation vector (rad; axis × angle, |angle| ≤ π) of a unit quaternion: the SO(3) logarithm.
 #[inline]
 pub fn log_so3(q: &UnitQuaternion<f64>) -> Vec3 {
-    let (w, v) = if q.w < 0.0 { (-q.w, -q.imag()) } else { (q.w, q.imag()) };
-    let s = v.norm();
-    if s < 1e-8 {
-        // θ/s = 2/w (1 + O(s²)), exact to round-off here
-        v * (2.0 / w)
-    } else {
-        v * (2.0 * s.atan2(w) / s)
-    }
+    log_quat(q.w, q.imag())
 }
 
 /// The unit quaternion of the smallest rotation taking unit vector `p` onto unit vector `q`
@@ -198,18 +215,42 @@ impl TimoshenkoBond {
         )
     }
 
-    /// Local end rotations (θ_a, θ_b) relative to the chord frame, the chord frame itself and
-    /// the current length, for state `s` of a bond with reference `r`.
+    /// Local end rotations (θ_a, θ_b) (rad) relative to the chord frame, the chord frame itself
+    /// (local to global) and the current length (m), for state `s` of a bond with reference `r`.
+    ///
+    /// The §2.1 kinematics without angles in between: the half rotation h = √(E_aᵀ E_b) is
+    /// (|q| + q) for q = E_aᵀ E_b on the short way round (w ≥ 0), so E_m = E_a h; the chord frame
+    /// is E_c = E_m g with g the minimal rotation taking e1 onto the axis seen in the mid frame,
+    /// u = E_mᵀ d, i.e. g = (|u| + u_x, 0, −u_z, u_y); then θ_a = log(gᵀ hᵀ), θ_b = log(gᵀ h).
+    /// The logarithm does not depend on the quaternions' norms, so h and g are never normalised
+    /// (only the returned E_c is); the trigonometric functions are needed only for rotations
+    /// above 0.063 rad (see `log_quat`).
+    #[inline]
     pub fn local_rotations(s: &BondState, r: &BondReference) -> (Vec3, Vec3, UnitQuaternion<f64>, f64) {
-        let l = s.d.norm();
-        let n = s.d / l;
-        let qa = s.a.orientation * r.frame_a;
-        let qb = s.b.orientation * r.frame_b;
-        let rel = qa.inverse() * qb;
-        let qm = qa * UnitQuaternion::from_scaled_axis(log_so3(&rel) * 0.5);
-        let qc = min_rotation(&(qm * Vec3::x()), &n) * qm;
-        let qci = qc.inverse();
-        (log_so3(&(qci * qa)), log_so3(&(qci * qb)), qc, l)
+        let d = s.d;
+        let l = d.norm();
+        let qa = s.a.orientation.into_inner() * r.frame_a.into_inner();
+        let qb = s.b.orientation.into_inner() * r.frame_b.into_inner();
+        let na2 = qa.norm_squared();
+        // q = E_aᵀ E_b with |q| = |E_a| |E_b| (1 up to the drift of the orientations' norms)
+        let q = qa.conjugate() * qb;
+        let m = (na2 * qb.norm_squared()).sqrt();
+        let (hw, hv) = if q.w < 0.0 { (m - q.w, -q.imag()) } else { (m + q.w, q.imag()) };
+        // E_m = E_a h, |h|² = 2 |q| (|q| + |q_w|)
+        let qm = qa * Quaternion::from_parts(hw, hv);
+        // u = E_mᵀ d (scaled by |E_m|²), |u| = |E_a|² |h|² L
+        let (w, v) = (qm.w, qm.imag());
+        let u = d * (w * w - v.norm_squared()) + v * (2.0 * v.dot(&d)) - v.cross(&d) * (2.0 * w);
+        let un = na2 * 2.0 * m * hw * l;
+        let g = Quaternion::new(un + u.x, 0.0, -u.z, u.y);
+        let qc = qm * g;
+        let qc = UnitQuaternion::new_unchecked(qc * (1.0 / qc.norm()));
+        // gᵀ h^∓1 ∝ gᵀ h_w ∓ gᵀ (0, h_v): one product shared by both ends
+        let gc = g.conjugate();
+        let p = gc * hw;
+        let t = gc * Quaternion::from_imag(hv);
+        let (ta, tb) = (p - t, p + t);
+        (log_quat(ta.w, ta.imag()), log_quat(tb.w, tb.imag()), qc, l)
     }
 }
 

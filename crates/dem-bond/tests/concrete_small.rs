@@ -1,7 +1,8 @@
 //! End-to-end check of the bonded-concrete pipeline of `examples/concrete_cylinder.rs`
 //! (bond-model.md §5) on a very small cylinder (30 mm × 60 mm, the §5.1 radii, ~450 spheres):
 //! radius-expansion packing, bonding to the §5.1 coordination, uniaxial compression past the
-//! peak. Runs in well under a minute in the optimised test profile on 2 cores.
+//! peak, with the bond snapshots (VTU lines after bonding, at the peak, at the end). Runs in
+//! well under a minute in the optimised test profile on 2 cores.
 
 #![allow(clippy::unwrap_used)]
 
@@ -22,6 +23,8 @@ fn small_cylinder_packs_bonds_peaks_and_softens() {
         ..Params::default()
     };
     params.sample_every = 50;
+    let vtu_dir = std::env::temp_dir().join(format!("dem_bond_concrete_small_{}", std::process::id()));
+    params.vtu_dir = Some(vtu_dir.clone());
     let (p, rep) = pipeline::pack_cylinder(0.015, 0.06, &params, 7).unwrap();
     // porosity 0.37 ± 0.02 in the interior (a specimen only 5 diameters wide: a wider band
     // than the example's ± 0.01)
@@ -56,4 +59,19 @@ fn small_cylinder_packs_bonds_peaks_and_softens() {
     // tensile breaks dominate (σ_c is unbreakable; shear strength is twice the tensile)
     let [t, _, s] = c.broken_end;
     assert!(t > 0 && t > 2 * s, "broken: tensile {t}, shear {s}");
+    // bond snapshots: after bonding (step 0), at the peak, at the end, listed in bonds.pvd
+    let pvd = std::fs::read_to_string(vtu_dir.join("bonds.pvd")).unwrap();
+    let files: Vec<&str> = pvd.split("file=\"").skip(1).map(|x| &x[..x.find('"').unwrap()]).collect();
+    assert_eq!(files.len(), 3, "{pvd}");
+    assert_eq!(files[0], "bonds_000000.vtu");
+    assert_eq!(files[2], format!("bonds_{:06}.vtu", c.steps));
+    for f in &files {
+        let head = std::fs::read(vtu_dir.join(f)).unwrap();
+        let head = String::from_utf8_lossy(&head[..2000.min(head.len())]).to_string();
+        assert!(
+            head.contains(&format!("NumberOfCells=\"{}\"", c.n_bonds)),
+            "{f}: one line per bond, broken ones too"
+        );
+    }
+    std::fs::remove_dir_all(&vtu_dir).unwrap();
 }

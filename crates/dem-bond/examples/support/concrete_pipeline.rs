@@ -2,13 +2,18 @@
 //! and the `concrete_small` test: radius-expansion packing (§5.2, method 1), bonding with a
 //! contact-radius multiplier chosen for a target bond coordination (§1.11, §5.3), uniaxial
 //! compression between two plane platens (§5.4, §5.5) and the Brazilian disc test (§5.7).
+//! Optionally, both tests write their bonds (intact and broken, as lines: crack maps) after
+//! bonding, at the peak and at the end as `bonds_NNNNNN.vtu` (NNNNNN = step) with a `bonds.pvd`
+//! collection.
 
 use dem_bond::runtime::{BondSet, Creation, Criterion, Strengths};
+use dem_bond::vtu::{bonds_vtu, write_atomic, write_pvd, VtuEncoding};
 use dem_bond::{lock, Bonds, LocalDamping, Strength, TimoshenkoBond, TimoshenkoBondConfig};
 use dem_contact::HertzMindlinConfig;
 use dem_core::{Domain, Material, Particles, Simulation, SimulationBuilder, Vec3};
 use dem_geometry::{pack, Container, Motion, PackingConfig, PackingReport, PlaneWall, SizeDistribution};
 use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Particle density (kg/m³); not given in §5.1, ordinary concrete.
@@ -62,6 +67,9 @@ pub struct Params {
     pub pack_damping: f64,
     /// Largest locked-in stress of the packing (Pa) (`PackingConfig::max_stress`).
     pub pack_max_stress: f64,
+    /// Folder for the bond snapshots (`bonds_NNNNNN.vtu`, `bonds.pvd`) of the compression test;
+    /// the Brazilian test writes into its `brazilian` subfolder. `None`: no snapshots.
+    pub vtu_dir: Option<PathBuf>,
 }
 
 impl Default for Params {
@@ -84,6 +92,7 @@ impl Default for Params {
             pack_friction: 0.05,
             pack_damping: 0.3,
             pack_max_stress: 1e5,
+            vtu_dir: None,
         }
     }
 }
@@ -311,6 +320,35 @@ pub fn specimen(p: Particles, params: &Params, mu: f64, axis: usize) -> anyhow::
     })
 }
 
+/// The bonds of a specimen now, as a binary VTU file: (step, time (s), bytes).
+type Snapshot = (u64, f64, Vec<u8>);
+
+/// Takes a [`Snapshot`] of the specimen's bonds.
+fn snapshot(s: &Specimen) -> anyhow::Result<Snapshot> {
+    let set = lock(&s.bonds);
+    let bytes = bonds_vtu(&set, &s.sim.particles, &s.sim.domain, s.sim.time, VtuEncoding::Binary)?;
+    Ok((s.sim.step_count, s.sim.time, bytes))
+}
+
+/// Writes the snapshots as `dir/bonds_NNNNNN.vtu` (NNNNNN = step; one file per step) and their
+/// collection `dir/bonds.pvd`; returns the file names.
+fn write_snapshots(dir: &Path, snaps: &[Snapshot]) -> anyhow::Result<Vec<String>> {
+    std::fs::create_dir_all(dir)?;
+    let mut entries: Vec<(u64, f64, String)> = Vec::new();
+    for (step, time, bytes) in snaps {
+        if entries.iter().any(|e| e.0 == *step) {
+            continue;
+        }
+        let name = format!("bonds_{step:06}.vtu");
+        write_atomic(&dir.join(&name), bytes)?;
+        entries.push((*step, *time, name));
+    }
+    entries.sort_by_key(|e| e.0);
+    let pvd: Vec<(f64, String)> = entries.iter().map(|e| (e.1, e.2.clone())).collect();
+    write_pvd(&dir.join("bonds.pvd"), &pvd)?;
+    Ok(entries.into_iter().map(|e| e.2).collect())
+}
+
 /// One sample of the compression test.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Sample {
@@ -444,6 +482,13 @@ pub fn compression(p: Particles, params: &Params, mu: f64, log: &mut dyn FnMut(&
     let gz0 = mean_z(&s.sim, &idx, &g_hi) - mean_z(&s.sim, &idx, &g_lo);
     let rad0 = radial(&s.sim, &idx);
     let rad0_sum: f64 = rad0.iter().sum();
+    // bond snapshots: after bonding, at the (latest) peak, at the end
+    let vtu = params.vtu_dir.is_some();
+    let mut snaps: Vec<Snapshot> = Vec::new();
+    if vtu {
+        snaps.push(snapshot(&s)?);
+    }
+    let mut peak_snap: Option<Snapshot> = None;
     let t0 = Instant::now();
     let mut samples: Vec<Sample> = Vec::new();
     let mut i_peak = 0usize;
@@ -465,8 +510,11 @@ pub fn compression(p: Particles, params: &Params, mu: f64, log: &mut dyn FnMut(&
             broken: lock(&s.bonds).broken_by_mode(),
         };
         samples.push(sm);
-        if sm.stress() > samples[i_peak].stress() {
+        if sm.stress() > samples[i_peak].stress() || samples.len() == 1 {
             i_peak = samples.len() - 1;
+            if vtu {
+                peak_snap = Some(snapshot(&s)?);
+            }
         }
         let peak = samples[i_peak].stress();
         if sm.platen_strain >= next_log * params.max_strain {
@@ -486,6 +534,16 @@ pub fn compression(p: Particles, params: &Params, mu: f64, log: &mut dyn FnMut(&
         }
     }
     let wall_time = t0.elapsed().as_secs_f64();
+    if let Some(dir) = &params.vtu_dir {
+        snaps.extend(peak_snap);
+        snaps.push(snapshot(&s)?);
+        let files = write_snapshots(dir, &snaps)?;
+        log(&format!(
+            "compression: bonds after bonding, at the peak and at the end: {} + bonds.pvd in {}",
+            files.join(", "),
+            dir.display()
+        ));
+    }
     let fc = samples[i_peak].stress();
     let (i1, i4) = chord(&samples, i_peak);
     let (a, b) = (samples[i1], samples[i4]);
@@ -563,6 +621,12 @@ pub fn brazilian(p: Particles, params: &Params, mu: f64, d: f64, t: f64, log: &m
         t * 1e3,
         s.sim.dt
     ));
+    let vtu_dir = params.vtu_dir.as_ref().map(|d| d.join("brazilian"));
+    let mut snaps: Vec<Snapshot> = Vec::new();
+    if vtu_dir.is_some() {
+        snaps.push(snapshot(&s)?);
+    }
+    let mut peak_snap: Option<Snapshot> = None;
     let t0 = Instant::now();
     let mut curve = Vec::new();
     let mut p_max = 0.0f64;
@@ -574,13 +638,26 @@ pub fn brazilian(p: Particles, params: &Params, mu: f64, d: f64, t: f64, log: &m
         let gap = s.sim.walls[1].reference_point().x - s.sim.walls[0].reference_point().x;
         let nb = lock(&s.bonds).n_broken() as f64;
         curve.push((s.gap0 - gap, load, nb));
-        if load > p_max {
-            p_max = load;
+        if load > p_max || curve.len() == 1 {
+            p_max = p_max.max(load);
             i_peak = curve.len() - 1;
+            if vtu_dir.is_some() {
+                peak_snap = Some(snapshot(&s)?);
+            }
         }
         if curve.len() > i_peak + 5 && load < params.stop_fraction * p_max {
             break;
         }
+    }
+    if let Some(dir) = &vtu_dir {
+        snaps.extend(peak_snap);
+        snaps.push(snapshot(&s)?);
+        let files = write_snapshots(dir, &snaps)?;
+        log(&format!(
+            "brazilian: bonds after bonding, at the peak and at the end: {} + bonds.pvd in {}",
+            files.join(", "),
+            dir.display()
+        ));
     }
     let set = lock(&s.bonds);
     // the loaded diameter is the x axis through the disc centre (y = 0)
