@@ -59,9 +59,10 @@ fn bed() -> &'static Bed {
             bed: None,
         };
         let mut sim = build_bed(&args).unwrap();
+        sim.record_pair_forces = true;
         let t0 = std::time::Instant::now();
         sim.run(500).unwrap();
-        let ringing = Snapshot::from_simulation(&sim);
+        let ringing = Snapshot::from_simulation(&sim).unwrap();
         let mut ringing_accel = ringing.clone();
         for (r, k) in ringing_accel.particles.iter_mut().zip(0..) {
             r.vel = sim.particles.force[k] / sim.particles.mass[k];
@@ -77,7 +78,7 @@ fn bed() -> &'static Bed {
         for _ in 0..3 {
             sim.run(100).unwrap();
             rest_ke.push(sim.particles.kinetic_energy() / (n * m * G * 1e-3));
-            rest.push(Snapshot::from_simulation(&sim));
+            rest.push(Snapshot::from_simulation(&sim).unwrap());
         }
         println!(
             "bed: {} particles, {} pair contacts, {} wall contacts, prepared in {:.1} s",

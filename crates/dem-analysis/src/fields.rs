@@ -395,7 +395,7 @@ pub fn time_averaged_fields(snaps: &[Snapshot], cfg: &CgConfig) -> anyhow::Resul
 
 /// Coarse-grains a live simulation now (see [`Snapshot::from_simulation`]).
 pub fn fields_from_simulation(sim: &dem_core::Simulation, cfg: &CgConfig) -> anyhow::Result<Fields> {
-    compute_fields(&Snapshot::from_simulation(sim), cfg)
+    compute_fields(&Snapshot::from_simulation(sim)?, cfg)
 }
 
 /// Cell weights of one deposit: (flat cell index, cell-averaged kernel value in 1/m³).

@@ -83,8 +83,10 @@ pub struct Snapshot {
 impl Snapshot {
     /// Takes the particles and the last force pass of a live simulation: every neighbour pair
     /// with a non-zero force (contact or adhesive range) and every wall contact with a non-zero
-    /// force. Bond forces (force hooks) are not included.
-    pub fn from_simulation(sim: &Simulation) -> Self {
+    /// force. Bond forces (force hooks) are not included. The simulation must record pair
+    /// forces ([`Simulation::record_pair_forces`]) and have had a force pass since its last
+    /// neighbour rebuild; otherwise an error says so.
+    pub fn from_simulation(sim: &Simulation) -> anyhow::Result<Self> {
         let p = &sim.particles;
         let particles = (0..p.len())
             .map(|k| ParticleRecord {
@@ -95,7 +97,12 @@ impl Snapshot {
                 mass: p.mass[k],
             })
             .collect();
-        let (list, out) = sim.pair_list();
+        let (list, out) = sim.pair_list().ok_or_else(|| {
+            anyhow::anyhow!(
+                "snapshot: the simulation has no recorded pair forces; set `record_pair_forces = true` \
+                 on it and take a step before taking a snapshot"
+            )
+        })?;
         let pairs = list
             .iter()
             .zip(out)
@@ -122,13 +129,13 @@ impl Snapshot {
                 force: f,
             })
             .collect();
-        Snapshot {
+        Ok(Snapshot {
             time: sim.time,
             domain: sim.domain.clone(),
             particles,
             pairs,
             walls,
-        }
+        })
     }
 
     /// Branch vector rᵢ − rⱼ of a pair (m), minimum image on periodic axes.

@@ -229,5 +229,5 @@ pub fn write_contact_network(snap: &Snapshot, path: &Path, fmt: VtkFormat) -> an
 
 /// Writes the contact network of a live simulation (see [`write_contact_network`]).
 pub fn write_contact_network_vtu(sim: &Simulation, path: &Path, fmt: VtkFormat) -> anyhow::Result<()> {
-    write_contact_network(&Snapshot::from_simulation(sim), path, fmt)
+    write_contact_network(&Snapshot::from_simulation(sim)?, path, fmt)
 }

@@ -101,7 +101,14 @@ impl ContactLawConfig for HertzMindlinConfig {
         self.check()
     }
     fn build(&self, a: &Material, b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
-        Ok(Box::new(LawAdapter(self.law(a, b)?)))
+        let law = self.law(a, b)?;
+        // Without rolling resistance the rolling spring is never used: the 24-byte history
+        // of `HertzMindlinSliding` halves the history memory and its traffic per step.
+        Ok(if matches!(law.rolling, RollingConfig::None) {
+            Box::new(LawAdapter(HertzMindlinSliding(law)))
+        } else {
+            Box::new(LawAdapter(law))
+        })
     }
 }
 
@@ -152,6 +159,76 @@ pub fn mindlin_stiffness(gstar: f64, rstar: f64, delta: f64) -> f64 {
     8.0 * gstar * (rstar * delta).sqrt()
 }
 
+impl HertzMindlin {
+    /// Normal force (N, damping included), tangential force (N), elastic Hertz force (N) and
+    /// normal tangent stiffness S_n (N/m) of a touching contact (δ > 0); updates the
+    /// tangential spring `xi` (m).
+    #[inline(always)]
+    fn normal_and_tangential(&self, c: &Contact, xi: &mut [f64; 3]) -> (f64, Vec3, f64, f64) {
+        let sqrt_rd = (c.rstar * c.delta).sqrt();
+        let sn = 2.0 * self.estar * sqrt_rd;
+        let f_el = sn * c.delta * (2.0 / 3.0);
+        let cn = hertz_coefficient(self.beta, sn, c.mstar);
+        let f_n = f_el - cn * c.vn;
+        let st = 8.0 * self.gstar * sqrt_rd;
+        // c_t = −2√(5/6) β √(S_t m*) = c_n √(S_t/S_n), and S_t/S_n = 4G*/E* is constant.
+        let ct = cn * self.ct_over_cn;
+        let mut x = Vec3::from(*xi);
+        // Coulomb limit on the elastic normal force (contact-models.md §3.1: |F_t| ≤ μ F_n with F_n
+        // the Hertz force). Since c_n depends on δ only, the damping impulse over a collision is
+        // −∮c_n dδ = 0, so the friction impulse of a sliding impact is exactly μ × the normal
+        // impulse (Chung & Ooi Tests 4-8); limiting on the damped force, clipped at 0, would add
+        // μ × the tensile impulse of the rebound (3.3 % at e = 0.5).
+        let ft = spring_coulomb(&mut x, &c.n, st, ct, &c.vt, c.dt, self.friction * f_el);
+        *xi = x.into();
+        (f_n, ft, f_el, sn)
+    }
+}
+
+/// Hertz-Mindlin without rolling resistance: the same forces as [`HertzMindlin`] with
+/// `rolling = none`, with a history of the tangential spring only (24 bytes instead of 48).
+/// Built by `hertz_mindlin` when no rolling model is configured.
+#[derive(Clone, Debug)]
+pub struct HertzMindlinSliding(pub HertzMindlin);
+
+/// History of a [`HertzMindlinSliding`] contact.
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
+pub struct HertzMindlinSlidingHistory {
+    /// Tangential spring displacement ξ (m).
+    pub xi: [f64; 3],
+}
+
+impl PairLaw for HertzMindlinSliding {
+    type History = HertzMindlinSlidingHistory;
+
+    fn name(&self) -> &str {
+        "hertz_mindlin"
+    }
+
+    #[inline(always)]
+    fn interact(&self, c: &Contact, h: &mut HertzMindlinSlidingHistory) -> ContactForce {
+        if c.delta <= 0.0 {
+            *h = HertzMindlinSlidingHistory::default();
+            return ContactForce::default();
+        }
+        let (normal, tangential, _, _) = self.0.normal_and_tangential(c, &mut h.xi);
+        ContactForce {
+            normal,
+            tangential,
+            torque: Vec3::zeros(),
+        }
+    }
+
+    fn max_time_step(&self, r_min: f64, m_min: f64) -> f64 {
+        self.0.max_time_step(r_min, m_min)
+    }
+
+    fn history_names(&self) -> Vec<String> {
+        ["xi_x", "xi_y", "xi_z"].map(String::from).to_vec()
+    }
+}
+
 impl PairLaw for HertzMindlin {
     type History = HertzMindlinHistory;
 
@@ -165,26 +242,11 @@ impl PairLaw for HertzMindlin {
             *h = HertzMindlinHistory::default();
             return ContactForce::default();
         }
-        let sqrt_rd = (c.rstar * c.delta).sqrt();
-        let sn = 2.0 * self.estar * sqrt_rd;
-        let f_el = sn * c.delta * (2.0 / 3.0);
-        let cn = hertz_coefficient(self.beta, sn, c.mstar);
-        let f_n = f_el - cn * c.vn;
-        let st = 8.0 * self.gstar * sqrt_rd;
-        // c_t = −2√(5/6) β √(S_t m*) = c_n √(S_t/S_n), and S_t/S_n = 4G*/E* is constant.
-        let ct = cn * self.ct_over_cn;
-        let mut xi = Vec3::from(h.xi);
-        // Coulomb limit on the elastic normal force (contact-models.md §3.1: |F_t| ≤ μ F_n with F_n
-        // the Hertz force). Since c_n depends on δ only, the damping impulse over a collision is
-        // −∮c_n dδ = 0, so the friction impulse of a sliding impact is exactly μ × the normal
-        // impulse (Chung & Ooi Tests 4-8); limiting on the damped force, clipped at 0, would add
-        // μ × the tensile impulse of the rebound (3.3 % at e = 0.5).
-        let ft = spring_coulomb(&mut xi, &c.n, st, ct, &c.vt, c.dt, self.friction * f_el);
-        h.xi = xi.into();
+        let (normal, tangential, f_el, sn) = self.normal_and_tangential(c, &mut h.xi);
         let torque = rolling_torque_hist(&self.rolling, c, f_el, sn, &mut h.m_roll);
         ContactForce {
-            normal: f_n,
-            tangential: ft,
+            normal,
+            tangential,
             torque,
         }
     }

@@ -21,6 +21,7 @@
 
 use crate::material::Material;
 use crate::particles::Particles;
+use crate::scatter::{scatter_pass, ForceSink};
 use crate::wall::WallPoint;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -141,8 +142,6 @@ pub struct WallOut {
 
 /// Read-only inputs of a pair pass.
 pub struct PairInput<'a> {
-    /// Particle arrays.
-    pub particles: &'a Particles,
     /// Packed positions and radii, aligned with the particle arrays.
     pub pos_rad: &'a [PosRad],
     /// Packed velocities, angular velocities and masses.
@@ -169,8 +168,20 @@ pub trait ContactModel: Send + Sync {
     fn range(&self) -> f64;
     /// Largest stable time step (s) for a smallest particle of `r_min` (m), `m_min` (kg).
     fn max_time_step(&self, r_min: f64, m_min: f64) -> f64;
-    /// Forces of all pairs of this law. `hist.len() == pairs.len() * history_len()`.
-    fn pair_pass(&self, input: &PairInput<'_>, pairs: &[[u32; 2]], hist: &mut [f64], out: &mut [PairOut]);
+    /// Forces of all pairs of this law, added to the particles through `sink` with
+    /// [`scatter_pass`](crate::scatter::scatter_pass) (deterministic for any thread count).
+    /// `hist.len() == pairs.len() * history_len()`; `first` is
+    /// [`first_pairs`](crate::scatter::first_pairs) of `pairs`; when `record` is given, each
+    /// pair's output is also stored there.
+    fn pair_pass(
+        &self,
+        input: &PairInput<'_>,
+        pairs: &[[u32; 2]],
+        first: &[u32],
+        hist: &mut [f64],
+        sink: &mut ForceSink<'_>,
+        record: Option<&mut [PairOut]>,
+    );
     /// The most tensile normal force (N, negative = attraction) of a contact when it is pulled
     /// apart quasi-statically from its current state (`c`, `hist`) to separation in `steps`
     /// overlap decrements with zero relative velocity: the contact's pull-off force. The
@@ -228,29 +239,61 @@ pub fn pair_contact(p: &Particles, len: &Vec3, periodic: [bool; 3], i: usize, j:
 /// Minimum number of contacts per rayon task (the split never changes results).
 const MIN_LEN: usize = 512;
 
-#[inline(always)]
-fn eval_pair<L: PairLaw>(law: &L, inp: &PairInput<'_>, pr: [u32; 2], h: &mut L::History, range: f64) -> PairOut {
-    let (i, j) = (pr[0] as usize, pr[1] as usize);
-    let (a, b) = (&inp.pos_rad[i].0, &inp.pos_rad[j].0);
-    let mut d = Vec3::new(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
-    for k in 0..3 {
-        if inp.periodic[k] {
-            // Positions are wrapped at each rebuild and move less than the skin between
-            // rebuilds, so one shift gives the minimum image.
-            if d[k] > inp.half_len[k] {
-                d[k] -= inp.len[k];
-            } else if d[k] < -inp.half_len[k] {
-                d[k] += inp.len[k];
-            }
+/// The read-only inputs of the pair loop, copied into the loop's closure so that the
+/// compiler keeps them in registers (nothing written by the scatter can alias them).
+#[derive(Clone, Copy)]
+struct PairEnv<'a> {
+    pos_rad: &'a [PosRad],
+    kin: &'a [Kin],
+    len: [f64; 3],
+    /// Half box length on periodic axes, `∞` on the others (no image shift there).
+    half: [f64; 3],
+    dt: f64,
+    range: f64,
+}
+
+impl<'a> PairEnv<'a> {
+    fn new(inp: &PairInput<'a>, range: f64) -> Self {
+        let half: [f64; 3] = std::array::from_fn(|k| if inp.periodic[k] { inp.half_len[k] } else { f64::INFINITY });
+        PairEnv {
+            pos_rad: inp.pos_rad,
+            kin: inp.kin,
+            len: [inp.len.x, inp.len.y, inp.len.z],
+            half,
+            dt: inp.dt,
+            range,
         }
     }
-    let (ri, rj) = (a[3], b[3]);
+}
+
+impl PairEnv<'_> {
+    /// Minimum-image separation xᵢ − xⱼ (m) and radii of the pair.
+    #[inline(always)]
+    fn separation(&self, i: usize, j: usize) -> (Vec3, f64, f64) {
+        let (a, b) = (&self.pos_rad[i].0, &self.pos_rad[j].0);
+        let mut d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+        for ((dk, half), len) in d.iter_mut().zip(self.half).zip(self.len) {
+            // Positions are wrapped at each rebuild and move less than the skin between
+            // rebuilds, so one shift gives the minimum image; branch-free (half = ∞ off the
+            // periodic axes).
+            let shift = (*dk > half) as i32 - (*dk < -half) as i32;
+            *dk -= shift as f64 * len;
+        }
+        (Vec3::new(d[0], d[1], d[2]), a[3], b[3])
+    }
+}
+
+#[inline(always)]
+fn eval_pair<L: PairLaw>(law: &L, env: &PairEnv<'_>, pr: [u32; 2], h: &mut L::History) -> Option<PairOut> {
+    let (i, j) = (pr[0] as usize, pr[1] as usize);
+    let (d, ri, rj) = env.separation(i, j);
+    let range = env.range;
     let rsum = ri + rj;
     let cut = rsum + range;
     let dist2 = d.norm_squared();
     if dist2 >= cut * cut {
         *h = L::History::default();
-        return PairOut::default();
+        return None;
     }
     let dist = dist2.sqrt();
     let n = d * (1.0 / dist);
@@ -259,7 +302,7 @@ fn eval_pair<L: PairLaw>(law: &L, inp: &PairInput<'_>, pr: [u32; 2], h: &mut L::
     let shrink = 1.0 - delta * inv_rsum;
     let ai = ri * shrink;
     let aj = rj * shrink;
-    let (ki, kj) = (&inp.kin[i].0, &inp.kin[j].0);
+    let (ki, kj) = (&env.kin[i].0, &env.kin[j].0);
     let wi = Vec3::new(ki[3], ki[4], ki[5]);
     let wj = Vec3::new(kj[3], kj[4], kj[5]);
     let vrel = Vec3::new(ki[0] - kj[0], ki[1] - kj[1], ki[2] - kj[2]) - (wi * ai + wj * aj).cross(&n);
@@ -277,16 +320,16 @@ fn eval_pair<L: PairLaw>(law: &L, inp: &PairInput<'_>, pr: [u32; 2], h: &mut L::
         vn,
         vt: vrel - n * vn,
         omega_rel: wi - wj,
-        dt: inp.dt,
+        dt: env.dt,
         wall: false,
     };
     let cf = law.interact(&c, h);
     let nxt = n.cross(&cf.tangential);
-    PairOut {
+    Some(PairOut {
         f: n * cf.normal + cf.tangential,
         ti: cf.torque - nxt * ai,
         tj: -cf.torque - nxt * aj,
-    }
+    })
 }
 
 #[inline(always)]
@@ -368,22 +411,25 @@ impl<L: PairLaw> ContactModel for LawAdapter<L> {
         }
         fmin.min(0.0)
     }
-    fn pair_pass(&self, inp: &PairInput<'_>, pairs: &[[u32; 2]], hist: &mut [f64], out: &mut [PairOut]) {
+    fn pair_pass(
+        &self,
+        inp: &PairInput<'_>,
+        pairs: &[[u32; 2]],
+        first: &[u32],
+        hist: &mut [f64],
+        sink: &mut ForceSink<'_>,
+        record: Option<&mut [PairOut]>,
+    ) {
         let law = &self.0;
-        let range = law.range();
+        let env = PairEnv::new(inp, law.range());
+        let eval = move |pr, h: &mut L::History| eval_pair(law, &env, pr, h);
         if std::mem::size_of::<L::History>() == 0 {
-            pairs.par_iter().zip(out.par_iter_mut()).with_min_len(MIN_LEN).for_each(|(pr, o)| {
-                let mut h = L::History::default();
-                *o = eval_pair(law, inp, *pr, &mut h, range);
-            });
+            // a zero-sized history: the Vec never allocates
+            let mut hs = vec![L::History::default(); pairs.len()];
+            scatter_pass(pairs, first, &mut hs, record, sink, eval);
         } else {
             let hs: &mut [L::History] = bytemuck::cast_slice_mut(hist);
-            pairs
-                .par_iter()
-                .zip(hs.par_iter_mut())
-                .zip(out.par_iter_mut())
-                .with_min_len(MIN_LEN)
-                .for_each(|((pr, h), o)| *o = eval_pair(law, inp, *pr, h, range));
+            scatter_pass(pairs, first, hs, record, sink, eval);
         }
     }
     fn wall_pass(&self, p: &Particles, dt: f64, parts: &[u32], points: &[WallPoint], hist: &mut [f64], out: &mut [WallOut]) {

@@ -21,6 +21,8 @@ pub mod law;
 pub mod material;
 pub mod neighbour;
 pub mod particles;
+#[allow(unsafe_code)] // the one module with unsafe code: see its safety argument
+pub mod scatter;
 pub mod simulation;
 pub mod store;
 pub mod timers;

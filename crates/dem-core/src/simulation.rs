@@ -30,6 +30,8 @@ pub struct LawSlot {
     wall_points: Vec<WallPoint>,
     wall_particles: Vec<u32>,
     wall_out: Vec<WallOut>,
+    /// Per particle: index of its first pair in this law's range (see [`crate::scatter`]).
+    first: Vec<u32>,
 }
 
 /// A complete DEM simulation. Build it with [`SimulationBuilder`].
@@ -72,17 +74,22 @@ pub struct Simulation {
     pub hooks: Vec<Box<dyn crate::hook::ForceHook>>,
     /// Pairs (stable ids, smaller first) excluded from the contact laws, e.g. bonded pairs.
     pub excluded: std::collections::BTreeSet<Key>,
+    /// Keep every pair's force and torques of the force pass ([`pair_list`](Self::pair_list)),
+    /// for analysis (stress, contact networks). Off by default: it costs 72 bytes per
+    /// neighbour pair and a write per pair per step.
+    pub record_pair_forces: bool,
     // neighbour state
     x_build: Vec<Vec3>,
     wall_moved: f64,
     pairs: Vec<[u32; 2]>,
+    /// Recorded pair outputs (when `record_pair_forces`), valid when `pair_out_valid`.
     pair_out: Vec<PairOut>,
-    csr_start: Vec<u32>,
-    csr: Vec<u32>,
+    pair_out_valid: bool,
     max_range: f64,
     r_max: f64,
     pos_rad: Vec<PosRad>,
     kin: Vec<Kin>,
+    acc: Vec<crate::scatter::Acc>,
 }
 
 impl Simulation {
@@ -109,8 +116,9 @@ impl Simulation {
     /// 1. half-kick v and ω with last step's forces, drift x, rotate orientations;
     /// 2. walls advance (controllers read last step's wall loads);
     /// 3. neighbour rebuild when 2·max|Δx| > skin or max|Δx| + wall motion > skin;
-    /// 4. pair forces, one monomorphic pass per law;
-    /// 5. reduction onto particles through a per-particle index (no atomics), plus gravity;
+    /// 4. gather: packed copies of positions and velocities, accumulators reset to gravity;
+    /// 5. pair forces, one monomorphic pass per law, added to both particles in pair-list order
+    ///    (no atomics, same bits for any thread count; see [`crate::scatter`]);
     /// 6. particle-wall forces, added in a fixed order;
     /// 7. second half-kick.
     pub fn step(&mut self) -> anyhow::Result<()> {
@@ -192,26 +200,46 @@ impl Simulation {
     /// (stages 4-6 of [`step`](Self::step)); updates contact history once.
     pub fn compute_forces(&mut self) -> anyhow::Result<()> {
         let dt = self.dt;
-        // 4. pair forces
+        // 4. gather: pack positions and velocities for the pair loop, reset the accumulators
+        //    to the body forces
         let t0 = Instant::now();
         {
+            let g = self.gravity;
             let p = &self.particles;
             let n = p.len();
             self.pos_rad.resize(n, PosRad::default());
             self.kin.resize(n, Kin::default());
+            self.acc.resize(n, crate::scatter::Acc::default());
             self.pos_rad
                 .par_iter_mut()
                 .zip(self.kin.par_iter_mut())
+                .zip(self.acc.par_iter_mut())
                 .enumerate()
                 .with_min_len(2048)
-                .for_each(|(k, (a, b))| {
-                    let (x, v, w) = (&p.pos[k], &p.vel[k], &p.omega[k]);
+                .for_each(|(k, ((a, b), s))| {
+                    let (x, v, w, m) = (&p.pos[k], &p.vel[k], &p.omega[k], p.mass[k]);
                     a.0 = [x.x, x.y, x.z, p.radius[k]];
-                    b.0 = [v.x, v.y, v.z, w.x, w.y, w.z, p.mass[k], 0.0];
+                    b.0 = [v.x, v.y, v.z, w.x, w.y, w.z, m, 0.0];
+                    s.f = if m.is_finite() { g * m } else { Vec3::zeros() };
+                    s.t = Vec3::zeros();
+                    s.z = 0;
                 });
+        }
+        self.timers.add(Phase::Gather, t0);
+
+        // 5. pair forces, scattered onto the particles in pair-list order
+        let t0 = Instant::now();
+        {
+            let record = self.record_pair_forces;
+            if record {
+                self.pair_out.clear();
+                self.pair_out.resize(self.pairs.len(), PairOut::default());
+            } else {
+                self.pair_out = Vec::new();
+            }
             let len = self.domain.lengths();
+            let mut sink = crate::scatter::ForceSink::new(&mut self.acc);
             let input = PairInput {
-                particles: p,
                 pos_rad: &self.pos_rad,
                 kin: &self.kin,
                 len,
@@ -221,48 +249,25 @@ impl Simulation {
             };
             for slot in &mut self.laws {
                 let r = slot.pair_range.clone();
+                let rec = if record { Some(&mut self.pair_out[r.clone()]) } else { None };
                 slot.model
-                    .pair_pass(&input, &self.pairs[r.clone()], &mut slot.pairs.hist, &mut self.pair_out[r]);
+                    .pair_pass(&input, &self.pairs[r], &slot.first, &mut slot.pairs.hist, &mut sink, rec);
             }
-        }
-        self.timers.add(Phase::Pair, t0);
-
-        // 5. reduction
-        let t0 = Instant::now();
-        {
-            let g = self.gravity;
-            let out = &self.pair_out;
-            let csr = &self.csr;
-            let start = &self.csr_start;
+            self.pair_out_valid = record;
             let p = &mut self.particles;
             p.force
                 .par_iter_mut()
                 .zip(p.torque.par_iter_mut())
                 .zip(p.coordination.par_iter_mut())
-                .zip(p.mass.par_iter())
-                .enumerate()
-                .with_min_len(1024)
-                .for_each(|(k, (((f, t), z), m))| {
-                    let mut fs = if m.is_finite() { g * *m } else { Vec3::zeros() };
-                    let mut ts = Vec3::zeros();
-                    let mut zc = 0u32;
-                    for &e in &csr[start[k] as usize..start[k + 1] as usize] {
-                        let o = &out[(e >> 1) as usize];
-                        if e & 1 == 0 {
-                            fs += o.f;
-                            ts += o.ti;
-                        } else {
-                            fs -= o.f;
-                            ts += o.tj;
-                        }
-                        zc += o.active() as u32;
-                    }
-                    *f = fs;
-                    *t = ts;
-                    *z = zc;
+                .zip(self.acc.par_iter())
+                .with_min_len(4096)
+                .for_each(|(((f, t), z), s)| {
+                    *f = s.f;
+                    *t = s.t;
+                    *z = s.z;
                 });
         }
-        self.timers.add(Phase::Reduce, t0);
+        self.timers.add(Phase::Pair, t0);
 
         // 6. walls
         let t0 = Instant::now();
@@ -451,27 +456,10 @@ impl Simulation {
     /// Rebuilds the derived neighbour structures (reduction index, buffers) from the lists.
     fn finish_lists(&mut self) {
         let n = self.particles.len();
-        self.pair_out.clear();
-        self.pair_out.resize(self.pairs.len(), PairOut::default());
-        // per-particle reduction index: pairs in list order, entry = pair << 1 | side
-        self.csr_start.clear();
-        self.csr_start.resize(n + 1, 0);
-        for pr in &self.pairs {
-            self.csr_start[pr[0] as usize + 1] += 1;
-            self.csr_start[pr[1] as usize + 1] += 1;
-        }
-        for k in 0..n {
-            self.csr_start[k + 1] += self.csr_start[k];
-        }
-        let mut fill = self.csr_start.clone();
-        self.csr.clear();
-        self.csr.resize(2 * self.pairs.len(), 0);
-        for (e, pr) in self.pairs.iter().enumerate() {
-            for (side, &k) in pr.iter().enumerate() {
-                let k = k as usize;
-                self.csr[fill[k] as usize] = ((e as u32) << 1) | side as u32;
-                fill[k] += 1;
-            }
+        self.pair_out = Vec::new();
+        self.pair_out_valid = false;
+        for slot in self.laws.iter_mut() {
+            slot.first = crate::scatter::first_pairs(&self.pairs[slot.pair_range.clone()], n);
         }
         for slot in self.laws.iter_mut() {
             let m = slot.wall_contacts.len();
@@ -546,9 +534,9 @@ impl Simulation {
         self.pairs.len()
     }
 
-    /// Number of particle-particle contacts with positive overlap in the last force pass.
+    /// Number of particle-particle contacts with a non-zero force in the last force pass.
     pub fn n_contacts(&self) -> usize {
-        self.pair_out.iter().filter(|o| o.active()).count()
+        self.particles.coordination.iter().map(|&z| z as usize).sum::<usize>() / 2
     }
 
     /// Mean particle-particle contacts per particle in the last force pass.
@@ -559,9 +547,21 @@ impl Simulation {
         2.0 * self.n_contacts() as f64 / self.particles.len() as f64
     }
 
-    /// The neighbour-list pairs (particle indices) and their last forces.
-    pub fn pair_list(&self) -> (&[[u32; 2]], &[PairOut]) {
-        (&self.pairs, &self.pair_out)
+    /// The neighbour-list pairs (particle indices) and their forces in the last force pass
+    /// (force on the first particle; see [`PairOut`]), or `None` when the last force pass did
+    /// not record them: set [`record_pair_forces`](Self::record_pair_forces) and step (or
+    /// call [`compute_forces`](Self::compute_forces)) first.
+    pub fn pair_list(&self) -> Option<(&[[u32; 2]], &[PairOut])> {
+        if self.pair_out_valid && self.pair_out.len() == self.pairs.len() {
+            Some((&self.pairs, &self.pair_out))
+        } else {
+            None
+        }
+    }
+
+    /// The neighbour-list pairs (particle indices, oriented by stable id).
+    pub fn pairs(&self) -> &[[u32; 2]] {
+        &self.pairs
     }
 
     /// Particle-wall contacts with a non-zero force in the last force pass, law by law in list
@@ -944,6 +944,7 @@ impl SimulationBuilder {
                 wall_points: Vec::new(),
                 wall_particles: Vec::new(),
                 wall_out: Vec::new(),
+                first: Vec::new(),
             });
         }
         for (k, w) in self.walls.iter().enumerate() {
@@ -986,13 +987,14 @@ impl SimulationBuilder {
             x_build: Vec::new(),
             wall_moved: 0.0,
             pairs: Vec::new(),
+            record_pair_forces: false,
             pair_out: Vec::new(),
-            csr_start: vec![0],
-            csr: Vec::new(),
+            pair_out_valid: false,
             max_range,
             r_max,
             pos_rad: Vec::new(),
             kin: Vec::new(),
+            acc: Vec::new(),
         };
         let (mut limit, mut by) = sim.stability_limit();
         for h in &sim.hooks {

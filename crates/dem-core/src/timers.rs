@@ -14,8 +14,8 @@ pub enum Phase {
     Neighbour,
     /// Pair force evaluation (all laws).
     Pair,
-    /// Reduction of pair forces onto particles, body forces.
-    Reduce,
+    /// Packing of positions and velocities for the pair loop; accumulators reset to body forces.
+    Gather,
     /// Particle-wall forces.
     Wall,
     /// Bond forces.
@@ -30,7 +30,7 @@ pub const PHASES: [Phase; 8] = [
     Phase::WallMotion,
     Phase::Neighbour,
     Phase::Pair,
-    Phase::Reduce,
+    Phase::Gather,
     Phase::Wall,
     Phase::Bond,
     Phase::Output,
@@ -44,7 +44,7 @@ impl Phase {
             Phase::WallMotion => "wall_motion",
             Phase::Neighbour => "neighbour",
             Phase::Pair => "pair",
-            Phase::Reduce => "reduce",
+            Phase::Gather => "gather",
             Phase::Wall => "wall",
             Phase::Bond => "bond",
             Phase::Output => "output",

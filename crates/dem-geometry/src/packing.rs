@@ -360,7 +360,7 @@ impl Packer {
         let mut contacts = vec![0u32; p.len()];
         let mut virial = 0.0;
         let mut npair = 0usize;
-        let (pairs, outs) = self.sim.pair_list();
+        let (pairs, outs) = self.sim.pair_list().unwrap_or((&[], &[]));
         for (pr, o) in pairs.iter().zip(outs) {
             let (i, j) = (pr[0] as usize, pr[1] as usize);
             let d = p.pos[i] - p.pos[j];
@@ -496,7 +496,9 @@ pub fn pack(cfg: &PackingConfig) -> anyhow::Result<(Particles, PackingReport)> {
     let t_r = dem_core::timestep::rayleigh_time(r_min, cfg.density, grain.shear_modulus(), cfg.poisson_ratio);
     b.dt(0.25 * t_r).skin(0.1 * r_mean).track_orientation(false).set_particles(p);
     b.hook(Box::new(LocalDamping { alpha: cfg.local_damping }));
-    let sim = b.build()?;
+    let mut sim = b.build()?;
+    // the stress measurement reads every pair's force
+    sim.record_pair_forces = true;
     let mut pk = Packer {
         sim,
         base,

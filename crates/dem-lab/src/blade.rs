@@ -411,6 +411,8 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
     push_spheres(&mut p, &placed, 1, m.particles.density, 0, Vec3::zeros());
     let top = h_fill + 4.0 * d;
     let mut sim = build(m, t, &blade_tris, d, p, h_fill + 2.0 * rmax + d, top)?;
+    // the coarse-grained stress fields read every pair's force
+    sim.record_pair_forces = true;
     let dt = sim.dt;
     let m_mean = v_solid * m.particles.density / n;
     let ke_ref = n * m_mean * m.test.gravity * d;
@@ -611,7 +613,7 @@ pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -
         }
         if xf >= next_snap {
             next_snap += t.snapshot_spacing;
-            let snap = Snapshot::from_simulation(&sim);
+            let snap = Snapshot::from_simulation(&sim)?;
             let cfg = cfg_at(xf);
             let mut fl = compute_fields(&snap, &cfg)?;
             // the check: blade contacts only, the same grid
