@@ -252,3 +252,44 @@ fn contact_history_survives_rebuilds() {
         "largest displacement {moved:e} m"
     );
 }
+
+/// Recording the per-pair forces (for analysis) changes no bit of the run, and the recorded
+/// forces add up to each particle's force: gravity + Σ pair forces (force on the pair's first
+/// particle, its negative on the second) + wall forces, to 1e-12 of the largest force. On 2
+/// threads, so that the scatter's deferred contributions are exercised.
+#[test]
+fn recorded_pair_forces_change_nothing_and_balance() {
+    let bed: Vec<(u64, Vec3, Vec3, bool)> = read_bed().into_iter().map(|(id, x)| (id, x, Vec3::zeros(), false)).collect();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    pool.install(|| {
+        let domain = Domain::new(Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.025, 0.025, 0.02), [true, true, false]);
+        let mut plain = build(&bed, domain.clone(), 1e-4, true);
+        let mut rec = build(&bed, domain, 1e-4, true);
+        rec.record_pair_forces = true;
+        assert!(plain.pair_list().is_none(), "nothing recorded before a force pass");
+        plain.run(200).unwrap();
+        rec.run(200).unwrap();
+        assert!(plain.pair_list().is_none(), "recording is off by default");
+        assert_eq!(plain.state_hash(), rec.state_hash(), "recording changed the run");
+        let p = &rec.particles;
+        let mut sum: Vec<Vec3> = (0..p.len()).map(|k| rec.gravity * p.mass[k]).collect();
+        let (pairs, outs) = rec.pair_list().unwrap();
+        assert_eq!(pairs.len(), outs.len());
+        let mut active = 0;
+        for (pr, o) in pairs.iter().zip(outs) {
+            sum[pr[0] as usize] += o.f;
+            sum[pr[1] as usize] -= o.f;
+            active += o.active() as usize;
+        }
+        assert_eq!(active, rec.n_contacts());
+        for (_, k, f, _) in rec.wall_contact_forces() {
+            sum[k as usize] += f;
+        }
+        let fmax = p.force.iter().map(|f| f.norm()).fold(0.0, f64::max);
+        let worst = (0..p.len()).map(|k| (sum[k] - p.force[k]).norm()).fold(0.0, f64::max);
+        assert!(
+            worst <= 1e-12 * fmax,
+            "recorded forces miss the particle forces by {worst:e} N (max force {fmax:e} N)"
+        );
+    });
+}

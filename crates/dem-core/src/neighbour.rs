@@ -17,6 +17,10 @@ pub struct CellGrid {
     /// Cells per axis.
     pub n: [usize; 3],
     periodic: [bool; 3],
+    /// Axes from fastest- to slowest-varying in the cell index: fewest cells first, so that
+    /// neighbouring cells are as close as possible in index order (locality of the sorted
+    /// particles, and a short index span of each particle's pairs for the scatter).
+    axes: [usize; 3],
 }
 
 impl CellGrid {
@@ -40,11 +44,14 @@ impl CellGrid {
             n[a] = c;
             inv_cell[a] = c as f64 / len[a];
         }
+        let mut axes = [0usize, 1, 2];
+        axes.sort_by_key(|&a| n[a]); // stable: ties keep x, y, z order
         Ok(Self {
             lo: domain.lo,
             inv_cell,
             n,
             periodic: domain.periodic,
+            axes,
         })
     }
 
@@ -59,10 +66,11 @@ impl CellGrid {
         c
     }
 
-    /// Linear cell index (x fastest).
+    /// Linear cell index (the axis with the fewest cells fastest, see `axes`).
     #[inline]
     pub fn index(&self, c: [usize; 3]) -> usize {
-        c[0] + self.n[0] * (c[1] + self.n[1] * c[2])
+        let [f, m, s] = self.axes;
+        c[f] + self.n[f] * (c[m] + self.n[m] * c[s])
     }
 
     /// Number of cells.

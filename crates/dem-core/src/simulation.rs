@@ -345,7 +345,7 @@ impl Simulation {
 
     /// Rebuilds the neighbour lists now: wraps periodic coordinates, re-sorts particles by cell,
     /// finds pairs and wall contacts within the skin, carries history by stable keys, and
-    /// rebuilds the per-particle reduction index.
+    /// rebuilds each law's first-pair index for the scatter.
     pub fn rebuild(&mut self) -> anyhow::Result<()> {
         self.timers.rebuilds += 1;
         self.force_rebuild = false;
@@ -453,7 +453,7 @@ impl Simulation {
         Ok(())
     }
 
-    /// Rebuilds the derived neighbour structures (reduction index, buffers) from the lists.
+    /// Rebuilds the derived neighbour structures (first-pair index per law, wall buffers) from the lists.
     fn finish_lists(&mut self) {
         let n = self.particles.len();
         self.pair_out = Vec::new();
