@@ -109,7 +109,7 @@ fn chunk_len(n: usize) -> usize {
     if threads == 1 {
         return n.max(1);
     }
-    n.div_ceil(3 * threads).max(MIN_CHUNK)
+    n.div_ceil(threads).max(MIN_CHUNK)
 }
 
 /// Runs one law's pair pass and scatters the results.
