@@ -24,8 +24,10 @@ use dem_core::bond::BondModel;
 use dem_core::{Domain, Particles, Vec3};
 use std::collections::HashMap;
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::Path;
+
+pub use dem_io::vtu::write_pvd;
+pub use dem_io::write_atomic;
 
 /// How the data arrays of a `.vtu` file are stored.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -290,30 +292,4 @@ pub fn write_bonds_vtu<M: BondModel>(
 ) -> anyhow::Result<()> {
     let bytes = bonds_vtu(set, particles, domain, time, encoding)?;
     write_atomic(path, &bytes).map_err(|e| anyhow::anyhow!("bonds output `{}`: {e}", path.display()))
-}
-
-/// Writes a PVD collection of `(time (s), file name relative to the PVD)` entries atomically.
-pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> std::io::Result<()> {
-    let mut s = String::from(
-        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
-    );
-    for (t, f) in entries {
-        let _ = writeln!(s, "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>");
-    }
-    s.push_str("  </Collection>\n</VTKFile>\n");
-    write_atomic(path, s.as_bytes())
-}
-
-/// Writes `bytes` to `path` atomically: into `path.tmp` in the same folder, flushed to disk,
-/// then renamed over `path`, so readers never see a half-written file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)
 }

@@ -285,3 +285,33 @@ fn rolling_type_c_epsd_spring_damper_and_saturation() {
     let t = rolling_torque(&cfg, &back, 0.5 * f_n, s_n, &mut mk);
     assert!(t.norm() <= 0.5 * mmax * (1.0 + 1e-12) && mk.norm() <= 0.5 * mmax * (1.0 + 1e-12));
 }
+
+/// `hertz_mindlin` without rolling builds the 24-byte-history variant; it must give exactly the
+/// forces of the full law with `rolling = none`, step after step (same bits), while its
+/// tangential spring loads, slides and unloads.
+#[test]
+fn hertz_mindlin_sliding_equals_full_law_without_rolling() {
+    use dem_contact::hertz_mindlin::{HertzMindlinSliding, HertzMindlinSlidingHistory};
+    let full = HertzMindlinConfig {
+        restitution: 0.5,
+        friction: 0.5,
+        rolling: RollingConfig::None,
+    }
+    .law(&mat(), &mat())
+    .unwrap();
+    let slim = HertzMindlinSliding(full.clone());
+    let (mut hf, mut hs) = (HertzMindlinHistory::default(), HertzMindlinSlidingHistory::default());
+    for k in 0..400 {
+        let t = k as f64 / 400.0;
+        let d = 10e-6 * (std::f64::consts::PI * t).sin() - 1e-7;
+        let vt = Vec3::new(0.0, 0.5 * (7.0 * t).cos(), 0.2);
+        let c = contact(d, -0.01 * (3.0 * t).cos(), vt, Vec3::new(1.0, 0.0, 0.0), 1e-7);
+        let a = full.interact(&c, &mut hf);
+        let b = slim.interact(&c, &mut hs);
+        assert_eq!(a.normal.to_bits(), b.normal.to_bits(), "step {k}: normal force");
+        assert_eq!(a.tangential, b.tangential, "step {k}: tangential force");
+        assert_eq!(a.torque, b.torque, "step {k}: torque");
+        assert_eq!(hf.xi, hs.xi, "step {k}: spring");
+    }
+    assert_eq!(hf.m_roll, [0.0; 3]);
+}

@@ -355,12 +355,15 @@ impl Packer {
     }
 
     /// (mean stress Pa, contacts per particle incl. walls, pair contacts)
-    fn measure(&self) -> (f64, Vec<u32>, usize) {
+    fn measure(&self) -> anyhow::Result<(f64, Vec<u32>, usize)> {
         let p = &self.sim.particles;
         let mut contacts = vec![0u32; p.len()];
         let mut virial = 0.0;
         let mut npair = 0usize;
-        let (pairs, outs) = self.sim.pair_list().unwrap_or((&[], &[]));
+        let (pairs, outs) = self
+            .sim
+            .pair_list()
+            .ok_or_else(|| anyhow::anyhow!("packing: no recorded pair forces (internal: measure before a force pass)"))?;
         for (pr, o) in pairs.iter().zip(outs) {
             let (i, j) = (pr[0] as usize, pr[1] as usize);
             let d = p.pos[i] - p.pos[j];
@@ -382,7 +385,7 @@ impl Packer {
                 }
             }
         }
-        (virial / (3.0 * self.volume), contacts, npair)
+        Ok((virial / (3.0 * self.volume), contacts, npair))
     }
 
     fn kinetic_per_particle(&self) -> f64 {
@@ -539,7 +542,7 @@ pub fn pack(cfg: &PackingConfig) -> anyhow::Result<(Particles, PackingReport)> {
             if pk.steps >= budget {
                 break;
             }
-            let (pm, _, _) = pk.measure();
+            let (pm, _, _) = pk.measure()?;
             let lr = (p_t / pm.max(1e-9 * p_t)).ln();
             let g = (0.3 * eps_t * lr).clamp(-cfg.growth, cfg.growth);
             pk.scale.iter_mut().for_each(|x| *x *= 1.0 + g);
@@ -568,7 +571,7 @@ pub fn pack(cfg: &PackingConfig) -> anyhow::Result<(Particles, PackingReport)> {
         pk.run(cycle)?;
     }
 
-    let (pm, contacts, npair) = pk.measure();
+    let (pm, contacts, npair) = pk.measure()?;
     let por = interior_porosity(&pk.sim.particles, &inner, cfg.seed ^ 0x5eed, 400_000);
     let global = pk.porosity();
     let floaters = contacts.iter().filter(|c| **c < cfg.min_contacts).count();

@@ -30,7 +30,7 @@ use dem_geometry::{CylinderSide, CylinderWall, Motion, PlatenWall, Region, Servo
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 /// Particles of the material.
@@ -959,8 +959,5 @@ pub fn write_outputs(s: &Sweep, out: &Path) -> anyhow::Result<()> {
 
 /// Writes `bytes` to `path` through a temporary name and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let tmp: PathBuf = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
-    std::fs::write(&tmp, bytes).with_context(|| format!("{}: cannot write", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot rename into place", path.display()))?;
-    Ok(())
+    dem_io::write_atomic(path, bytes).with_context(|| format!("{}: cannot write", path.display()))
 }
