@@ -51,12 +51,20 @@ impl Domain {
         d
     }
 
-    /// Wraps a position into the box on periodic axes.
+    /// Wraps a position into the box on periodic axes. Bounded work for any input: a
+    /// coordinate more than a few periods outside is reduced with one remainder, and a
+    /// non-finite coordinate is left as it is (the step's blow-up guard reports it).
     pub fn wrap(&self, x: &mut Vec3) {
         for a in 0..3 {
             if self.periodic[a] {
                 let l = self.hi[a] - self.lo[a];
                 let mut v = x[a];
+                if !v.is_finite() {
+                    continue;
+                }
+                if v < self.lo[a] - 4.0 * l || v >= self.hi[a] + 4.0 * l {
+                    v = self.lo[a] + (v - self.lo[a]).rem_euclid(l);
+                }
                 while v < self.lo[a] {
                     v += l;
                 }
@@ -66,5 +74,27 @@ impl Domain {
                 x[a] = v;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_terminates_for_huge_and_non_finite_coordinates() {
+        let d = Domain::new(Vec3::zeros(), Vec3::new(1e-2, 1e-2, 1e-2), [true, true, false]);
+        let mut x = Vec3::new(1e300, -1e200, 5.0);
+        d.wrap(&mut x);
+        assert!((0.0..1e-2).contains(&x.x) && (0.0..1e-2).contains(&x.y), "{x:?}");
+        assert_eq!(x.z, 5.0, "non-periodic axis untouched");
+        let mut y = Vec3::new(f64::INFINITY, f64::NAN, 0.0);
+        d.wrap(&mut y);
+        assert!(y.x.is_infinite() && y.y.is_nan());
+        // one period outside: the same bits as subtracting the period
+        let mut z = Vec3::new(1.25e-2, -0.25e-2, 0.0);
+        d.wrap(&mut z);
+        assert_eq!(z.x, 1.25e-2 - 1e-2);
+        assert_eq!(z.y, -0.25e-2 + 1e-2);
     }
 }

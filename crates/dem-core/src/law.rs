@@ -168,11 +168,13 @@ pub trait ContactModel: Send + Sync {
     fn range(&self) -> f64;
     /// Largest stable time step (s) for a smallest particle of `r_min` (m), `m_min` (kg).
     fn max_time_step(&self, r_min: f64, m_min: f64) -> f64;
-    /// Forces of all pairs of this law, added to the particles through `sink` with
-    /// [`scatter_pass`](crate::scatter::scatter_pass) (deterministic for any thread count).
-    /// `hist.len() == pairs.len() * history_len()`; `first` is
-    /// [`first_pairs`](crate::scatter::first_pairs) of `pairs`; when `record` is given, each
-    /// pair's output is also stored there.
+    /// Forces of all pairs of this law, added to the particles through `sink` in pair-list
+    /// order (deterministic for any thread count). `hist.len() == pairs.len() * history_len()`;
+    /// `first` is [`first_pairs`](crate::first_pairs) of `pairs`; when `record` is given, each
+    /// pair's output is also stored there. Only the core's force pass can call it (a
+    /// [`ForceSink`] cannot be made outside dem-core), and no `first` can make two threads
+    /// write one particle.
+    #[doc(hidden)]
     fn pair_pass(
         &self,
         input: &PairInput<'_>,

@@ -15,6 +15,7 @@
 
 pub mod bond;
 pub mod domain;
+pub mod guard;
 pub mod hash;
 pub mod hook;
 pub mod law;
@@ -22,7 +23,7 @@ pub mod material;
 pub mod neighbour;
 pub mod particles;
 #[allow(unsafe_code)] // the one module with unsafe code: see its safety argument
-pub mod scatter;
+pub(crate) mod scatter;
 pub mod simulation;
 pub mod store;
 pub mod timers;
@@ -30,12 +31,14 @@ pub mod timestep;
 pub mod wall;
 
 pub use domain::Domain;
+pub use guard::{BlowUp, BlowUpKind, MemoryLimit};
 pub use hook::{ForceHook, HookContext};
 pub use law::{Contact, ContactForce, ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 pub use material::Material;
 pub use nalgebra::{UnitQuaternion, Vector3};
 pub use particles::Particles;
-pub use simulation::{Simulation, SimulationBuilder};
+pub use scatter::{first_pairs, ForceSink, NO_PAIR};
+pub use simulation::{LostParticles, LostPolicy, Simulation, SimulationBuilder};
 pub use timers::{Phase, Timers};
 pub use wall::{Wall, WallConfig, WallLoad, WallPoint};
 

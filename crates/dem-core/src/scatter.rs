@@ -59,26 +59,39 @@ pub struct Acc {
     pub z: u32,
 }
 
+/// Per-chunk buffers of deferred contributions, kept by the simulation between force passes
+/// so that a step allocates nothing once the buffers have grown to size.
+#[derive(Default)]
+pub struct ScatterScratch {
+    chunks: Vec<Vec<Deferred>>,
+}
+
 /// A raw view of the per-particle accumulators that a pair pass adds to. Built from an
-/// exclusive borrow, so nothing else touches them during the pass.
+/// exclusive borrow, so nothing else touches them during the pass. Only dem-core can make
+/// one, so only the core's force pass can call a law's
+/// [`pair_pass`](crate::law::ContactModel::pair_pass).
 pub struct ForceSink<'a> {
     acc: *mut Acc,
     n: usize,
-    _borrow: PhantomData<&'a mut [Acc]>,
+    scratch: *mut ScatterScratch,
+    _borrow: PhantomData<(&'a mut [Acc], &'a mut ScatterScratch)>,
 }
 
-// SAFETY: the pointer comes from an exclusive borrow held for 'a; `scatter_pass` guarantees
-// that each particle is written by at most one task (its owning chunk) during the parallel
-// section.
+// SAFETY: the pointers come from exclusive borrows held for 'a; `scatter_pass` writes a
+// particle directly only from the one chunk whose pair range holds `first[k]` (a single
+// number, so at most one chunk, whatever `first` holds), and each chunk writes only its own
+// scratch buffer.
 unsafe impl Send for ForceSink<'_> {}
 unsafe impl Sync for ForceSink<'_> {}
 
 impl<'a> ForceSink<'a> {
-    /// The accumulators to add to, one per particle.
-    pub fn new(acc: &'a mut [Acc]) -> Self {
+    /// The accumulators to add to, one per particle, and the buffers for deferred
+    /// contributions.
+    pub(crate) fn new(acc: &'a mut [Acc], scratch: &'a mut ScatterScratch) -> Self {
         ForceSink {
             acc: acc.as_mut_ptr(),
             n: acc.len(),
+            scratch,
             _borrow: PhantomData,
         }
     }
@@ -123,7 +136,11 @@ fn chunk_len(n: usize) -> usize {
 ///
 /// Particle i receives `f` and `ti`, particle j receives `−f` and `tj`; the contact count of
 /// both grows by one when `f ≠ 0`.
-pub fn scatter_pass<H, E>(
+///
+/// Soundness does not depend on `first`: a particle is written directly only by the chunk
+/// whose pair range contains `first[k]`, which is at most one chunk; every other chunk defers.
+/// A wrong `first` can only give wrong sums, never a data race. Indices out of range panic.
+pub(crate) fn scatter_pass<H, E>(
     pairs: &[[u32; 2]],
     first: &[u32],
     hist: &mut [H],
@@ -136,23 +153,35 @@ pub fn scatter_pass<H, E>(
 {
     assert_eq!(pairs.len(), hist.len());
     assert!(first.len() == sink.n);
+    assert!(pairs.len() < u32::MAX as usize, "pair list longer than u32 indices");
     let n = pairs.len();
     if n == 0 {
         return;
     }
     let cl = chunk_len(n);
+    let n_chunks = n.div_ceil(cl);
+    // SAFETY: the scratch pointer comes from an exclusive borrow held by the sink, and the
+    // sink is borrowed mutably here, so this is the only access.
+    let scratch = unsafe { &mut *sink.scratch };
+    if scratch.chunks.len() < n_chunks {
+        scratch.chunks.resize_with(n_chunks, Vec::new);
+    }
+    let bufs = &mut scratch.chunks[..n_chunks];
     let sink: &ForceSink<'_> = sink;
-    let run = |c: usize, prs: &[[u32; 2]], hs: &mut [H], mut rec: Option<&mut [PairOut]>| -> Vec<Deferred> {
+    let run = |c: usize, prs: &[[u32; 2]], hs: &mut [H], mut rec: Option<&mut [PairOut]>, def: &mut Vec<Deferred>| {
         let start = (c * cl) as u32;
+        let end = start + prs.len() as u32;
         // local copies of the evaluator and the sink pointers: nothing the loop writes can
         // alias them, so they stay in registers
         let eval = eval.clone();
         let sink = ForceSink { ..*sink };
-        let mut def = Vec::new();
+        def.clear();
         let mut put = |k: u32, f: Vec3, t: Vec3, active: u32| {
-            if first[k as usize] >= start {
-                // SAFETY: k's first pair lies in this chunk (it is ≤ the current pair, which is
-                // in this chunk, and ≥ the chunk start), so this task is k's only writer.
+            let fk = first[k as usize];
+            if fk >= start && fk < end {
+                // SAFETY: k < n (first has n entries and was just indexed by k), and only the
+                // one chunk whose range holds first[k] takes this branch for k, so this task
+                // is k's only direct writer during the parallel section.
                 unsafe { sink.add_direct(k as usize, f, t, active) }
             } else {
                 def.push(Deferred { k, active, f, t });
@@ -169,28 +198,28 @@ pub fn scatter_pass<H, E>(
                 put(pr[1], -o.f, o.tj, active);
             }
         }
-        def
     };
-    let deferred: Vec<Vec<Deferred>> = match record {
+    match record {
         Some(rec) => {
             assert_eq!(rec.len(), n);
             pairs
                 .par_chunks(cl)
                 .zip(hist.par_chunks_mut(cl))
                 .zip(rec.par_chunks_mut(cl))
+                .zip(bufs.par_iter_mut())
                 .enumerate()
-                .map(|(c, ((prs, hs), r))| run(c, prs, hs, Some(r)))
-                .collect()
+                .for_each(|(c, (((prs, hs), r), def))| run(c, prs, hs, Some(r), def));
         }
         None => pairs
             .par_chunks(cl)
             .zip(hist.par_chunks_mut(cl))
+            .zip(bufs.par_iter_mut())
             .enumerate()
-            .map(|(c, (prs, hs))| run(c, prs, hs, None))
-            .collect(),
-    };
-    for d in deferred.iter().flatten() {
-        // SAFETY: the parallel section has ended; this thread is the only writer.
+            .for_each(|(c, ((prs, hs), def))| run(c, prs, hs, None, def)),
+    }
+    for d in bufs.iter().flatten() {
+        // SAFETY: the parallel section has ended; this thread is the only writer, and d.k < n
+        // (it indexed `first` above).
         unsafe { sink.add_direct(d.k as usize, d.f, d.t, d.active) }
     }
 }
@@ -261,7 +290,8 @@ mod tests {
                 let mut idx: Vec<usize> = (0..pairs.len()).collect();
                 let mut rec = vec![PairOut::default(); pairs.len()];
                 {
-                    let mut sink = ForceSink::new(&mut acc);
+                    let mut scratch = ScatterScratch::default();
+                    let mut sink = ForceSink::new(&mut acc, &mut scratch);
                     scatter_pass(&pairs, &first, &mut idx, Some(&mut rec), &mut sink, |_, h| Some(outs[*h]));
                 }
                 assert!(rec.iter().zip(&outs).all(|(a, b)| a.f == b.f && a.ti == b.ti && a.tj == b.tj));
@@ -284,6 +314,44 @@ mod tests {
                 );
                 assert_eq!(got.2[k], want.2[k]);
             }
+        }
+    }
+
+    /// A `first` index that claims every particle for every chunk (or none) cannot make two
+    /// tasks write one particle: ownership is decided by the chunk's range, so the sums are
+    /// still complete (every contribution is added exactly once), only possibly in another
+    /// order. Checked on 4 threads with sums of integers (exact in any order).
+    #[test]
+    fn a_wrong_first_index_cannot_race() {
+        let n = 20_000usize;
+        let pairs: Vec<[u32; 2]> = (0..(4 * n) as u32).map(|e| [e % n as u32, (e * 7 + 1) % n as u32]).collect();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap();
+        let mut want = vec![0.0f64; n];
+        for pr in &pairs {
+            want[pr[0] as usize] += 1.0;
+            want[pr[1] as usize] -= 1.0;
+        }
+        for bogus in [vec![0u32; n], vec![u32::MAX - 1; n], (0..n as u32).map(|k| k * 3).collect()] {
+            let got = pool.install(|| {
+                let mut acc = vec![Acc::default(); n];
+                let mut scratch = ScatterScratch::default();
+                for _ in 0..3 {
+                    for a in acc.iter_mut() {
+                        *a = Acc::default();
+                    }
+                    let mut idx = vec![(); pairs.len()];
+                    let mut sink = ForceSink::new(&mut acc, &mut scratch);
+                    scatter_pass(&pairs, &bogus, &mut idx, None, &mut sink, |_, _| {
+                        Some(PairOut {
+                            f: Vec3::new(1.0, 0.0, 0.0),
+                            ti: Vec3::zeros(),
+                            tj: Vec3::zeros(),
+                        })
+                    });
+                }
+                acc.iter().map(|a| a.f.x).collect::<Vec<_>>()
+            });
+            assert_eq!(got, want);
         }
     }
 }

@@ -1,5 +1,12 @@
 //! The simulation: state, the fixed step pipeline, and its builder.
 
+mod builder;
+mod diagnose;
+mod lost;
+mod snapshot;
+pub use builder::SimulationBuilder;
+pub use snapshot::{LawSnapshot, NeighbourSnapshot};
+
 use crate::law::{ContactModel, Kin, PairInput, PairOut, PosRad, WallOut};
 use crate::material::Material;
 use crate::neighbour::CellGrid;
@@ -8,7 +15,7 @@ use crate::store::{ContactStore, Key};
 use crate::timers::{Phase, Timers};
 use crate::wall::{Wall, WallLoad, WallPoint};
 use crate::{Domain, Vec3};
-use anyhow::{bail, Context};
+use anyhow::bail;
 use nalgebra::UnitQuaternion;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -19,8 +26,8 @@ pub struct LawSlot {
     pub model: Box<dyn ContactModel>,
     /// Material indices it serves (a, b), a ≤ b.
     pub materials: (u16, u16),
-    /// Range of this law's pairs in the global pair list.
-    pub pair_range: std::ops::Range<usize>,
+    /// Range of this law's pairs in the global pair list (see [`pair_range`](Self::pair_range)).
+    pair_range: std::ops::Range<usize>,
     /// History of this law's pairs (keys and values).
     pub pairs: ContactStore,
     /// Particle-wall contacts of this law: (wall index, particle index).
@@ -90,6 +97,60 @@ pub struct Simulation {
     pos_rad: Vec<PosRad>,
     kin: Vec<Kin>,
     acc: Vec<crate::scatter::Acc>,
+    scratch: crate::scatter::ScatterScratch,
+    /// What to do with particles outside a non-periodic box (see [`LostPolicy`]).
+    lost_policy: LostPolicy,
+    /// Particles outside the box at the last report (to report only increases).
+    lost_reported: usize,
+    /// Largest displacement in one step, as a fraction of the particle's radius, before the
+    /// blow-up guard stops the run.
+    max_step_fraction: f64,
+}
+
+/// What a simulation does with particles found outside a non-periodic axis of its box at a
+/// neighbour rebuild (LIGGGHTS calls them "lost atoms").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LostPolicy {
+    /// Keep them and log a warning (count and first ids) whenever their number grows.
+    #[default]
+    Warn,
+    /// Delete them (their contacts end; their ids are not reused) and log how many.
+    Remove,
+    /// Stop the run with a [`LostParticles`] error.
+    Stop,
+}
+
+/// Particles left the box on a non-periodic axis and the policy is [`LostPolicy::Stop`].
+#[derive(Clone, Debug)]
+pub struct LostParticles {
+    /// Number of particles outside.
+    pub count: usize,
+    /// The first few ids (in id order).
+    pub ids: Vec<u64>,
+    /// Step of the rebuild that found them.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time: f64,
+}
+
+impl std::fmt::Display for LostParticles {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} particle(s) left the domain at step {} (t = {:.6e} s), first ids {:?};              enlarge [domain], add walls, or set lost_particles = \"remove\" or \"warn\"",
+            self.count, self.step, self.time, self.ids
+        )
+    }
+}
+
+impl std::error::Error for LostParticles {}
+
+impl LawSlot {
+    /// Range of this law's pairs in the global pair list ([`Simulation::pairs`]).
+    pub fn pair_range(&self) -> std::ops::Range<usize> {
+        self.pair_range.clone()
+    }
 }
 
 impl Simulation {
@@ -125,10 +186,11 @@ impl Simulation {
         let dt = self.dt;
         // 1. half-kick + drift
         let t0 = Instant::now();
-        let max_d2 = {
+        let (max_d2, bad) = {
             let p = &mut self.particles;
             let xb = &self.x_build;
             let track = self.track_orientation;
+            let frac2 = self.max_step_fraction * self.max_step_fraction;
             p.pos
                 .par_iter_mut()
                 .zip(p.vel.par_iter_mut())
@@ -139,20 +201,27 @@ impl Simulation {
                 .zip(p.inv_mass.par_iter())
                 .zip(p.inv_inertia.par_iter())
                 .zip(xb.par_iter())
+                .zip(p.radius.par_iter())
                 .with_min_len(1024)
-                .map(|((((((((x, v), w), q), f), t), im), ii), x0)| {
+                .map(|(((((((((x, v), w), q), f), t), im), ii), x0), r)| {
                     *v += f * (0.5 * dt * im);
                     *w += t * (0.5 * dt * ii);
-                    *x += *v * dt;
+                    let dx = *v * dt;
+                    *x += dx;
                     if track {
                         let dq = UnitQuaternion::from_scaled_axis(*w * dt);
                         *q = dq * *q;
                     }
-                    (*x - x0).norm_squared()
+                    // blow-up guard: written so that NaN fails the test
+                    let ok = dx.norm_squared() <= frac2 * r * r && x.x.is_finite() && x.y.is_finite() && x.z.is_finite();
+                    ((*x - x0).norm_squared(), !ok)
                 })
-                .reduce(|| 0.0, f64::max)
+                .reduce(|| (0.0, false), |a, b| (a.0.max(b.0), a.1 | b.1))
         };
         self.timers.add(Phase::Integrate, t0);
+        if bad {
+            return Err(self.diagnose_blow_up().into());
+        }
 
         // 2. walls
         let t0 = Instant::now();
@@ -175,7 +244,7 @@ impl Simulation {
 
         // 7. second half-kick
         let t0 = Instant::now();
-        {
+        let bad = {
             let p = &mut self.particles;
             p.vel
                 .par_iter_mut()
@@ -185,12 +254,18 @@ impl Simulation {
                 .zip(p.inv_mass.par_iter())
                 .zip(p.inv_inertia.par_iter())
                 .with_min_len(1024)
-                .for_each(|(((((v, w), f), t), im), ii)| {
+                .map(|(((((v, w), f), t), im), ii)| {
                     *v += f * (0.5 * dt * im);
                     *w += t * (0.5 * dt * ii);
-                });
-        }
+                    // a non-finite force or torque shows here (also on fixed particles: 0 · ∞ is NaN)
+                    !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite() && w.x.is_finite() && w.y.is_finite() && w.z.is_finite())
+                })
+                .reduce(|| false, |a, b| a | b)
+        };
         self.timers.add(Phase::Integrate, t0);
+        if bad {
+            return Err(self.diagnose_blow_up().into());
+        }
         self.time += dt;
         self.step_count += 1;
         Ok(())
@@ -238,7 +313,7 @@ impl Simulation {
                 self.pair_out = Vec::new();
             }
             let len = self.domain.lengths();
-            let mut sink = crate::scatter::ForceSink::new(&mut self.acc);
+            let mut sink = crate::scatter::ForceSink::new(&mut self.acc, &mut self.scratch);
             let input = PairInput {
                 pos_rad: &self.pos_rad,
                 kin: &self.kin,
@@ -349,10 +424,13 @@ impl Simulation {
     pub fn rebuild(&mut self) -> anyhow::Result<()> {
         self.timers.rebuilds += 1;
         self.force_rebuild = false;
-        let n = self.particles.len();
         for x in self.particles.pos.iter_mut() {
             self.domain.wrap(x);
         }
+        self.handle_lost()?;
+        let n = self.particles.len();
+        // radii may have changed since the last build (growth, insertion, removal)
+        self.r_max = self.particles.radius.iter().copied().fold(0.0, f64::max);
         let cutoff = 2.0 * self.r_max + self.max_range + self.skin;
         let grid = CellGrid::new(&self.domain, cutoff)?;
         if self.sort_particles && n > 0 {
@@ -451,6 +529,20 @@ impl Simulation {
         self.x_build.clone_from(&self.particles.pos);
         self.wall_moved = 0.0;
         Ok(())
+    }
+
+    /// Forces and torques for the current state, like [`compute_forces`](Self::compute_forces),
+    /// but leaving every contact history as it was: the set-up force pass of a build, a
+    /// restart or a change made between steps (LAMMPS's `setup`, which does not advance
+    /// history either). The tangential springs thus see one increment per step of time.
+    pub fn refresh_forces(&mut self) -> anyhow::Result<()> {
+        let saved: Vec<(Vec<f64>, Vec<f64>)> = self.laws.iter().map(|s| (s.pairs.hist.clone(), s.walls.hist.clone())).collect();
+        let r = self.compute_forces();
+        for (slot, (a, b)) in self.laws.iter_mut().zip(saved) {
+            slot.pairs.hist = a;
+            slot.walls.hist = b;
+        }
+        r
     }
 
     /// Rebuilds the derived neighbour structures (first-pair index per law, wall buffers) from the lists.
@@ -735,295 +827,3 @@ impl Simulation {
     }
 }
 
-/// Saved neighbour lists of one law.
-#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
-pub struct LawSnapshot {
-    /// Range in the global pair list.
-    pub pair_range: (usize, usize),
-    /// Pair keys and history.
-    pub pairs: ContactStore,
-    /// Wall contacts (wall index, particle index).
-    pub wall_contacts: Vec<(u32, u32)>,
-    /// Wall-contact keys and history.
-    pub walls: ContactStore,
-}
-
-/// Everything of the neighbour state that a bit-exact resume needs.
-#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
-pub struct NeighbourSnapshot {
-    /// Positions at the last build (m).
-    pub x_build: Vec<Vec3>,
-    /// Wall motion since the last build (m).
-    pub wall_moved: f64,
-    /// Global pair list (particle indices).
-    pub pairs: Vec<[u32; 2]>,
-    /// Per-law lists and history.
-    pub laws: Vec<LawSnapshot>,
-}
-
-/// Builds a [`Simulation`], validating materials, interactions and the time step.
-pub struct SimulationBuilder {
-    domain: Domain,
-    materials: Vec<Material>,
-    interactions: Vec<(String, String, Box<dyn crate::ContactLawConfig>)>,
-    walls: Vec<Box<dyn Wall>>,
-    particles: Particles,
-    gravity: Vec3,
-    dt: Option<f64>,
-    skin: Option<f64>,
-    force_dt: bool,
-    track_orientation: bool,
-    sort_particles: bool,
-    hooks: Vec<Box<dyn crate::hook::ForceHook>>,
-    excluded: std::collections::BTreeSet<Key>,
-}
-
-impl SimulationBuilder {
-    /// A builder for the box `domain`, no gravity, skin 10 % of the mean diameter.
-    pub fn new(domain: Domain) -> Self {
-        Self {
-            domain,
-            materials: Vec::new(),
-            interactions: Vec::new(),
-            walls: Vec::new(),
-            particles: Particles::default(),
-            gravity: Vec3::zeros(),
-            dt: None,
-            skin: None,
-            force_dt: false,
-            track_orientation: true,
-            sort_particles: true,
-            hooks: Vec::new(),
-            excluded: Default::default(),
-        }
-    }
-
-    /// Adds a force hook (a bond model, a body force); applied from the first force pass on.
-    pub fn hook(&mut self, h: Box<dyn crate::hook::ForceHook>) -> &mut Self {
-        self.hooks.push(h);
-        self
-    }
-
-    /// Excludes the pair of stable ids (a, b) from the contact laws (e.g. bonded at start).
-    pub fn exclude_pair(&mut self, a: u64, b: u64) -> &mut Self {
-        self.excluded.insert((a.min(b), a.max(b)));
-        self
-    }
-
-    /// Adds a material; returns its index.
-    pub fn material(&mut self, m: Material) -> u16 {
-        self.materials.push(m);
-        (self.materials.len() - 1) as u16
-    }
-
-    /// Index of a material by name.
-    pub fn material_index(&self, name: &str) -> Option<u16> {
-        self.materials.iter().position(|m| m.name == name).map(|k| k as u16)
-    }
-
-    /// Declares the contact law between two materials (by name; order does not matter).
-    pub fn interaction(&mut self, a: &str, b: &str, law: Box<dyn crate::ContactLawConfig>) -> &mut Self {
-        self.interactions.push((a.to_string(), b.to_string(), law));
-        self
-    }
-
-    /// Adds a wall.
-    pub fn wall(&mut self, w: Box<dyn Wall>) -> &mut Self {
-        self.walls.push(w);
-        self
-    }
-
-    /// Mutable access to the particles to add.
-    pub fn particles_mut(&mut self) -> &mut Particles {
-        &mut self.particles
-    }
-
-    /// Replaces the particles.
-    pub fn set_particles(&mut self, p: Particles) -> &mut Self {
-        self.particles = p;
-        self
-    }
-
-    /// Gravitational acceleration (m/s²).
-    pub fn gravity(&mut self, g: Vec3) -> &mut Self {
-        self.gravity = g;
-        self
-    }
-
-    /// Time step (s). Default: 0.2 of the stability limit.
-    pub fn dt(&mut self, dt: f64) -> &mut Self {
-        self.dt = Some(dt);
-        self
-    }
-
-    /// Accept a time step above the stability limit.
-    pub fn force_dt(&mut self, yes: bool) -> &mut Self {
-        self.force_dt = yes;
-        self
-    }
-
-    /// Neighbour skin (m).
-    pub fn skin(&mut self, s: f64) -> &mut Self {
-        self.skin = Some(s);
-        self
-    }
-
-    /// Integrate orientations (default true).
-    pub fn track_orientation(&mut self, yes: bool) -> &mut Self {
-        self.track_orientation = yes;
-        self
-    }
-
-    /// Re-sort particles by cell at rebuilds (default true).
-    pub fn sort_particles(&mut self, yes: bool) -> &mut Self {
-        self.sort_particles = yes;
-        self
-    }
-
-    /// Validates everything and builds the simulation (with its first neighbour list and forces).
-    pub fn build(self) -> anyhow::Result<Simulation> {
-        self.domain.validate()?;
-        if self.materials.is_empty() {
-            bail!("no materials defined");
-        }
-        for m in &self.materials {
-            m.validate()?;
-        }
-        let nm = self.materials.len();
-        let p = &self.particles;
-        let mut seen = std::collections::HashSet::new();
-        for k in 0..p.len() {
-            let r = p.radius[k];
-            if !(r > 0.0 && r.is_finite()) {
-                bail!("particle id {}: radius = {r} m; allowed: a finite value > 0", p.id[k]);
-            }
-            if p.mass[k].is_nan() || p.mass[k] <= 0.0 {
-                bail!("particle id {}: mass = {} kg; allowed: > 0", p.id[k], p.mass[k]);
-            }
-            if p.material[k] as usize >= nm {
-                bail!("particle id {}: material index {} out of range (0..{nm})", p.id[k], p.material[k]);
-            }
-            if !p.pos[k].iter().all(|c| c.is_finite()) {
-                bail!("particle id {}: position is not finite", p.id[k]);
-            }
-            if !seen.insert(p.id[k]) {
-                bail!("particle id {} appears twice; ids must be unique", p.id[k]);
-            }
-        }
-        let mut law_of = vec![None; nm * nm];
-        let mut laws = Vec::new();
-        for (a, b, cfg) in self.interactions {
-            let ia = self
-                .materials
-                .iter()
-                .position(|m| m.name == a)
-                .with_context(|| format!("interaction: unknown material `{a}`"))?;
-            let ib = self
-                .materials
-                .iter()
-                .position(|m| m.name == b)
-                .with_context(|| format!("interaction: unknown material `{b}`"))?;
-            if law_of[ia * nm + ib].is_some() {
-                bail!("interaction between `{a}` and `{b}` is defined twice");
-            }
-            cfg.validate().with_context(|| format!("interaction `{a}`-`{b}`"))?;
-            let model = cfg
-                .build(&self.materials[ia], &self.materials[ib])
-                .with_context(|| format!("interaction `{a}`-`{b}`"))?;
-            let stride = model.history_len();
-            let l = laws.len() as u16;
-            law_of[ia * nm + ib] = Some(l);
-            law_of[ib * nm + ia] = Some(l);
-            laws.push(LawSlot {
-                model,
-                materials: (ia.min(ib) as u16, ia.max(ib) as u16),
-                pair_range: 0..0,
-                pairs: ContactStore::new(stride),
-                wall_contacts: Vec::new(),
-                walls: ContactStore::new(stride),
-                wall_points: Vec::new(),
-                wall_particles: Vec::new(),
-                wall_out: Vec::new(),
-                first: Vec::new(),
-            });
-        }
-        for (k, w) in self.walls.iter().enumerate() {
-            if w.material() as usize >= nm {
-                bail!("wall {k}: material index {} out of range", w.material());
-            }
-        }
-        let r_max = p.radius.iter().cloned().fold(0.0, f64::max);
-        let r_mean = if p.is_empty() {
-            0.0
-        } else {
-            p.radius.iter().sum::<f64>() / p.len() as f64
-        };
-        let skin = self.skin.unwrap_or(0.2 * r_mean);
-        if !(skin >= 0.0 && skin.is_finite()) {
-            bail!("skin = {skin} m; allowed: a finite value ≥ 0");
-        }
-        let max_range = laws.iter().map(|l: &LawSlot| l.model.range()).fold(0.0, f64::max);
-        let n_walls = self.walls.len();
-        let mut sim = Simulation {
-            particles: self.particles,
-            domain: self.domain,
-            materials: self.materials,
-            laws,
-            law_of,
-            walls: self.walls,
-            wall_loads: vec![WallLoad::default(); n_walls],
-            gravity: self.gravity,
-            dt: 0.0,
-            time: 0.0,
-            step_count: 0,
-            skin,
-            track_orientation: self.track_orientation,
-            sort_particles: self.sort_particles,
-            timers: Timers::default(),
-            force_rebuild: false,
-            rebuild_every_step: false,
-            hooks: self.hooks,
-            excluded: self.excluded,
-            x_build: Vec::new(),
-            wall_moved: 0.0,
-            pairs: Vec::new(),
-            record_pair_forces: false,
-            pair_out: Vec::new(),
-            pair_out_valid: false,
-            max_range,
-            r_max,
-            pos_rad: Vec::new(),
-            kin: Vec::new(),
-            acc: Vec::new(),
-        };
-        let (mut limit, mut by) = sim.stability_limit();
-        for h in &sim.hooks {
-            let l = h.max_time_step(&sim.particles);
-            if l < limit {
-                limit = l;
-                by = format!("force hook `{}`", h.name());
-            }
-        }
-        let dt = match self.dt {
-            Some(dt) => dt,
-            None if limit.is_finite() => 0.2 * limit,
-            None => bail!("dt: no time step given and no contact law to derive one from"),
-        };
-        if !(dt > 0.0 && dt.is_finite()) {
-            bail!("dt = {dt} s; allowed: a finite value > 0");
-        }
-        if dt > limit && !self.force_dt {
-            bail!(
-                "dt = {dt:.4e} s is above the stability limit {limit:.4e} s set by {by}; \
-                 allowed: dt ≤ {limit:.4e} s (recommended 0.1-0.3 of it), or force it explicitly"
-            );
-        }
-        sim.dt = dt;
-        for w in sim.walls.iter_mut() {
-            w.prepare(sim.skin, dt);
-        }
-        sim.rebuild()?;
-        sim.compute_forces()?;
-        Ok(sim)
-    }
-}

@@ -512,7 +512,7 @@ pub fn pack(cfg: &PackingConfig) -> anyhow::Result<(Particles, PackingReport)> {
     };
     pk.set_radii();
     pk.sim.rebuild()?;
-    pk.sim.compute_forces()?;
+    pk.sim.refresh_forces()?;
     let cycle = cfg.cycle_steps;
     let budget = cfg.max_steps;
     let p_t = 0.5 * cfg.max_stress;
