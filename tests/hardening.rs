@@ -170,3 +170,36 @@ fn the_set_up_force_pass_leaves_history_alone() {
     sim.step().unwrap();
     assert!(sim.laws[0].pairs.hist.iter().any(|&h| h != 0.0), "a step advances it");
 }
+
+#[test]
+fn typed_wall_handles_give_guarded_access() {
+    use dem::core::Wall;
+    use dem::geometry::PlaneWall;
+    dem::link();
+    let mut b = builder([false; 3]);
+    let floor = b.add_wall(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), 0).unwrap());
+    let mut sim = b.build().unwrap();
+    sim.run(2).unwrap();
+    assert!(!sim.force_rebuild);
+    assert_eq!(sim.wall(floor).unwrap().type_name(), "plane");
+    {
+        // teleport the floor up by 0.7 mm (the bottom layer sits 0.5 mm above it): the guard schedules a rebuild when dropped
+        let mut w = sim.wall_mut(floor).unwrap();
+        w.kin.offset.z += 7e-4;
+    }
+    assert!(sim.force_rebuild);
+    sim.step().unwrap();
+    assert!(sim.wall_load(floor).force.z < 0.0, "the bottom layer now presses on the raised floor");
+    // a handle of another type is refused with the wall's type named
+    let wrong: dem::core::WallId<dem::geometry::CylinderWall> = other_type(floor);
+    let e = sim.wall_mut(wrong).err().unwrap().to_string();
+    assert!(e.contains("is a `plane`"), "{e}");
+    assert!(sim.set_dt(1.0, false).is_err());
+    let dt = sim.dt;
+    sim.set_dt(0.5 * dt, false).unwrap();
+}
+
+/// A handle of another type with the same index (what a caller mixing up simulations gets).
+fn other_type<A, B>(id: dem::core::WallId<A>) -> dem::core::WallId<B> {
+    dem::core::handle::wall_id_at(id.index())
+}

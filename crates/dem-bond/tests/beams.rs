@@ -189,7 +189,8 @@ fn simply_supported_beam() {
 }
 
 /// Largest displacement from the start after `steps` steps from a small deterministic
-/// perturbation, at `factor` × the critical step `dt_crit`; ∞ if the state blew up.
+/// perturbation, at `factor` × the critical step `dt_crit`; ∞ if the state blew up (the
+/// blow-up guard stopped the run).
 fn perturbed_run(n: usize, lambda: f64, dt: f64, steps: u64) -> f64 {
     let (mut b, _) = chain(n, &bond(lambda), true);
     let p = b.particles_mut();
@@ -200,7 +201,11 @@ fn perturbed_run(n: usize, lambda: f64, dt: f64, steps: u64) -> f64 {
     }
     b.dt(dt).force_dt(true);
     let mut sim = b.build().unwrap();
-    sim.run(steps).unwrap();
+    if let Err(e) = sim.run(steps) {
+        // the core's blow-up guard stops a diverging run before anything is non-finite
+        assert!(e.downcast_ref::<dem_core::BlowUp>().is_some(), "{e:#}");
+        return f64::INFINITY;
+    }
     let mut worst = 0.0f64;
     for k in 0..n {
         let x0 = Vec3::new(2.0 * R * sim.particles.id[k] as f64, 0.0, 0.0);

@@ -27,6 +27,15 @@ pub struct HookContext<'a> {
 pub trait ForceHook: Send + Sync {
     /// Name for reports.
     fn name(&self) -> &str;
+    /// The concrete hook, for typed access through a [`HookId`](crate::handle::HookId).
+    /// Default `None`.
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        None
+    }
+    /// The concrete hook, mutable; default `None`.
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        None
+    }
     /// Adds this hook's forces and torques.
     fn apply(&mut self, ctx: &mut HookContext<'_>) -> anyhow::Result<()>;
     /// Largest stable time step this hook allows (s); ∞ when it sets no limit.

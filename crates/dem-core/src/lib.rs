@@ -16,6 +16,7 @@
 pub mod bond;
 pub mod domain;
 pub mod guard;
+pub mod handle;
 pub mod hash;
 pub mod hook;
 pub mod law;
@@ -31,6 +32,7 @@ pub mod timestep;
 pub mod wall;
 
 pub use domain::Domain;
+pub use handle::{HookId, WallId, WallMut};
 pub use guard::{BlowUp, BlowUpKind, MemoryLimit};
 pub use hook::{ForceHook, HookContext};
 pub use law::{Contact, ContactForce, ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};

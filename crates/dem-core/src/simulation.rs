@@ -1,5 +1,6 @@
 //! The simulation: state, the fixed step pipeline, and its builder.
 
+mod access;
 mod builder;
 mod diagnose;
 mod lost;

@@ -59,8 +59,14 @@ pub trait Wall: Send + Sync {
     fn set_state(&mut self, _s: &[f64]) -> anyhow::Result<()> {
         Ok(())
     }
-    /// The concrete wall, for drivers that change its motion between stages (downcast with
-    /// `downcast_mut`). Wall types return `Some(self)`; the default is `None`.
+    /// The concrete wall, for typed read access through a [`WallId`](crate::handle::WallId).
+    /// Wall types return `Some(self)`; the default is `None`.
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        None
+    }
+    /// The concrete wall, for drivers that change its motion between stages; use
+    /// [`Simulation::wall_mut`](crate::Simulation::wall_mut), which keeps the neighbour
+    /// bookkeeping right. Wall types return `Some(self)`; the default is `None`.
     fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
         None
     }

@@ -278,9 +278,12 @@ fn interp(times: &[f64], values: &[[f64; 3]], t: f64) -> Vec3 {
 }
 
 /// The `Wall` methods that every wall type with a `kin: Kinematics` field delegates to it:
-/// `as_any_mut`, `advance`, `prepare`, `active`, `state` and `set_state`.
+/// `as_any`, `as_any_mut`, `advance`, `prepare`, `active`, `state` and `set_state`.
 macro_rules! delegate_kinematics {
     () => {
+        fn as_any(&self) -> Option<&dyn std::any::Any> {
+            Some(self)
+        }
         fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
             Some(self)
         }

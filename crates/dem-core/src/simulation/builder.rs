@@ -82,6 +82,20 @@ impl SimulationBuilder {
         self
     }
 
+    /// Adds a wall and returns its typed handle, for [`Simulation::wall`] and
+    /// [`Simulation::wall_mut`].
+    pub fn add_wall<T: Wall + 'static>(&mut self, w: T) -> crate::WallId<T> {
+        self.walls.push(Box::new(w));
+        crate::WallId::new(self.walls.len() - 1)
+    }
+
+    /// Adds a force hook and returns its typed handle, for [`Simulation::hook`] and
+    /// [`Simulation::hook_mut`].
+    pub fn add_hook<T: crate::hook::ForceHook + 'static>(&mut self, h: T) -> crate::HookId<T> {
+        self.hooks.push(Box::new(h));
+        crate::HookId::new(self.hooks.len() - 1)
+    }
+
     /// Mutable access to the particles to add.
     pub fn particles_mut(&mut self) -> &mut Particles {
         &mut self.particles

@@ -1,0 +1,93 @@
+//! Typed access to walls and hooks, and setters that keep the simulation's invariants.
+
+use super::Simulation;
+use crate::handle::{self, HookId, WallId, WallMut};
+use crate::hook::ForceHook;
+use crate::wall::Wall;
+use anyhow::{bail, Context};
+use std::marker::PhantomData;
+
+impl Simulation {
+    /// The wall `id` as its concrete type.
+    pub fn wall<T: Wall + 'static>(&self, id: WallId<T>) -> anyhow::Result<&T> {
+        let w = self.walls.get(id.index()).with_context(|| format!("no wall {} (the simulation has {})", id.index(), self.walls.len()))?;
+        match handle::downcast_ref::<T>(w.as_ref()) {
+            Some(t) => Ok(t),
+            None => bail!("wall {} is a `{}`, not the type of {id:?}", id.index(), w.type_name()),
+        }
+    }
+
+    /// Mutable access to the wall `id`; the guard re-prepares the wall and schedules a
+    /// neighbour rebuild when dropped (see [`crate::handle`]).
+    pub fn wall_mut<T: Wall + 'static>(&mut self, id: WallId<T>) -> anyhow::Result<WallMut<'_, T>> {
+        let n = self.walls.len();
+        let w = self.walls.get_mut(id.index()).with_context(|| format!("no wall {} (the simulation has {n})", id.index()))?;
+        if handle::downcast_mut::<T>(w.as_mut()).is_none() {
+            bail!("wall {} is a `{}`, not the type of {id:?}", id.index(), w.type_name());
+        }
+        Ok(WallMut {
+            wall: w.as_mut(),
+            skin: self.skin,
+            dt: self.dt,
+            force_rebuild: &mut self.force_rebuild,
+            _type: PhantomData,
+        })
+    }
+
+    /// The total force and torque on wall `id` in the last force pass.
+    pub fn wall_load<T>(&self, id: WallId<T>) -> crate::wall::WallLoad {
+        self.wall_loads.get(id.index()).copied().unwrap_or_default()
+    }
+
+    /// The hook `id` as its concrete type.
+    pub fn hook<T: ForceHook + 'static>(&self, id: HookId<T>) -> anyhow::Result<&T> {
+        let h = self.hooks.get(id.index()).with_context(|| format!("no force hook {}", id.index()))?;
+        handle::hook_ref::<T>(h.as_ref()).with_context(|| format!("force hook {} is `{}`, not the type of {id:?}", id.index(), h.name()))
+    }
+
+    /// Mutable access to the hook `id`. A hook that changes which pairs are excluded from
+    /// the contact laws requests a rebuild itself (through its context at the next step).
+    pub fn hook_mut<T: ForceHook + 'static>(&mut self, id: HookId<T>) -> anyhow::Result<&mut T> {
+        let h = self.hooks.get_mut(id.index()).with_context(|| format!("no force hook {}", id.index()))?;
+        let name = h.name().to_string();
+        handle::hook_mut::<T>(h.as_mut()).with_context(|| format!("force hook {} is `{name}`, not the type of {id:?}", id.index()))
+    }
+
+    /// Changes the time step (s): refused above the stability limit of the laws and hooks
+    /// unless `force` is set; the walls are re-prepared for the new step.
+    pub fn set_dt(&mut self, dt: f64, force: bool) -> anyhow::Result<()> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            bail!("dt = {dt} s; allowed: a finite value > 0");
+        }
+        let (mut limit, mut by) = self.stability_limit();
+        for h in &self.hooks {
+            let l = h.max_time_step(&self.particles);
+            if l < limit {
+                limit = l;
+                by = format!("force hook `{}`", h.name());
+            }
+        }
+        if dt > limit && !force {
+            bail!("dt = {dt:.4e} s is above the stability limit {limit:.4e} s set by {by}");
+        }
+        self.dt = dt;
+        for w in self.walls.iter_mut() {
+            w.prepare(self.skin, dt);
+        }
+        Ok(())
+    }
+
+    /// Changes the neighbour skin (m, finite, ≥ 0): walls are re-prepared and the lists are
+    /// rebuilt at the next step.
+    pub fn set_skin(&mut self, skin: f64) -> anyhow::Result<()> {
+        if !(skin >= 0.0 && skin.is_finite()) {
+            bail!("skin = {skin} m; allowed: a finite value ≥ 0");
+        }
+        self.skin = skin;
+        for w in self.walls.iter_mut() {
+            w.prepare(skin, self.dt);
+        }
+        self.force_rebuild = true;
+        Ok(())
+    }
+}
