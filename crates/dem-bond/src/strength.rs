@@ -17,11 +17,17 @@ pub enum Strength {
         /// Strength (Pa), > 0.
         value: f64,
     },
-    /// Normal `S (1 + c_v ξ)`, ξ ~ N(0, 1), truncated: redrawn while ≤ 0.
+    /// Normal truncated to positive strengths, with `mean` and `cov` the mean and the
+    /// coefficient of variation **of the drawn strengths** (not of the parent normal): the
+    /// parent N(μ, σ²) is solved for so that its truncation to (0, ∞) has exactly these
+    /// moments ([`truncated_normal_parent`]). At small CoV this is the plain normal
+    /// `S (1 + c_v ξ)`; at c_v = 0.9 the parent mean is negative (μ ≈ −1.9 σ), and a naive
+    /// `S (1 + c_v ξ)` redrawn while ≤ 0 would average 1.22 S.
     Normal {
-        /// Mean S (Pa), > 0.
+        /// Mean S of the drawn strengths (Pa), > 0.
         mean: f64,
-        /// Coefficient of variation c_v (-), 0 ≤ c_v ≤ 1.
+        /// Coefficient of variation c_v of the drawn strengths (-), 0 ≤ c_v ≤ 0.95 (a normal
+        /// truncated at zero cannot reach a CoV of 1; near it the law is an exponential tail).
         cov: f64,
     },
     /// Weibull `P_f(σ) = 1 − exp(−(σ/σ0)^m)`; mean σ0 Γ(1 + 1/m).
@@ -41,7 +47,7 @@ impl Strength {
             Strength::Constant { value } => crate::check_range(&format!("{key}.value"), value, f64::MIN_POSITIVE, f64::MAX, "Pa"),
             Strength::Normal { mean, cov } => {
                 crate::check_range(&format!("{key}.mean"), mean, f64::MIN_POSITIVE, f64::MAX, "Pa")?;
-                crate::check_range(&format!("{key}.cov"), cov, 0.0, 1.0, "-")
+                crate::check_range(&format!("{key}.cov"), cov, 0.0, MAX_NORMAL_COV, "-")
             }
             Strength::Weibull { scale, modulus } => {
                 crate::check_range(&format!("{key}.scale"), scale, f64::MIN_POSITIVE, f64::MAX, "Pa")?;
@@ -56,13 +62,11 @@ impl Strength {
             Strength::Unbreakable => f64::INFINITY,
             Strength::Constant { value } => value,
             Strength::Normal { mean, cov } => {
-                for _ in 0..1000 {
-                    let s = mean * (1.0 + cov * rng.normal());
-                    if s > 0.0 {
-                        return s;
-                    }
+                if cov <= 0.0 {
+                    return mean;
                 }
-                mean * f64::EPSILON
+                let (mu, sigma) = truncated_normal_parent(mean, cov);
+                sigma * (mu / sigma + rng.normal_above(-mu / sigma))
             }
             Strength::Weibull { scale, modulus } => {
                 // inverse transform; 1 − u in (0, 1]
@@ -71,6 +75,85 @@ impl Strength {
             }
         }
     }
+
+    /// Mean (Pa) and coefficient of variation (-) of the strengths this law draws; an
+    /// unbreakable law gives (∞, 0).
+    pub fn moments(&self) -> (f64, f64) {
+        match *self {
+            Strength::Unbreakable => (f64::INFINITY, 0.0),
+            Strength::Constant { value } => (value, 0.0),
+            Strength::Normal { mean, cov } => (mean, cov),
+            Strength::Weibull { scale, modulus } => {
+                let g1 = gamma(1.0 + 1.0 / modulus);
+                let g2 = gamma(1.0 + 2.0 / modulus);
+                (scale * g1, (g2 / (g1 * g1) - 1.0).max(0.0).sqrt())
+            }
+        }
+    }
+}
+
+/// Largest CoV accepted for [`Strength::Normal`].
+pub const MAX_NORMAL_COV: f64 = 0.95;
+
+fn std_pdf(x: f64) -> f64 {
+    (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt()
+}
+
+fn std_cdf(x: f64) -> f64 {
+    0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
+}
+
+/// Mean and CoV of N(k, 1) truncated to (0, ∞), both divided by the parent's σ = 1:
+/// mean = k + λ, var = 1 − kλ − λ², with λ = φ(k)/Φ(k).
+fn truncated_moments(k: f64) -> (f64, f64) {
+    let lam = std_pdf(k) / std_cdf(k);
+    let mean = k + lam;
+    let var = (1.0 - k * lam - lam * lam).max(0.0);
+    (mean, var.sqrt() / mean)
+}
+
+/// The parent normal (μ, σ) (Pa) whose truncation to (0, ∞) has mean `mean` and coefficient
+/// of variation `cov` (0 < cov ≤ [`MAX_NORMAL_COV`]): the ratio k = μ/σ solves
+/// CoV(k) = cov by bisection (CoV falls monotonically from 1 at k → −∞ to 0 at k → ∞), then
+/// σ = mean / (k + λ(k)).
+pub fn truncated_normal_parent(mean: f64, cov: f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (-8.0f64, (10.0 / cov).max(10.0));
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if truncated_moments(mid).1 > cov {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let k = 0.5 * (lo + hi);
+    let sigma = mean / truncated_moments(k).0;
+    (k * sigma, sigma)
+}
+
+/// Γ(x) for x > 0 (Lanczos, g = 7, 9 terms; relative error below 1e-13).
+fn gamma(x: f64) -> f64 {
+    const G: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        return std::f64::consts::PI / ((std::f64::consts::PI * x).sin() * gamma(1.0 - x));
+    }
+    let x = x - 1.0;
+    let mut a = G[0];
+    let t = x + 7.5;
+    for (i, g) in G.iter().enumerate().skip(1) {
+        a += g / (x + i as f64);
+    }
+    (2.0 * std::f64::consts::PI).sqrt() * t.powf(x + 0.5) * (-t).exp() * a
 }
 
 /// SplitMix64 (Steele, Lea & Flood 2014): a tiny counter-based generator, good enough to draw a
@@ -109,5 +192,26 @@ impl SplitMix64 {
         let u1 = 1.0 - self.uniform();
         let u2 = self.uniform();
         (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+
+    /// Standard normal conditioned on being > `a`: plain rejection for a ≤ 0.5 (acceptance
+    /// ≥ 69 %), else Robert's (1995) exponential proposal with rate (a + √(a² + 4))/2
+    /// (acceptance above 75 % for any a).
+    pub fn normal_above(&mut self, a: f64) -> f64 {
+        if a <= 0.5 {
+            loop {
+                let z = self.normal();
+                if z > a {
+                    return z;
+                }
+            }
+        }
+        let rate = 0.5 * (a + (a * a + 4.0).sqrt());
+        loop {
+            let z = a - (1.0 - self.uniform()).ln() / rate;
+            if self.uniform() <= (-0.5 * (z - rate) * (z - rate)).exp() {
+                return z;
+            }
+        }
     }
 }

@@ -157,6 +157,18 @@ fn strength_distributions() {
     assert!(rel(m, 50e6) < 0.01 && rel(cv, 0.3) < 0.03);
     let x = draw(Strength::Normal { mean: 50e6, cov: 0.9 }, 1);
     assert!(x.iter().all(|s| *s > 0.0), "truncated normal gave a non-positive strength");
+    // `mean` and `cov` are the drawn strengths' moments, even where the truncation matters
+    let (m, cv) = stats(&x);
+    println!("normal(50 MPa, 0.9): drawn mean {m:.4e}, CoV {cv:.4}");
+    assert!(rel(m, 50e6) < 0.01, "drawn mean {m:e} vs configured 50 MPa");
+    assert!(rel(cv, 0.9) < 0.03, "drawn CoV {cv}");
+    for cov in [0.05, 0.5, 0.95] {
+        let (m, cv) = stats(&draw(Strength::Normal { mean: 2e6, cov }, 3));
+        assert!(rel(m, 2e6) < 0.01 && rel(cv, cov) < 0.03, "cov {cov}: mean {m:e}, CoV {cv}");
+    }
+    assert_eq!(Strength::Normal { mean: 50e6, cov: 0.9 }.moments(), (50e6, 0.9));
+    let (wm, wc) = Strength::Weibull { scale: 10e6, modulus: 2.0 }.moments();
+    assert!(rel(wm, 10e6 * 0.886227) < 1e-6 && rel(wc, 0.522723) < 1e-5, "{wm} {wc}");
     // Weibull: mean σ0 Γ(1 + 1/m), CoV from §1.9
     let (m, cv) = stats(&draw(Strength::Weibull { scale: 10e6, modulus: 2.0 }, 2));
     println!(
@@ -307,7 +319,7 @@ fn configuration_and_registration() {
     bad(&|c| c.contact_radius_multiplier = Some(0.9), "contact_radius_multiplier");
     bad(&|c| c.gap = Some(-1.0), "gap");
     bad(
-        &|c| c.tensile_strength = Strength::Normal { mean: 1e6, cov: 2.0 },
+        &|c| c.tensile_strength = Strength::Normal { mean: 1e6, cov: 0.97 },
         "tensile_strength.cov",
     );
     bad(
