@@ -172,6 +172,7 @@ pub fn check_particle_count(n: f64, what: &str) -> Result<(), MemoryLimit> {
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
     use super::*;
 
     #[test]

@@ -26,10 +26,9 @@
 use crate::cylinder::{CylinderSide, CylinderWall};
 use crate::insertion::{place_spheres, sphere_volume, Region, Rng, SizeDistribution};
 use crate::plane::PlaneWall;
-use dem_contact::HertzMindlinConfig;
 use dem_core::hook::{ForceHook, HookContext};
 use dem_core::material::{effective_youngs, Material};
-use dem_core::{Domain, Particles, Simulation, SimulationBuilder, Vec3};
+use dem_core::{ContactLawConfig, Domain, Particles, Simulation, SimulationBuilder, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// The rigid vessel; its base is at z = 0.
@@ -397,7 +396,16 @@ impl Packer {
 /// final radii, material index 0) and the report. The caller checks the report: a vessel whose
 /// jamming porosity lies outside the tolerance band ends at the band's edge with the stress
 /// that takes.
-pub fn pack(cfg: &PackingConfig) -> anyhow::Result<(Particles, PackingReport)> {
+/// The contact law of the packing for a restitution coefficient and a friction coefficient
+/// (both dimensionless), e.g. `&|e, mu| Box::new(HertzMindlinConfig { restitution: e, friction:
+/// mu, rolling: Default::default() })`. The packing lowers the friction between stages, so it
+/// asks for a new law each time; every law it gets must have the same history layout (the
+/// simulation refuses a swap that does not).
+pub type PackingLaw<'a> = &'a dyn Fn(f64, f64) -> Box<dyn ContactLawConfig>;
+
+/// Packs spheres densely in the vessel of `cfg` under the contact law `law` (see the module
+/// docs); returns the particles and the report.
+pub fn pack(cfg: &PackingConfig, law: PackingLaw<'_>) -> anyhow::Result<(Particles, PackingReport)> {
     cfg.validate()?;
     let clock = std::time::Instant::now();
     let vol = cfg.container.volume();
@@ -458,15 +466,8 @@ pub fn pack(cfg: &PackingConfig) -> anyhow::Result<(Particles, PackingReport)> {
     let estar_wall = effective_youngs(&grain, &vessel);
     b.material(grain.clone());
     let vm = b.material(vessel);
-    let law = || {
-        Box::new(HertzMindlinConfig {
-            restitution: cfg.restitution,
-            friction: 0.0,
-            rolling: Default::default(),
-        })
-    };
-    b.interaction("grain", "grain", law());
-    b.interaction("grain", "vessel", law());
+    b.interaction("grain", "grain", law(cfg.restitution, 0.0));
+    b.interaction("grain", "vessel", law(cfg.restitution, 0.0));
     match &cfg.container {
         Container::Cylinder { radius, height } => {
             b.wall(Box::new(CylinderWall::new(
@@ -528,12 +529,7 @@ pub fn pack(cfg: &PackingConfig) -> anyhow::Result<(Particles, PackingReport)> {
     let mut mu = cfg.initial_friction;
     let mut friction_used = Vec::new();
     loop {
-        let law = HertzMindlinConfig {
-            restitution: cfg.restitution,
-            friction: mu,
-            rolling: Default::default(),
-        };
-        pk.sim.laws[0].model = dem_core::ContactLawConfig::build(&law, &grain, &grain)?;
+        pk.sim.replace_law(0, law(cfg.restitution, mu).as_ref())?;
         friction_used.push(mu);
         // stress-controlled expansion: log-proportional growth towards p_t, until the stress
         // has stayed near p_t with little motion for 15 cycles

@@ -1,9 +1,12 @@
 //! # dem-lab
 //!
 //! Virtual laboratory tests built from `dem-core` simulations and `dem-geometry` walls:
-//! the Edinburgh Powder Tester sequence and the flow function it yields ([`ept`]).
+//! the Edinburgh Powder Tester sequence and the flow function it yields ([`ept`]), the blade
+//! through a consolidated bed ([`blade`]) and the bonded concrete cylinder and Brazilian disc
+//! ([`concrete`]).
 
 pub mod blade;
+pub mod concrete;
 pub mod ept;
 pub mod plot;
 

@@ -90,4 +90,31 @@ impl Simulation {
         self.force_rebuild = true;
         Ok(())
     }
+
+    /// Replaces the contact law of slot `l` (see [`Simulation::laws`]) by `cfg`, built for the
+    /// slot's two materials. The contact history is kept, and so the new law must have the
+    /// same history layout (length and field names) as the old one; otherwise the swap is
+    /// refused (use a fresh simulation for a law of another kind).
+    pub fn replace_law(&mut self, l: usize, cfg: &dyn crate::ContactLawConfig) -> anyhow::Result<()> {
+        let n = self.laws.len();
+        let slot = self.laws.get(l).with_context(|| format!("replace_law: no law slot {l} (the simulation has {n})"))?;
+        cfg.validate()?;
+        let (a, b) = slot.materials;
+        let model = cfg.build(&self.materials[a as usize], &self.materials[b as usize])?;
+        if model.history_len() != slot.model.history_len() || model.history_names() != slot.model.history_names() {
+            bail!(
+                "replace_law: `{}` keeps the history {:?}, `{}` keeps {:?}; a law can only be replaced by one with the same history layout",
+                slot.model.name(),
+                slot.model.history_names(),
+                model.name(),
+                model.history_names()
+            );
+        }
+        if model.range() > self.max_range {
+            self.max_range = model.range();
+            self.force_rebuild = true;
+        }
+        self.laws[l].model = model;
+        Ok(())
+    }
 }

@@ -25,7 +25,7 @@ impl Simulation {
     /// A contact can be missed altogether when a particle moves more than about its radius in
     /// one step, so values above 1 are rarely sensible.
     pub fn set_max_step_fraction(&mut self, f: f64) -> anyhow::Result<()> {
-        if !(f > 0.0) {
+        if f.is_nan() || f <= 0.0 {
             anyhow::bail!("max_step_fraction = {f}; allowed: > 0 (or infinity to check only for NaN)");
         }
         self.max_step_fraction = f;
@@ -49,11 +49,11 @@ impl Simulation {
                 Some((BlowUpKind::Velocity, max_abs(&p.vel[k]).max(max_abs(&p.omega[k]))))
             } else {
                 let d = p.vel[k].norm() * dt;
-                (!(d <= frac * p.radius[k])).then_some((BlowUpKind::Displacement, d))
+                (d.is_nan() || d > frac * p.radius[k]).then_some((BlowUpKind::Displacement, d))
             };
             if let Some((kind, value)) = kind {
                 count += 1;
-                if worst.map_or(true, |w| p.id[k] < w.0) {
+                if worst.is_none_or(|w| p.id[k] < w.0) {
                     worst = Some((p.id[k], k, kind, value));
                 }
             }
@@ -148,7 +148,7 @@ impl Simulation {
             let d = self.domain.min_image(p.pos[i] - p.pos[j], &len, &inv);
             let ov = p.radius[i] + p.radius[j] - d.norm();
             let ratio = ov / p.radius[i].min(p.radius[j]);
-            if ratio.is_finite() && best.map_or(true, |b| ratio > b.2) {
+            if ratio.is_finite() && best.is_none_or(|b| ratio > b.2) {
                 best = Some((p.id[i], p.id[j], ratio));
             }
         }

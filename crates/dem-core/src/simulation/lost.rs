@@ -29,7 +29,7 @@ impl Simulation {
             .with_min_len(4096)
             .filter(|&k| {
                 let x = &p.pos[k as usize];
-                (0..3).any(|a| !d.periodic[a] && !(x[a] >= d.lo[a] && x[a] <= d.hi[a]))
+                (0..3).any(|a| !(d.periodic[a] || (x[a] >= d.lo[a] && x[a] <= d.hi[a])))
             })
             .collect()
     }

@@ -1,5 +1,5 @@
-//! The bonded-concrete pipeline of bond-model.md §5, shared by the `concrete_cylinder` example
-//! and the `concrete_small` test: radius-expansion packing (§5.2, method 1), bonding with a
+//! The bonded-concrete virtual test of bond-model.md §5, used by the `concrete_cylinder`
+//! example and the `concrete_small` test: radius-expansion packing (§5.2, method 1), bonding with a
 //! contact-radius multiplier chosen for a target bond coordination (§1.11, §5.3), uniaxial
 //! compression between two plane platens (§5.4, §5.5) and the Brazilian disc test (§5.7).
 //! Optionally, both tests write their bonds (intact and broken, as lines: crack maps) after
@@ -177,7 +177,13 @@ pub fn pack_cylinder(radius: f64, height: f64, params: &Params, seed: u64) -> an
     cfg.initial_friction = params.pack_friction;
     cfg.local_damping = params.pack_damping;
     cfg.max_stress = params.pack_max_stress;
-    pack(&cfg)
+    pack(&cfg, &|e, mu| {
+        Box::new(HertzMindlinConfig {
+            restitution: e,
+            friction: mu,
+            rolling: Default::default(),
+        })
+    })
 }
 
 /// Bond coordination Z that the contact-radius multiplier `mu` gives on `p`.

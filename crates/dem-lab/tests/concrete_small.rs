@@ -1,4 +1,4 @@
-//! End-to-end check of the bonded-concrete pipeline of `examples/concrete_cylinder.rs`
+//! End-to-end check of the bonded-concrete test of `dem_lab::concrete` (the `concrete_cylinder` example)
 //! (bond-model.md §5) on a very small cylinder (30 mm × 60 mm, the §5.1 radii, ~450 spheres):
 //! radius-expansion packing, bonding to the §5.1 coordination, uniaxial compression past the
 //! peak, with the bond snapshots (VTU lines after bonding, at the peak, at the end). Runs in
@@ -6,9 +6,7 @@
 
 #![allow(clippy::unwrap_used)]
 
-#[allow(dead_code)]
-#[path = "../examples/support/concrete_pipeline.rs"]
-mod pipeline;
+use dem_lab::concrete as pipeline;
 
 use pipeline::Params;
 

@@ -15,16 +15,14 @@
 //!    `bonds_NNNNNN.vtu` (NNNNNN = step) and `bonds.pvd` for the compression test, the same in
 //!    `brazilian/` for the disc (`--no-vtu`: none).
 //!
-//! `cargo run --release -p dem-bond --example concrete_cylinder -- [--small | --scale S] [--out DIR]
+//! `cargo run --release -p dem-lab --example concrete_cylinder -- [--small | --scale S] [--out DIR]
 //! [--speed V] [--normal-cov C] [--lambda L] [--platen-friction MU] [--seed S] [--no-vtu]`.
 //! `--small` halves every length (50 mm × 100 mm cylinder, ~2 500 spheres; 50 mm × 25 mm disc)
 //! with the same radii; `--scale S` scales every length by S (e.g. 0.7 for a run that fits a
 //! few minutes on two cores); `--stop F` ends the loading once the stress is below F × peak
 //! after the peak (default 0.5, §5.5). Output: `target/concrete_cylinder[_small|_scaleS]/`.
 
-#[allow(dead_code)] // the test uses more of the pipeline than the example
-#[path = "support/concrete_pipeline.rs"]
-mod pipeline;
+use dem_lab::concrete as pipeline;
 
 use pipeline::{Brazilian, Compression, Params};
 use plotters::prelude::*;
