@@ -43,6 +43,7 @@
 
 use crate::kernel::{gauss_legendre_01, Kernel};
 use crate::snapshot::Snapshot;
+use crate::validate::{deposit_work, grid_bytes, MAX_DEPOSIT_WORK};
 use anyhow::bail;
 use dem_core::Vec3;
 use nalgebra::Matrix3;
@@ -95,15 +96,33 @@ impl CgConfig {
     }
 
     /// Resolves the grid for a box: bounds, cell counts, periodicity; checks the settings.
+    ///
+    /// Refused (messages name the setting and its allowed range): an invalid kernel
+    /// ([`Kernel::validate`]) or box; bounds that are not finite or not lo < hi; zero cells;
+    /// cells finer than the floating-point resolution of their coordinates; a periodic axis
+    /// whose grid does not span one period; a non-finite `frame_offset`; a kernel so wide
+    /// against the cells that one deposit would touch more than [`MAX_DEPOSIT_WORK`] cell
+    /// weights; and a grid whose memory estimate ([`grid_bytes`]) is above
+    /// [`dem_core::guard::memory_limit`] (a [`dem_core::MemoryLimit`] in the error chain). The
+    /// cell count is multiplied with overflow checks, so `[2^32, 2^32, 1]` is refused, never
+    /// wrapped to 0.
     pub fn grid(&self, domain: &dem_core::Domain) -> anyhow::Result<Grid> {
         self.kernel.validate()?;
+        domain.validate()?;
         let lo = self.lo.map(Vec3::from).unwrap_or(domain.lo);
         let hi = self.hi.map(Vec3::from).unwrap_or(domain.hi);
         let mut cells = self.cells;
         for a in 0..3 {
             let ax = ["x", "y", "z"][a];
-            if hi[a] <= lo[a] || !hi[a].is_finite() || !lo[a].is_finite() {
-                bail!("cg grid: axis {ax}: hi = {} m must be greater than lo = {} m", hi[a], lo[a]);
+            if !(hi[a] > lo[a] && hi[a].is_finite() && lo[a].is_finite()) {
+                bail!(
+                    "cg grid: axis {ax}: hi = {:?} m must be greater than lo = {:?} m, both finite",
+                    hi[a],
+                    lo[a]
+                );
+            }
+            if !(hi[a] - lo[a]).is_finite() {
+                bail!("cg grid: axis {ax}: the span hi − lo = {:?} − ({:?}) m overflows", hi[a], lo[a]);
             }
             if self.average[a] {
                 cells[a] = 1;
@@ -111,30 +130,61 @@ impl CgConfig {
             if cells[a] == 0 {
                 bail!("cg grid: cells[{a}] = 0 on axis {ax}; allowed: ≥ 1");
             }
+        }
+        let n_f: f64 = cells.iter().map(|&c| c as f64).product();
+        let what = || format!("a coarse-graining grid of {cells:?} = {n_f:.0} cells");
+        dem_core::guard::check_memory(what(), grid_bytes(cells, 0.0))?;
+        for a in 0..3 {
+            let ax = ["x", "y", "z"][a];
+            let h = (hi[a] - lo[a]) / cells[a] as f64;
+            let resolution = 1e-9 * lo[a].abs().max(hi[a].abs());
+            if !(h > resolution && h > 0.0) {
+                bail!(
+                    "cg grid: cells[{a}] = {} on axis {ax} gives cells of {h:e} m, below the floating-point resolution of coordinates \
+                     near {:e} m; allowed: cells at least {:e} m wide",
+                    cells[a],
+                    lo[a].abs().max(hi[a].abs()),
+                    resolution.max(f64::MIN_POSITIVE)
+                );
+            }
             if domain.periodic[a] {
                 let l = domain.hi[a] - domain.lo[a];
                 if ((hi[a] - lo[a]) - l).abs() > 1e-9 * l {
                     bail!(
-                        "cg grid: axis {ax} is periodic with period {l} m, but the grid spans {} m; on a periodic axis the grid must span one period",
+                        "cg grid: axis {ax} is periodic with period {l:?} m, but the grid spans {:?} m; on a periodic axis the grid must span one period",
                         hi[a] - lo[a]
                     );
                 }
             }
         }
-        if cells.iter().product::<usize>() > 50_000_000 {
-            bail!("cg grid: {cells:?} = more than 5e7 cells; allowed: at most 5e7");
-        }
         if self.frame_offset.iter().any(|x| !x.is_finite()) {
-            bail!("cg: frame_offset must be finite");
+            bail!("cg: frame_offset = {:?} m; allowed: finite values", self.frame_offset);
         }
-        Ok(Grid {
+        let grid = Grid {
             lo,
             hi,
             cells,
             average: self.average,
             periodic: domain.periodic,
             offset: Vec3::from(self.frame_offset),
-        })
+        };
+        let work = deposit_work(&self.kernel, &grid);
+        if work.is_nan() || work > MAX_DEPOSIT_WORK {
+            let h = grid.spacing();
+            bail!(
+                "cg grid: one kernel deposit would touch about {work:.2e} cell weights (kernel support ±{:e} m, cells of {:e} × {:e} × {:e} m); \
+                 allowed: at most {MAX_DEPOSIT_WORK:e}; use a narrower kernel or fewer cells",
+                self.kernel.support(),
+                h.x,
+                h.y,
+                h.z
+            );
+        }
+        dem_core::guard::check_memory(what(), grid_bytes(cells, work))?;
+        if cells.iter().try_fold(1usize, |p, &c| p.checked_mul(c)).is_none() {
+            bail!("cg grid: cells = {cells:?}: the number of cells overflows");
+        }
+        Ok(grid)
     }
 }
 
@@ -408,7 +458,7 @@ struct Binner {
 }
 
 /// Sub-cell Gauss-Legendre points per axis for the non-separable (Lucy) kernel.
-const SUB_POINTS: usize = 4;
+pub(crate) const SUB_POINTS: usize = 4;
 
 impl Binner {
     fn new(kernel: Kernel, grid: Grid) -> Self {
@@ -424,13 +474,19 @@ impl Binner {
     }
 
     /// Lattice cells along kept axis `a` overlapping the support around `q` (m): lattice index
-    /// and its grid index (None when outside a non-periodic grid).
-    fn lattice(&self, a: usize, q: f64) -> impl Iterator<Item = (i64, Option<usize>)> + '_ {
+    /// and its grid index (None when outside a non-periodic grid). With `clamp`, the cells
+    /// outside a non-periodic grid are left out (the callers that skip them anyway: same
+    /// result, bounded work for a particle far outside the grid).
+    fn lattice(&self, a: usize, q: f64, clamp: bool) -> impl Iterator<Item = (i64, Option<usize>)> + '_ {
         let c = self.kernel.support();
         let (lo, h, n) = (self.grid.lo[a], self.h[a], self.grid.cells[a] as i64);
-        let i0 = ((q - c - lo) / h).floor() as i64;
-        let i1 = ((q + c - lo) / h).floor() as i64;
+        let mut i0 = ((q - c - lo) / h).floor() as i64;
+        let mut i1 = ((q + c - lo) / h).floor() as i64;
         let per = self.grid.periodic[a];
+        if clamp && !per {
+            i0 = i0.max(0);
+            i1 = i1.min(n - 1);
+        }
         (i0..=i1).map(move |i| {
             let g = if per {
                 Some(i.rem_euclid(n) as usize)
@@ -485,7 +541,7 @@ impl Binner {
                 let s = &mut scratch[slot];
                 s.clear();
                 let (lo, h) = (g.lo[a], self.h[a]);
-                for (i, gi) in self.lattice(a, q[a]) {
+                for (i, gi) in self.lattice(a, q[a], true) {
                     let Some(gi) = gi else { continue };
                     let x0 = lo + i as f64 * h - q[a];
                     let w = (self.kernel.cdf_1d(x0 + h) - self.kernel.cdf_1d(x0)) / h;
@@ -519,7 +575,7 @@ impl Binner {
         }
         // Lucy in 2-D or 3-D: sub-cell quadrature over the whole support, renormalised.
         let kept = &self.kept;
-        let lat: Vec<Vec<(i64, Option<usize>)>> = kept.iter().map(|&a| self.lattice(a, q[a]).collect()).collect();
+        let lat: Vec<Vec<(i64, Option<usize>)>> = kept.iter().map(|&a| self.lattice(a, q[a], false).collect()).collect();
         let mut total = 0.0;
         let mut cells: Vec<(Option<usize>, f64)> = Vec::new();
         let sub = &self.sub;

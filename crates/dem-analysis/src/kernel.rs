@@ -32,50 +32,65 @@ pub enum Kernel {
     /// Truncated Gaussian: standard deviation `width` (m) per coordinate, truncated at
     /// `cutoff_factor` × `width` (default 3) in each coordinate and renormalised.
     Gaussian {
-        /// Standard deviation w (m), > 0.
+        /// Standard deviation w (m), in [1e-12, 1e12] m.
         width: f64,
-        /// Cutoff c = `cutoff_factor` · w, > 0 (default 3).
+        /// Cutoff c = `cutoff_factor` · w, `cutoff_factor` in [0.5, 10] (default 3).
         #[serde(default = "default_cutoff_factor")]
         cutoff_factor: f64,
     },
     /// Lucy's quartic polynomial, radial, vanishing with its first two derivatives at r = c.
     Lucy {
-        /// Support radius c (m), > 0.
+        /// Support radius c (m), in [1e-12, 1e12] m.
         cutoff: f64,
     },
     /// Box (Heaviside) kernel: uniform inside the cube of half-width c.
     Heaviside {
-        /// Half-width c of the cube (m), > 0.
+        /// Half-width c of the cube (m), in [1e-12, 1e12] m.
         half_width: f64,
     },
 }
+
+/// Smallest kernel length accepted by [`Kernel::validate`] (m).
+pub const MIN_LENGTH: f64 = 1e-12;
+/// Largest kernel length accepted by [`Kernel::validate`] (m).
+pub const MAX_LENGTH: f64 = 1e12;
+/// Smallest Gaussian `cutoff_factor` accepted by [`Kernel::validate`].
+pub const MIN_CUTOFF_FACTOR: f64 = 0.5;
+/// Largest Gaussian `cutoff_factor` accepted by [`Kernel::validate`].
+pub const MAX_CUTOFF_FACTOR: f64 = 10.0;
 
 /// 105/(16π) of the Lucy kernel.
 const LUCY_3D: f64 = 105.0 / (16.0 * PI);
 
 impl Kernel {
     /// Checks the parameters; the message names the parameter and its allowed range.
+    ///
+    /// Allowed: every length finite, between [`MIN_LENGTH`] and [`MAX_LENGTH`] m (a Lucy
+    /// kernel of 1e-300 m would divide by c³ = 0); `cutoff_factor` between
+    /// [`MIN_CUTOFF_FACTOR`] and [`MAX_CUTOFF_FACTOR`].
     pub fn validate(&self) -> anyhow::Result<()> {
-        let ok = |x: f64| x.is_finite() && x > 0.0;
+        let length = |kind: &str, key: &str, x: f64| -> anyhow::Result<()> {
+            if !(x.is_finite() && (MIN_LENGTH..=MAX_LENGTH).contains(&x)) {
+                anyhow::bail!(
+                    "kernel.{key} = {x:?} m ({kind} kernel); allowed: a finite length between {MIN_LENGTH:e} and {MAX_LENGTH:e} m"
+                );
+            }
+            Ok(())
+        };
         match *self {
             Kernel::Gaussian { width, cutoff_factor } => {
-                if !ok(width) {
-                    anyhow::bail!("kernel gaussian: width = {width} m; allowed: a finite value > 0");
+                length("gaussian", "width", width)?;
+                if !(cutoff_factor.is_finite() && (MIN_CUTOFF_FACTOR..=MAX_CUTOFF_FACTOR).contains(&cutoff_factor)) {
+                    anyhow::bail!(
+                        "kernel.cutoff_factor = {cutoff_factor:?} (gaussian kernel); allowed: {MIN_CUTOFF_FACTOR} to {MAX_CUTOFF_FACTOR} (usually 3)"
+                    );
                 }
-                if !ok(cutoff_factor) {
-                    anyhow::bail!("kernel gaussian: cutoff_factor = {cutoff_factor}; allowed: a finite value > 0 (usually 3)");
-                }
-            }
-            Kernel::Lucy { cutoff } => {
-                if !ok(cutoff) {
-                    anyhow::bail!("kernel lucy: cutoff = {cutoff} m; allowed: a finite value > 0");
+                if !(width * cutoff_factor).is_finite() {
+                    anyhow::bail!("kernel.width × kernel.cutoff_factor = {width:?} × {cutoff_factor:?} overflows");
                 }
             }
-            Kernel::Heaviside { half_width } => {
-                if !ok(half_width) {
-                    anyhow::bail!("kernel heaviside: half_width = {half_width} m; allowed: a finite value > 0");
-                }
-            }
+            Kernel::Lucy { cutoff } => length("lucy", "cutoff", cutoff)?,
+            Kernel::Heaviside { half_width } => length("heaviside", "half_width", half_width)?,
         }
         Ok(())
     }

@@ -21,6 +21,7 @@ pub mod files;
 pub mod kernel;
 pub mod output;
 pub mod snapshot;
+pub mod validate;
 pub mod vtk;
 
 pub use fields::{compute_fields, fields_from_simulation, time_averaged_fields, CgConfig, Fields, Grid, Tensor, TimeAverage};
@@ -28,4 +29,5 @@ pub use files::{cg_from_config_file, cg_from_files, load_config, CgFilesConfig, 
 pub use kernel::Kernel;
 pub use output::{write_fields_csv, write_fields_profile_png, write_profile_png};
 pub use snapshot::{PairRecord, ParticleRecord, Snapshot, WallRecord};
+pub use validate::{check_fields_finite, validate_config, CgInputError};
 pub use vtk::{write_contact_network, write_contact_network_vtu, write_fields_vti, VtkFormat};

@@ -14,8 +14,10 @@
 //! Numbers are written with Rust's shortest round-trip formatting, so a dump reads back bit for
 //! bit.
 
-use anyhow::{bail, Context};
+use crate::validate::CgInputError;
+use anyhow::Context;
 use dem_core::{Domain, Simulation, Vec3};
+use std::collections::HashMap;
 use std::io::Write;
 use std::path::Path;
 
@@ -217,11 +219,42 @@ impl Snapshot {
 
     /// Reads a snapshot back from a particle dump and a contact dump written by
     /// [`write_csv`](Self::write_csv) (time and box from the particle dump).
+    ///
+    /// Strict: every error is a [`CgInputError`] naming the file, the line and the column, and
+    /// what is allowed. Refused: a missing or malformed `# time` / `# domain` line (time
+    /// finite, box finite with lo < hi, periodic flags 0 or 1), a contact dump whose header
+    /// differs from the particle dump's, a wrong header row or field count, numbers that do not
+    /// parse, non-finite positions, velocities, contact points or forces, a radius that is not
+    /// finite and > 0, a mass that is not > 0 (`inf`, a fixed particle, is allowed: it is left
+    /// out of the fields), duplicate particle ids, contacts naming a particle id that is not in
+    /// the particle dump, a pair of a particle with itself, a wall index above 2³² − 1, and a
+    /// file whose reading would exceed the memory limit.
     pub fn read_csv(particles: &Path, contacts: &Path) -> anyhow::Result<Self> {
-        let ptext =
-            std::fs::read_to_string(particles).with_context(|| format!("{}: cannot read the particle dump", particles.display()))?;
-        let ctext = std::fs::read_to_string(contacts).with_context(|| format!("{}: cannot read the contact dump", contacts.display()))?;
-        let (time, domain) = parse_header(&ptext, particles)?;
+        let ptext = read_dump(particles, "particle dump")?;
+        let ctext = read_dump(contacts, "contact dump")?;
+        let (time, domain) = match parse_header(&ptext, particles)? {
+            (Some(t), Some(d)) => (t, d),
+            _ => {
+                return Err(bad(format!(
+                    "{}: missing `# time = ...` or `# domain = ...` header line",
+                    particles.display()
+                )))
+            }
+        };
+        if let (Some(t), Some(d)) = parse_header(&ctext, contacts)? {
+            if t != time || d != domain {
+                return Err(bad(format!(
+                    "{}: its header (time {t} s, box {:?}..{:?}) differs from that of the particle dump {} (time {time} s, box {:?}..{:?}); \
+                     the two dumps of a snapshot must come from the same instant",
+                    contacts.display(),
+                    d.lo.as_slice(),
+                    d.hi.as_slice(),
+                    particles.display(),
+                    domain.lo.as_slice(),
+                    domain.hi.as_slice()
+                )));
+            }
+        }
         let mut snap = Snapshot {
             time,
             domain,
@@ -229,109 +262,222 @@ impl Snapshot {
             pairs: Vec::new(),
             walls: Vec::new(),
         };
-        for (ln, f) in rows(&ptext, "id,x,y,z,vx,vy,vz,radius,mass", particles)? {
-            let n = Nums {
-                f: &f,
-                ln,
-                path: particles,
+        let mut ids: HashMap<u64, usize> = HashMap::new();
+        for row in Rows::new(&ptext, &PARTICLE_COLUMNS, particles)? {
+            let n = row?;
+            let id = n.int(0)?;
+            let rec = ParticleRecord {
+                id,
+                pos: n.finite_vec(1)?,
+                vel: n.finite_vec(4)?,
+                radius: n.radius(7)?,
+                mass: n.mass(8)?,
             };
-            if f.len() != 9 {
-                bail!(
-                    "{}:{}: expected 9 fields `id,x,y,z,vx,vy,vz,radius,mass`, found {}",
+            if let Some(first) = ids.insert(id, n.ln) {
+                return Err(bad(format!(
+                    "{}:{}: column `id`: particle id {id} already given on line {first}; allowed: each id once",
                     particles.display(),
-                    ln,
-                    f.len()
-                );
+                    n.ln
+                )));
             }
-            snap.particles.push(ParticleRecord {
-                id: n.int(0)?,
-                pos: n.vec(1)?,
-                vel: n.vec(4)?,
-                radius: n.num(7)?,
-                mass: n.num(8)?,
-            });
+            snap.particles.push(rec);
         }
-        for (ln, f) in rows(&ctext, "kind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz", contacts)? {
-            let n = Nums { f: &f, ln, path: contacts };
-            if f.len() != 12 {
-                bail!(
-                    "{}:{}: expected 12 fields `kind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz`, found {}",
-                    contacts.display(),
-                    ln,
-                    f.len()
-                );
-            }
-            match f[0] {
-                "pair" => snap.pairs.push(PairRecord {
-                    i: n.int(1)?,
-                    j: n.int(2)?,
-                    xi: n.vec(3)?,
-                    xj: n.vec(6)?,
-                    force: n.vec(9)?,
-                }),
+        for row in Rows::new(&ctext, &CONTACT_COLUMNS, contacts)? {
+            let n = row?;
+            let known = |k: usize| -> anyhow::Result<u64> {
+                let id = n.int(k)?;
+                if !ids.contains_key(&id) {
+                    return Err(bad(format!(
+                        "{}:{}: column `{}`: particle id {id} is not in the particle dump {}",
+                        contacts.display(),
+                        n.ln,
+                        n.cols[k],
+                        particles.display()
+                    )));
+                }
+                Ok(id)
+            };
+            match n.f[0].trim() {
+                "pair" => {
+                    let (i, j) = (known(1)?, known(2)?);
+                    if i == j {
+                        return Err(bad(format!(
+                            "{}:{}: a pair contact of particle {i} with itself; allowed: i ≠ j",
+                            contacts.display(),
+                            n.ln
+                        )));
+                    }
+                    snap.pairs.push(PairRecord {
+                        i,
+                        j,
+                        xi: n.finite_vec(3)?,
+                        xj: n.finite_vec(6)?,
+                        force: n.finite_vec(9)?,
+                    })
+                }
                 "wall" => snap.walls.push(WallRecord {
-                    id: n.int(1)?,
-                    wall: n.int(2)? as u32,
-                    x: n.vec(3)?,
-                    point: n.vec(6)?,
-                    force: n.vec(9)?,
+                    id: known(1)?,
+                    wall: n.wall(2)?,
+                    x: n.finite_vec(3)?,
+                    point: n.finite_vec(6)?,
+                    force: n.finite_vec(9)?,
                 }),
-                other => bail!("{}:{}: contact kind `{other}`; allowed: pair, wall", contacts.display(), ln),
+                other => {
+                    return Err(bad(format!(
+                        "{}:{}: column `kind`: contact kind `{other}`; allowed: pair, wall",
+                        contacts.display(),
+                        n.ln
+                    )))
+                }
             }
         }
         Ok(snap)
     }
 }
 
+/// Columns of the particle dump.
+const PARTICLE_COLUMNS: [&str; 9] = ["id", "x", "y", "z", "vx", "vy", "vz", "radius", "mass"];
+/// Columns of the contact dump.
+const CONTACT_COLUMNS: [&str; 12] = ["kind", "i", "j", "xi", "yi", "zi", "xj", "yj", "zj", "fx", "fy", "fz"];
+
+/// A [`CgInputError`] as an `anyhow` error.
+fn bad(msg: String) -> anyhow::Error {
+    anyhow::Error::new(CgInputError(msg))
+}
+
+/// Reads a dump file, after checking that its text fits in the memory limit (the text and
+/// the records take about twice the file size).
+fn read_dump(path: &Path, what: &str) -> anyhow::Result<String> {
+    let len = std::fs::metadata(path)
+        .map_err(|e| bad(format!("{}: cannot read the {what}: {e}", path.display())))?
+        .len();
+    dem_core::guard::check_memory(format!("reading the {what} {} ({len} bytes)", path.display()), 2.0 * len as f64)?;
+    std::fs::read_to_string(path).map_err(|e| bad(format!("{}: cannot read the {what}: {e}", path.display())))
+}
+
+/// One data row: its fields, 1-based line number, file and column names.
 struct Nums<'a> {
-    f: &'a [&'a str],
+    f: Vec<&'a str>,
     ln: usize,
     path: &'a Path,
+    cols: &'static [&'static str],
 }
 
 impl Nums<'_> {
+    fn fail(&self, k: usize, what: &str) -> anyhow::Error {
+        bad(format!(
+            "{}:{}: column `{}`: `{}` {what}",
+            self.path.display(),
+            self.ln,
+            self.cols[k],
+            self.f[k].trim()
+        ))
+    }
     fn num(&self, k: usize) -> anyhow::Result<f64> {
-        self.f[k]
-            .trim()
-            .parse::<f64>()
-            .with_context(|| format!("{}:{}: `{}` is not a number", self.path.display(), self.ln, self.f[k]))
+        self.f[k].trim().parse::<f64>().map_err(|_| self.fail(k, "is not a number"))
     }
     fn int(&self, k: usize) -> anyhow::Result<u64> {
         self.f[k]
             .trim()
             .parse::<u64>()
-            .with_context(|| format!("{}:{}: `{}` is not an id", self.path.display(), self.ln, self.f[k]))
+            .map_err(|_| self.fail(k, "is not an id; allowed: an integer from 0 to 2^64 − 1"))
     }
-    fn vec(&self, k: usize) -> anyhow::Result<Vec3> {
-        Ok(Vec3::new(self.num(k)?, self.num(k + 1)?, self.num(k + 2)?))
+    fn wall(&self, k: usize) -> anyhow::Result<u32> {
+        self.f[k]
+            .trim()
+            .parse::<u32>()
+            .map_err(|_| self.fail(k, "is not a wall index; allowed: an integer from 0 to 2^32 − 1"))
+    }
+    fn finite(&self, k: usize) -> anyhow::Result<f64> {
+        let x = self.num(k)?;
+        if !x.is_finite() {
+            return Err(self.fail(k, "is not finite; allowed: a finite number"));
+        }
+        Ok(x)
+    }
+    fn finite_vec(&self, k: usize) -> anyhow::Result<Vec3> {
+        Ok(Vec3::new(self.finite(k)?, self.finite(k + 1)?, self.finite(k + 2)?))
+    }
+    fn radius(&self, k: usize) -> anyhow::Result<f64> {
+        let x = self.num(k)?;
+        if !(x.is_finite() && x > 0.0) {
+            return Err(self.fail(k, "is not a radius; allowed: a finite number > 0 (m)"));
+        }
+        Ok(x)
+    }
+    fn mass(&self, k: usize) -> anyhow::Result<f64> {
+        let x = self.num(k)?;
+        if x.is_nan() || x <= 0.0 {
+            return Err(self.fail(k, "is not a mass; allowed: a number > 0 (kg), or inf for a fixed particle"));
+        }
+        Ok(x)
     }
 }
 
-/// Data rows (1-based line number, fields) after the comment lines and the header row.
-fn rows<'a>(text: &'a str, header: &str, path: &Path) -> anyhow::Result<Vec<(usize, Vec<&'a str>)>> {
-    let mut out = Vec::new();
-    let mut seen_header = false;
-    for (k, line) in text.lines().enumerate() {
-        let l = line.trim();
-        if l.is_empty() || l.starts_with('#') {
-            continue;
-        }
-        if !seen_header {
-            if l != header {
-                bail!("{}:{}: expected the header `{header}`, found `{l}`", path.display(), k + 1);
+/// The data rows after the comment lines and the header row, each with the expected number of
+/// fields (an iterator, so a large dump is not split into a second copy).
+struct Rows<'a> {
+    lines: std::iter::Enumerate<std::str::Lines<'a>>,
+    cols: &'static [&'static str],
+    path: &'a Path,
+}
+
+impl<'a> Rows<'a> {
+    /// Finds the header row (the first line that is neither empty nor a `#` comment).
+    fn new(text: &'a str, cols: &'static [&'static str], path: &'a Path) -> anyhow::Result<Self> {
+        let header = cols.join(",");
+        let mut lines = text.lines().enumerate();
+        for (k, line) in lines.by_ref() {
+            let l = line.trim();
+            if l.is_empty() || l.starts_with('#') {
+                continue;
             }
-            seen_header = true;
-            continue;
+            if l != header {
+                return Err(bad(format!(
+                    "{}:{}: expected the header `{header}`, found `{l}`",
+                    path.display(),
+                    k + 1
+                )));
+            }
+            return Ok(Rows { lines, cols, path });
         }
-        out.push((k + 1, l.split(',').collect()));
+        Err(bad(format!("{}: no header row `{header}`", path.display())))
     }
-    if !seen_header {
-        bail!("{}: no header row `{header}`", path.display());
-    }
-    Ok(out)
 }
 
-fn parse_header(text: &str, path: &Path) -> anyhow::Result<(f64, Domain)> {
+impl<'a> Iterator for Rows<'a> {
+    type Item = anyhow::Result<Nums<'a>>;
+    fn next(&mut self) -> Option<Self::Item> {
+        for (k, line) in self.lines.by_ref() {
+            let l = line.trim();
+            if l.is_empty() || l.starts_with('#') {
+                continue;
+            }
+            let f: Vec<&str> = l.split(',').collect();
+            if f.len() != self.cols.len() {
+                return Some(Err(bad(format!(
+                    "{}:{}: expected {} fields `{}`, found {}",
+                    self.path.display(),
+                    k + 1,
+                    self.cols.len(),
+                    self.cols.join(","),
+                    f.len()
+                ))));
+            }
+            return Some(Ok(Nums {
+                f,
+                ln: k + 1,
+                path: self.path,
+                cols: self.cols,
+            }));
+        }
+        None
+    }
+}
+
+/// The `# time = t` and `# domain = lox loy loz hix hiy hiz px py pz` lines of the leading
+/// comment block, each `None` when absent; malformed values are refused.
+fn parse_header(text: &str, path: &Path) -> anyhow::Result<(Option<f64>, Option<Domain>)> {
     let mut time = None;
     let mut domain = None;
     for (k, line) in text.lines().enumerate() {
@@ -341,29 +487,47 @@ fn parse_header(text: &str, path: &Path) -> anyhow::Result<(f64, Domain)> {
         let Some((key, val)) = c.split_once('=') else {
             continue;
         };
-        let bad = || format!("{}:{}: bad `{}` line", path.display(), k + 1, key.trim());
+        let at = || format!("{}:{}: `# {}` line", path.display(), k + 1, key.trim());
         match key.trim() {
-            "time" => time = Some(val.trim().parse::<f64>().with_context(bad)?),
+            "time" => {
+                let t = val.trim().parse::<f64>().ok().filter(|t| t.is_finite());
+                let Some(t) = t else {
+                    return Err(bad(format!(
+                        "{}: `{}` is not a time; allowed: a finite number (s)",
+                        at(),
+                        val.trim()
+                    )));
+                };
+                time = Some(t);
+            }
             "domain" => {
-                let v: Vec<f64> = val
-                    .split_whitespace()
-                    .map(|x| x.parse::<f64>())
-                    .collect::<Result<_, _>>()
-                    .with_context(bad)?;
-                if v.len() != 9 {
-                    bail!("{}: expected `# domain = lox loy loz hix hiy hiz px py pz`", bad());
+                let v: Option<Vec<f64>> = val.split_whitespace().map(|x| x.parse::<f64>().ok()).collect();
+                let v = match v {
+                    Some(v) if v.len() == 9 => v,
+                    _ => {
+                        return Err(bad(format!(
+                            "{}: `{}`; allowed: nine numbers `lox loy loz hix hiy hiz px py pz` (m; periodic flags 0 or 1)",
+                            at(),
+                            val.trim()
+                        )))
+                    }
+                };
+                if v[6..].iter().any(|&p| p != 0.0 && p != 1.0) {
+                    return Err(bad(format!("{}: periodic flags {:?}; allowed: 0 or 1", at(), &v[6..])));
                 }
-                domain = Some(Domain::new(
+                let d = Domain::new(
                     Vec3::new(v[0], v[1], v[2]),
                     Vec3::new(v[3], v[4], v[5]),
                     [v[6] != 0.0, v[7] != 0.0, v[8] != 0.0],
-                ));
+                );
+                if v[..6].iter().any(|x| !x.is_finite()) {
+                    return Err(bad(format!("{}: the box corners must be finite (m)", at())));
+                }
+                d.validate().map_err(|e| bad(format!("{}: {e}", at())))?;
+                domain = Some(d);
             }
             _ => {}
         }
     }
-    match (time, domain) {
-        (Some(t), Some(d)) => Ok((t, d)),
-        _ => bail!("{}: missing `# time = ...` or `# domain = ...` header line", path.display()),
-    }
+    Ok((time, domain))
 }

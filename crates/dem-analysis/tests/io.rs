@@ -166,11 +166,14 @@ fn csv_dumps_round_trip_bit_for_bit() {
     // a broken line is reported with its file and line
     std::fs::write(
         &c,
-        "# time = 0\n# domain = 0 0 0 1 1 1 0 0 0\nkind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz\npair,1,2,0,0,x,0,0,0,0,0,0\n",
+        "# time = 0.5\n# domain = 0 0 0 0.01 0.01 0.01 1 1 0\nkind,i,j,xi,yi,zi,xj,yj,zj,fx,fy,fz\npair,100,101,0,0,x,0,0,0,0,0,0\n",
     )
     .unwrap();
     let e = format!("{:#}", Snapshot::read_csv(&p, &c).unwrap_err());
-    assert!(e.contains("c.csv:4") && e.contains("`x` is not a number"), "{e}");
+    assert!(
+        e.contains("c.csv:4") && e.contains("column `zi`") && e.contains("`x` is not a number"),
+        "{e}"
+    );
 }
 
 #[test]
