@@ -291,5 +291,6 @@ pub fn write_bonds_vtu<M: BondModel>(
     encoding: VtuEncoding,
 ) -> anyhow::Result<()> {
     let bytes = bonds_vtu(set, particles, domain, time, encoding)?;
-    write_atomic(path, &bytes).map_err(|e| anyhow::anyhow!("bonds output `{}`: {e}", path.display()))
+    // write_atomic's errors name the path already
+    Ok(write_atomic(path, &bytes)?)
 }

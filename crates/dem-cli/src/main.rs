@@ -2,7 +2,9 @@
 //! benchmark the step.
 //!
 //! Exit codes: 0 success; 1 a run-time failure; 2 invalid input (scenario, checkpoint, output
-//! folder, command-line usage); 128 + N when stopped by signal N after writing a checkpoint.
+//! folder, command-line usage, an allocation above the memory limit); 3 a blow-up (a particle's
+//! state became non-finite or moved too far in one step: nothing from the broken state is
+//! written); 128 + N when stopped by signal N after writing a checkpoint.
 
 mod bench;
 
@@ -50,7 +52,9 @@ enum Command {
     /// seed; writes flow_function.csv, PNG plots, per-run CSVs, VTU snapshots and summary.json.
     Ept(EptArgs),
     /// Coarse-grain snapshot files (particles and contacts CSV) into continuum fields (VTI, CSV,
-    /// PNG profiles), as described by a TOML file.
+    /// PNG profiles), as described by a TOML file. Every key and every dump row is checked
+    /// before any work (exit 2 naming the file and key, or line and column); the output folders
+    /// are created when missing; nothing non-finite is written.
     Cg {
         /// The coarse-graining description (TOML).
         config: PathBuf,
@@ -70,7 +74,9 @@ struct EptArgs {
     /// No progress output.
     #[arg(long, short)]
     quiet: bool,
-    /// Write into a non-empty output folder that holds something else.
+    /// Write into a non-empty output folder that holds something else. A folder holding an
+    /// interrupted sweep of the same material is continued without it (finished runs in
+    /// `OUT/runs/` are kept, the rest computed).
     #[arg(long)]
     force: bool,
 }
@@ -89,7 +95,8 @@ struct RunArgs {
     #[arg(long, short)]
     quiet: bool,
     /// Write into a non-empty output folder that holds something else than this scenario's
-    /// output (dem's own files there are replaced, others left alone).
+    /// output, or start an unfinished run there over: the files dem wrote there (listed in its
+    /// manifest.json) are deleted, all others left alone.
     #[arg(long)]
     force: bool,
 }
@@ -170,11 +177,34 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            let input = e.downcast_ref::<dem_io::ScenarioError>().is_some()
-                || e.downcast_ref::<OutDirError>().is_some()
-                || e.downcast_ref::<InputError>().is_some();
-            ExitCode::from(if input { 2 } else { 1 })
+            ExitCode::from(exit_code(&e))
         }
+    }
+}
+
+/// The exit code of a failed command: 3 for a blow-up (the run stopped on a non-finite or
+/// runaway particle) or for particles that left the domain under `lost_particles = "stop"`,
+/// 2 for invalid input (scenario, material file, checkpoint, output folder,
+/// usage, a planned allocation above the memory limit), 1 for any other run-time failure.
+fn exit_code(e: &anyhow::Error) -> u8 {
+    if e
+        .chain()
+        .any(|c| c.downcast_ref::<dem_core::BlowUp>().is_some() || c.downcast_ref::<dem_core::LostParticles>().is_some())
+    {
+        return 3;
+    }
+    let input = e.chain().any(|c| {
+        c.downcast_ref::<dem_io::ScenarioError>().is_some()
+            || c.downcast_ref::<OutDirError>().is_some()
+            || c.downcast_ref::<InputError>().is_some()
+            || c.downcast_ref::<dem_core::MemoryLimit>().is_some()
+            || c.downcast_ref::<dem_core::BadInput>().is_some()
+            || c.downcast_ref::<dem_analysis::CgInputError>().is_some()
+    });
+    if input {
+        2
+    } else {
+        1
     }
 }
 
@@ -196,8 +226,28 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Ept(a) => cmd_ept(a),
         Command::Cg { config } => {
-            dem_analysis::cg_from_config_file(&config)?;
-            println!("coarse-grained fields written as described in {}", config.display());
+            // Bad input (a `dem_analysis::CgInputError` in the chain) becomes an `InputError`,
+            // so it exits with 2 like every other input error; a memory-limit refusal keeps its
+            // `MemoryLimit` (also 2); a failure to write an output stays 1.
+            let input = |e: anyhow::Error| {
+                if e.chain().any(|c| c.downcast_ref::<dem_analysis::CgInputError>().is_some()) {
+                    anyhow::Error::new(InputError(format!("{e:#}")))
+                } else {
+                    e
+                }
+            };
+            let cfg = dem_analysis::load_config(&config).map_err(input)?;
+            let f = dem_analysis::cg_from_files(&cfg).map_err(input)?;
+            println!(
+                "coarse-grained {} snapshot(s) on {:?} cells (mean time {} s), as described in {}",
+                f.snapshots,
+                f.grid.cells,
+                f.time,
+                config.display()
+            );
+            for p in cfg.output.paths() {
+                println!("wrote {}", p.display());
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Bench(b) => {
@@ -219,7 +269,9 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
 
 /// Output-folder rule of `dem ept`: a missing or empty folder, or one holding the output of the
 /// same material file (its `material.toml` copy is identical), is written; anything else needs
-/// `--force`.
+/// `--force`. A folder holding only the temporary of `material.toml` (a sweep killed while
+/// writing it) counts as empty. A folder of the same material holding an interrupted sweep is
+/// continued (see `cmd_ept`).
 fn check_ept_out(dir: &Path, text: &str, force: bool) -> anyhow::Result<()> {
     if !dir.exists() || force {
         return Ok(());
@@ -227,7 +279,9 @@ fn check_ept_out(dir: &Path, text: &str, force: bool) -> anyhow::Result<()> {
     if !dir.is_dir() {
         return Err(OutDirError(format!("output folder {}: exists and is not a folder", dir.display())).into());
     }
-    let empty = std::fs::read_dir(dir).map(|mut d| d.next().is_none()).unwrap_or(false);
+    let empty = std::fs::read_dir(dir)
+        .map(|d| d.flatten().all(|e| e.file_name() == "material.toml.tmp"))
+        .unwrap_or(false);
     let same = std::fs::read_to_string(dir.join("material.toml"))
         .map(|t| t == text)
         .unwrap_or(false);
@@ -256,6 +310,13 @@ impl dem_lab::ept::Progress for EptBar {
         self.bar
             .println(format!("fill of seed {seed} settled ({particles} particles, {steps} steps)"));
     }
+    fn run_reused(&self, r: &dem_lab::RunResult) {
+        self.bar.inc(1);
+        self.bar.println(format!(
+            "σc = {:>8.1} Pa, seed {}: finished earlier, not recomputed",
+            r.sigma_c, r.seed
+        ));
+    }
     fn run_done(&self, r: &dem_lab::RunResult) {
         self.add(r.steps as f64 * r.particles as f64);
         self.bar.println(format!(
@@ -281,11 +342,25 @@ impl EptBar {
     }
 }
 
+/// `dem ept`: validates the material file (every key, the time step, the memory, the step
+/// bound of every stage; exit 2 naming the key), then runs the sweep. SIGINT/SIGTERM stop it
+/// within a few hundred steps: the finished runs' flow-function points are written, the
+/// command to continue is printed and the exit code is 128 + the signal; a second signal ends
+/// the process at once. Running the same command again continues: finished runs (stored in
+/// `OUT/runs/`) are read back, the rest computed; a folder holding a complete sweep of the
+/// material is re-read with nothing recomputed (exit 0).
 fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
+    let stop = Arc::new(AtomicUsize::new(0));
+    let again = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&again))?;
+        signal_hook::flag::register(sig, Arc::clone(&again))?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&stop), sig as usize)?;
+    }
     set_threads(a.threads)?;
     let text = std::fs::read_to_string(&a.material)
         .map_err(|e| InputError(format!("{}: cannot read the material file: {e}", a.material.display())))?;
-    let m = dem_lab::EptMaterial::from_str_named(&text, &a.material.display().to_string()).map_err(|e| InputError(format!("{e:#}")))?;
+    let m = dem_lab::EptMaterial::from_str_named(&text, &a.material.display().to_string())?;
     let out = a.out.clone().unwrap_or_else(|| {
         let stem = a
             .material
@@ -319,9 +394,40 @@ fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
     } else {
         Some(&lines)
     };
-    let sweep = dem_lab::ept::run_sweep(&m, Some(&out), progress)?;
+    let sweep = dem_lab::ept::run_sweep_until(&m, Some(&out), progress, Some(&stop))?;
     eb.bar.finish_and_clear();
+    if let dem_lab::ept::SweepState::Interrupted { signal, missing } = &sweep.state {
+        let total = sweep.runs.len() + missing.len();
+        eprintln!(
+            "interrupted by signal {signal}: {} of {total} runs finished; their flow-function points are in {} (summary.json: \"state\": \"interrupted\")",
+            sweep.runs.len(),
+            out.join("flow_function.csv").display()
+        );
+        let mut cmd = format!("dem ept {} --out {}", a.material.display(), out.display());
+        if let Some(t) = a.threads {
+            cmd += &format!(" --threads {t}");
+        }
+        eprintln!(
+            "continue with: {cmd}   (finished runs are kept in {}, the rest are computed)",
+            out.join("runs").display()
+        );
+        return Ok(ExitCode::from(u8::try_from(128 + *signal).unwrap_or(255)));
+    }
     if !a.quiet {
+        if sweep.reused == sweep.runs.len() {
+            println!(
+                "{}: the sweep of this material was already complete ({} runs); nothing recomputed (delete {} to recompute)",
+                out.display(),
+                sweep.runs.len(),
+                out.join("runs").display()
+            );
+        } else if sweep.reused > 0 {
+            println!(
+                "continued: {} of {} runs were finished earlier and not recomputed",
+                sweep.reused,
+                sweep.runs.len()
+            );
+        }
         println!("flow function ({}):", out.join("flow_function.csv").display());
         println!("{:>12} {:>12} {:>8} {:>10}", "sigma_c/Pa", "sigma_u/Pa", "ffc", "spread/Pa");
         for f in &sweep.flow_function {
@@ -390,6 +496,20 @@ fn cmd_check(path: &Path) -> anyhow::Result<ExitCode> {
         .collect();
     println!("particles: {} ({})", sim.particles.len(), mats.join(", "));
     println!("walls: {}, contact laws: {}", sim.walls.len(), sim.laws.len());
+    println!(
+        "memory: about {} estimated for the run (limit {}; {} overrides it)",
+        dem_core::guard::human_bytes(sim.particles.len() as f64 * dem_core::guard::BYTES_PER_PARTICLE),
+        dem_core::guard::human_bytes(dem_core::guard::memory_limit()),
+        dem_core::guard::MEMORY_LIMIT_ENV
+    );
+    if sim.domain.periodic.iter().any(|p| !p) {
+        let lost = match sc.lost_particles {
+            dem_core::LostPolicy::Warn => "reported (`lost_particles = \"warn\"`)",
+            dem_core::LostPolicy::Remove => "removed and reported (`lost_particles = \"remove\"`)",
+            dem_core::LostPolicy::Stop => "stop the run (`lost_particles = \"stop\"`)",
+        };
+        println!("particles leaving the box: {lost}");
+    }
     if limit.is_finite() {
         println!(
             "time step: {:.4e} s = {:.3} × the stability limit {:.4e} s (set by {by})",
@@ -434,7 +554,8 @@ fn cmd_run(a: RunArgs) -> anyhow::Result<ExitCode> {
     // Validate everything before touching the output folder.
     let sc = dem_io::load(&a.scenario)?;
     let out = a.out.clone().unwrap_or_else(|| default_out(&a.scenario));
-    check_out_dir(&out, &sc.text, a.force)?;
+    // no other run writing it, the same scenario (or --force), no unfinished run to lose
+    dem_io::run::check_run_dir(&out, &sc.text, a.force)?;
     let stop = install_signals()?;
     let (limit, _) = sc.stability_limit;
     tracing::info!(
@@ -463,6 +584,7 @@ fn cmd_resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
             .filter(|p| !p.as_os_str().is_empty())
             .unwrap_or_else(|| PathBuf::from(".")),
     };
+    dem_io::outdir::check_lock(&out)?;
     check_out_dir(&out, &ck.scenario_text, a.force)?;
     let stop = install_signals()?;
     tracing::info!(

@@ -102,6 +102,20 @@ impl fmt::Display for MemoryLimit {
 
 impl std::error::Error for MemoryLimit {}
 
+/// Invalid input found by a library (a material file, a configuration, a dump): the command
+/// line reports it with exit code 2, like a scenario error. The message names the file, the
+/// key and the allowed range.
+#[derive(Clone, Debug)]
+pub struct BadInput(pub String);
+
+impl fmt::Display for BadInput {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadInput {}
+
 /// Environment variable that overrides the memory limit (bytes; accepts `64e9`).
 pub const MEMORY_LIMIT_ENV: &str = "DEM_MEMORY_LIMIT";
 

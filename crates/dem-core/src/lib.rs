@@ -33,7 +33,7 @@ pub mod wall;
 
 pub use domain::Domain;
 pub use handle::{HookId, WallId, WallMut};
-pub use guard::{BlowUp, BlowUpKind, MemoryLimit};
+pub use guard::{BadInput, BlowUp, BlowUpKind, MemoryLimit};
 pub use hook::{ForceHook, HookContext};
 pub use law::{Contact, ContactForce, ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 pub use material::Material;

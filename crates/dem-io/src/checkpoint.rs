@@ -177,6 +177,36 @@ impl Checkpoint {
     }
 }
 
+impl Checkpoint {
+    /// Checks that every particle array has one entry per particle (a decoded but corrupt
+    /// checkpoint must not index out of range later).
+    fn check_shapes(&self) -> anyhow::Result<()> {
+        let p = &self.particles;
+        let n = p.id.len();
+        let lens = [
+            ("pos", p.pos.len()),
+            ("vel", p.vel.len()),
+            ("omega", p.omega.len()),
+            ("force", p.force.len()),
+            ("torque", p.torque.len()),
+            ("orientation", p.orientation.len()),
+            ("radius", p.radius.len()),
+            ("mass", p.mass.len()),
+            ("inv_mass", p.inv_mass.len()),
+            ("inv_inertia", p.inv_inertia.len()),
+            ("material", p.material.len()),
+            ("coordination", p.coordination.len()),
+        ];
+        if let Some((a, l)) = lens.iter().find(|(_, l)| *l != n) {
+            anyhow::bail!("particle array `{a}` has {l} entries for {n} particles");
+        }
+        if p.n_local > n {
+            anyhow::bail!("{} local particles of {n}", p.n_local);
+        }
+        Ok(())
+    }
+}
+
 fn fnv(bytes: &[u8]) -> u64 {
     let mut h = dem_core::hash::StateHasher::default();
     for c in bytes.chunks(8) {
@@ -201,23 +231,27 @@ pub fn to_bytes(c: &Checkpoint) -> anyhow::Result<Vec<u8>> {
     Ok(out)
 }
 
-/// Writes a checkpoint atomically (temporary file, then rename).
+/// Writes a checkpoint atomically (temporary file, then rename). Refuses a non-finite
+/// particle state (see [`crate::check_finite_particles`]): nothing non-finite is ever written.
 pub fn write(path: &Path, c: &Checkpoint) -> anyhow::Result<()> {
+    crate::check_finite_particles(&c.particles, c.step_count, c.time, &format!("the checkpoint {}", path.display()))?;
     let bytes = to_bytes(c)?;
-    write_atomic(path, &bytes).map_err(|e| anyhow::anyhow!("cannot write the checkpoint {}: {e}", path.display()))
+    Ok(write_atomic(path, &bytes)?)
 }
 
-/// Parses a checkpoint file's bytes; `name` is used in messages.
-pub fn from_bytes(name: &str, b: &[u8]) -> anyhow::Result<Checkpoint> {
-    if b.len() < 24 || &b[..8] != MAGIC {
+/// Header length: magic, version, reserved, payload length.
+const HEADER: usize = 24;
+/// Trailer length: the checksum.
+const TRAILER: usize = 8;
+
+/// Checks magic, version and the payload length against the file length `file_len` (all
+/// arithmetic checked: a corrupt length can neither overflow nor allocate); returns the payload
+/// length.
+fn check_header(name: &str, head: &[u8], file_len: u64) -> anyhow::Result<usize> {
+    if head.len() < HEADER || &head[..8] != MAGIC {
         anyhow::bail!("{name}: not a dem checkpoint (the file does not start with the checkpoint magic bytes)");
     }
-    let word = |r: std::ops::Range<usize>| -> [u8; 8] {
-        let mut w = [0u8; 8];
-        w[..r.len()].copy_from_slice(&b[r]);
-        w
-    };
-    let version = u32::from_le_bytes([b[8], b[9], b[10], b[11]]);
+    let version = u32::from_le_bytes([head[8], head[9], head[10], head[11]]);
     if version != FORMAT_VERSION {
         anyhow::bail!(
             "{name}: checkpoint format version {version}, but this dem ({}) reads version {FORMAT_VERSION} only; \
@@ -225,25 +259,105 @@ pub fn from_bytes(name: &str, b: &[u8]) -> anyhow::Result<Checkpoint> {
             env!("CARGO_PKG_VERSION")
         );
     }
-    let len = u64::from_le_bytes(word(16..24)) as usize;
-    if b.len() != 24 + len + 8 {
-        anyhow::bail!(
-            "{name}: truncated or padded checkpoint ({} bytes, expected {})",
-            b.len(),
-            24 + len + 8
-        );
+    let mut w = [0u8; 8];
+    w.copy_from_slice(&head[16..24]);
+    let len = u64::from_le_bytes(w);
+    let expected = len.checked_add((HEADER + TRAILER) as u64);
+    if expected != Some(file_len) {
+        let exp = expected
+            .map(|e| format!("{e} bytes"))
+            .unwrap_or_else(|| "more than 2^64 bytes".into());
+        anyhow::bail!("{name}: truncated or corrupt checkpoint ({file_len} bytes, its header says {exp})");
     }
-    let payload = &b[24..24 + len];
-    let sum = u64::from_le_bytes(word(24 + len..32 + len));
-    if sum != fnv(payload) {
-        anyhow::bail!("{name}: checkpoint checksum mismatch (the file is corrupt)");
-    }
-    bincode::deserialize(payload).map_err(|e| anyhow::anyhow!("{name}: cannot decode the checkpoint: {e}"))
+    usize::try_from(len).map_err(|_| anyhow::anyhow!("{name}: checkpoint payload of {len} bytes is too large for this machine"))
 }
 
-/// Reads a checkpoint file.
+/// Parses a checkpoint file's bytes; `name` is used in messages.
+pub fn from_bytes(name: &str, b: &[u8]) -> anyhow::Result<Checkpoint> {
+    let len = check_header(name, b, b.len() as u64)?;
+    let payload = &b[HEADER..HEADER + len];
+    let mut w = [0u8; 8];
+    w.copy_from_slice(&b[HEADER + len..]);
+    if u64::from_le_bytes(w) != fnv(payload) {
+        anyhow::bail!("{name}: checkpoint checksum mismatch (the file is corrupt)");
+    }
+    use bincode::Options;
+    // the encoding of `bincode::serialize`, with every length bounded by the payload
+    let opts = bincode::DefaultOptions::new()
+        .with_fixint_encoding()
+        .allow_trailing_bytes()
+        .with_limit(len as u64);
+    let ck: Checkpoint = opts
+        .deserialize(payload)
+        .map_err(|e| anyhow::anyhow!("{name}: cannot decode the checkpoint: {e}"))?;
+    ck.check_shapes().map_err(|e| anyhow::anyhow!("{name}: corrupt checkpoint: {e}"))?;
+    Ok(ck)
+}
+
+/// Reads a checkpoint file. The header is checked against the file size before the payload
+/// is read, so a corrupt length cannot cause a huge allocation.
 pub fn read(path: &Path) -> anyhow::Result<Checkpoint> {
+    use std::io::Read;
     let name = path.display().to_string();
-    let b = std::fs::read(path).map_err(|e| anyhow::anyhow!("{name}: cannot read the checkpoint: {e}"))?;
+    let cannot = |e: std::io::Error| anyhow::anyhow!("{name}: cannot read the checkpoint: {e}");
+    let mut f = std::fs::File::open(path).map_err(cannot)?;
+    let meta = f.metadata().map_err(cannot)?;
+    if !meta.is_file() {
+        anyhow::bail!("{name}: cannot read the checkpoint: not a file");
+    }
+    let mut head = [0u8; HEADER];
+    let got = read_up_to(&mut f, &mut head).map_err(cannot)?;
+    check_header(&name, &head[..got], meta.len())?;
+    let mut b = Vec::new();
+    b.try_reserve_exact(meta.len() as usize)
+        .map_err(|e| anyhow::anyhow!("{name}: cannot allocate {} bytes for the checkpoint: {e}", meta.len()))?;
+    b.extend_from_slice(&head);
+    f.read_to_end(&mut b).map_err(cannot)?;
     from_bytes(&name, &b)
+}
+
+fn read_up_to(f: &mut impl std::io::Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match f.read(&mut buf[n..])? {
+            0 => break,
+            k => n += k,
+        }
+    }
+    Ok(n)
+}
+
+/// Reads only the step count and time (s) of a checkpoint, without loading its payload
+/// (the header, the leading strings and two numbers are read with bounds checked).
+pub fn peek(path: &Path) -> anyhow::Result<(u64, f64)> {
+    use std::io::{Read, Seek, SeekFrom};
+    let name = path.display().to_string();
+    let cannot = |e: std::io::Error| anyhow::anyhow!("{name}: cannot read the checkpoint: {e}");
+    let mut f = std::fs::File::open(path).map_err(cannot)?;
+    let file_len = f.metadata().map_err(cannot)?.len();
+    let mut head = [0u8; HEADER];
+    let got = read_up_to(&mut f, &mut head).map_err(cannot)?;
+    let len = check_header(&name, &head[..got], file_len)? as u64;
+    // Checkpoint's leading fields: four strings (u64 length + bytes), then time, step_count
+    let mut pos = 0u64;
+    let mut word = [0u8; 8];
+    let mut next_word = |f: &mut std::fs::File, pos: &mut u64| -> anyhow::Result<[u8; 8]> {
+        if pos.checked_add(8).is_none_or(|e| e > len) {
+            anyhow::bail!("{name}: corrupt checkpoint (its leading fields run past the payload)");
+        }
+        f.read_exact(&mut word).map_err(cannot)?;
+        *pos += 8;
+        Ok(word)
+    };
+    for _ in 0..4 {
+        let n = u64::from_le_bytes(next_word(&mut f, &mut pos)?);
+        match pos.checked_add(n) {
+            Some(e) if e <= len => pos = e,
+            _ => anyhow::bail!("{name}: corrupt checkpoint (a string length runs past the payload)"),
+        }
+        f.seek(SeekFrom::Start(HEADER as u64 + pos)).map_err(cannot)?;
+    }
+    let time = f64::from_le_bytes(next_word(&mut f, &mut pos)?);
+    let step = u64::from_le_bytes(next_word(&mut f, &mut pos)?);
+    Ok((step, time))
 }

@@ -1,20 +1,43 @@
 //! Running a scenario: stages, output files, checkpoints, interruption and the run summary.
 //!
-//! The output folder holds:
+//! # The output folder
 //!
 //! | file | content |
 //! |---|---|
 //! | `scenario.toml` | a copy of the scenario (identifies the folder's owner) |
-//! | `particles.pvd`, `particles_NNNNNN.vtu` | particle snapshots (see [`crate::vtu`]) |
-//! | `walls.pvd`, `walls_NNNNNN.vtu` | wall meshes at the same times (when there are walls) |
+//! | `particles.pvd`, `particles_SSSSSSSSS.vtu` | particle snapshots (see [`crate::vtu`]), named by step `S` (9 digits, more past 10⁹) |
+//! | `walls.pvd`, `walls_SSSSSSSSS.vtu` | wall meshes at the same steps (when there are walls) |
 //! | `series.csv` | step, time (s), kinetic energy (J), contacts, coordination, per-wall force (N) |
 //! | `checkpoint.ckpt` | the latest checkpoint (see [`crate::checkpoint`]) |
-//! | `summary.json` | steps, times, speed, `state_hash`, per-phase timers |
+//! | `summary.json` | steps, times, speed, `state_hash`, `interrupted`, per-phase timers |
+//! | `manifest.json` | every file name above that dem wrote here (see [`crate::outdir`]) |
+//! | `dem.lock` | the pid of the run writing the folder, while it runs |
+//!
+//! # Rules (nothing is lost, nothing half-written)
+//!
+//! - Every file is written whole: to `NAME.tmp`, flushed, renamed over `NAME`
+//!   ([`crate::write_atomic`]); `series.csv` is appended one whole row per `write` call and a
+//!   resume drops any incomplete last row. After a SIGKILL the folder holds complete files, a
+//!   PVD listing only existing snapshots, and at most stale `NAME.tmp` files (listed names
+//!   only), which the next run or resume deletes.
+//! - Dem deletes or replaces only the files listed in `manifest.json`, never a user file
+//!   (whatever its name, `*.tmp` and `particles_*.vtu` included); a name is listed before its
+//!   file is created.
+//! - `dem run` refuses a folder holding an unfinished run's checkpoint and names the
+//!   `dem resume` command ([`crate::outdir::check_run_dir`]); `--force` starts over.
+//! - One run per folder: `dem.lock` ([`crate::outdir::OutLock`]).
+//! - Snapshots are named by step, so a resume after a snapshot was deleted cannot overwrite
+//!   another one, and the PVD lists each file once.
+//! - Nothing non-finite is written: the step's blow-up guard stops the run first (the error,
+//!   a [`dem_core::BlowUp`], propagates before any output of the broken state), and every
+//!   writer checks again ([`crate::check_finite_state`]). The last good checkpoint and
+//!   snapshots stay as they were.
+//! - Every I/O error names its path.
 
 use crate::checkpoint::{self, Checkpoint, RunState};
+use crate::outdir::{Manifest, OutLock};
 use crate::scenario::{self, Every, Scenario};
-use crate::{vtu, write_atomic};
-use anyhow::Context;
+use crate::{check_finite_state, io_error, vtu, write_atomic};
 use dem_core::Phase;
 use std::fs::{self, File, OpenOptions};
 use std::io::{BufWriter, Write};
@@ -30,60 +53,27 @@ pub const CHECKPOINT: &str = "checkpoint.ckpt";
 pub const SERIES: &str = "series.csv";
 /// Name of the run summary.
 pub const SUMMARY: &str = "summary.json";
+/// Name of the particle time series.
+pub const PARTICLES_PVD: &str = "particles.pvd";
+/// Name of the wall time series.
+pub const WALLS_PVD: &str = "walls.pvd";
+
+/// File name of the particle snapshot at `step`.
+pub fn particles_vtu_name(step: u64) -> String {
+    format!("particles_{step:09}.vtu")
+}
+
+/// File name of the wall snapshot at `step`.
+pub fn walls_vtu_name(step: u64) -> String {
+    format!("walls_{step:09}.vtu")
+}
 
 const VTU: usize = 0;
 const CSV: usize = 1;
 const CKPT: usize = 2;
 const NONE: u64 = u64::MAX;
 
-/// Why the output folder cannot be used.
-#[derive(Debug)]
-pub struct OutDirError(pub String);
-
-impl std::fmt::Display for OutDirError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-impl std::error::Error for OutDirError {}
-
-fn is_own_output(name: &str) -> bool {
-    (name.starts_with("particles_") || name.starts_with("walls_")) && name.ends_with(".vtu")
-        || matches!(name, "particles.pvd" | "walls.pvd" | SERIES | SUMMARY | CHECKPOINT | SCENARIO_COPY)
-        || name.ends_with(".tmp")
-}
-
-/// Decides whether `dir` may receive the output of the scenario `text`, without changing
-/// anything: a missing or empty folder, or one holding the output of the same scenario (its
-/// `scenario.toml` equal to `text`), is accepted; any other non-empty folder only with `force`.
-pub fn check_out_dir(dir: &Path, text: &str, force: bool) -> Result<(), OutDirError> {
-    if !dir.exists() {
-        return Ok(());
-    }
-    if !dir.is_dir() {
-        return Err(OutDirError(format!("output folder {}: exists and is not a folder", dir.display())));
-    }
-    let entries: Vec<_> = fs::read_dir(dir)
-        .map_err(|e| OutDirError(format!("output folder {}: cannot list it: {e}", dir.display())))?
-        .filter_map(|e| e.ok())
-        .collect();
-    if entries.is_empty() || force {
-        return Ok(());
-    }
-    match fs::read_to_string(dir.join(SCENARIO_COPY)) {
-        Ok(t) if t == text => Ok(()),
-        Ok(_) => Err(OutDirError(format!(
-            "output folder {} holds the output of a different scenario (its {SCENARIO_COPY} differs); \
-             choose another --out, or pass --force to overwrite",
-            dir.display()
-        ))),
-        Err(_) => Err(OutDirError(format!(
-            "output folder {} is not empty and is not a dem output folder; choose another --out, or pass --force \
-             (dem then writes its own files there and leaves the others alone)",
-            dir.display()
-        ))),
-    }
-}
+pub use crate::outdir::{check_out_dir, check_run_dir, OutDirError};
 
 /// One progress report, sent every few steps.
 #[derive(Clone, Debug)]
@@ -130,6 +120,34 @@ pub struct Runner {
     csv: Option<BufWriter<File>>,
     wall_before: f64,
     has_walls: bool,
+    manifest: Manifest,
+    // held while the runner lives; removed on drop
+    _lock: OutLock,
+}
+
+/// Creates `out` and takes its lock.
+fn open_out(out: &Path) -> anyhow::Result<OutLock> {
+    fs::create_dir_all(out).map_err(|e| OutDirError(format!("cannot create the output folder {}: {e}", out.display())))?;
+    Ok(OutLock::acquire(out)?)
+}
+
+/// The fixed file names a run writes.
+fn fixed_names(has_walls: bool) -> Vec<&'static str> {
+    let mut v = vec![SCENARIO_COPY, SERIES, PARTICLES_PVD, CHECKPOINT, SUMMARY];
+    if has_walls {
+        v.push(WALLS_PVD);
+    }
+    v
+}
+
+/// A dem output folder written before manifests existed: a `scenario.toml`, no manifest.
+fn legacy_folder(dir: &Path) -> bool {
+    dir.join(SCENARIO_COPY).is_file() && !dir.join(crate::outdir::MANIFEST).exists()
+}
+
+/// Does `dir/scenario.toml` hold exactly `text`?
+fn same_scenario(dir: &Path, text: &str) -> bool {
+    fs::read_to_string(dir.join(SCENARIO_COPY)).is_ok_and(|t| t == text)
 }
 
 fn abs_dir(p: &Path) -> String {
@@ -143,13 +161,19 @@ impl Runner {
     /// [`check_out_dir`]. Creates the folder, copies the scenario, removes stale outputs of a
     /// previous run of the same scenario and writes the step-0 outputs.
     pub fn new(scenario: Scenario, scenario_path: &Path, out: &Path) -> anyhow::Result<Self> {
-        fs::create_dir_all(out).with_context(|| format!("cannot create the output folder {}", out.display()))?;
-        for e in fs::read_dir(out)?.filter_map(|e| e.ok()) {
-            let name = e.file_name().to_string_lossy().to_string();
-            if is_own_output(&name) && e.path().is_file() {
-                fs::remove_file(e.path()).with_context(|| format!("cannot remove the stale {}", e.path().display()))?;
-            }
+        let lock = open_out(out)?;
+        let has_walls = !scenario.sim.walls.is_empty();
+        let mut manifest = Manifest::load(out)?;
+        // refuse to replace a user's file before deleting anything; a folder written by a dem
+        // without manifests (a `scenario.toml`, no `manifest.json`) is dem's: its files of the
+        // fixed names are adopted (the caller checked the folder with `check_out_dir`)
+        if same_scenario(out, &scenario.text) || legacy_folder(out) {
+            let present: Vec<&str> = fixed_names(true).into_iter().filter(|n| out.join(n).is_file()).collect();
+            manifest.adopt(&present)?;
         }
+        manifest.check_free(&fixed_names(has_walls))?;
+        manifest.remove_all()?;
+        manifest.claim(&fixed_names(has_walls))?;
         write_atomic(&out.join(SCENARIO_COPY), scenario.text.as_bytes())?;
         let has_walls = !scenario.sim.walls.is_empty();
         let t0 = scenario.sim.time;
@@ -166,6 +190,8 @@ impl Runner {
             csv: None,
             wall_before: 0.0,
             has_walls,
+            manifest,
+            _lock: lock,
         };
         r.open_csv(None)?;
         r.write_vtu()?;
@@ -189,9 +215,23 @@ impl Runner {
         let wall_before = ck.wall_seconds;
         sc.rng_state = ck.rng_state;
         ck.restore(&mut sc.sim)?;
-        fs::create_dir_all(out).with_context(|| format!("cannot create the output folder {}", out.display()))?;
-        write_atomic(&out.join(SCENARIO_COPY), sc.text.as_bytes())?;
+        let lock = open_out(out)?;
         let has_walls = !sc.sim.walls.is_empty();
+        let mut manifest = Manifest::load(out)?;
+        let mut names = fixed_names(has_walls);
+        for (_, p, w) in &state.snapshots {
+            names.push(p);
+            names.push(w);
+        }
+        if same_scenario(out, &sc.text) {
+            // the run's own folder: the files its checkpoint names are dem's (also in a
+            // folder written before manifests existed)
+            manifest.adopt(&names)?;
+        } else {
+            manifest.claim(&fixed_names(has_walls))?;
+        }
+        manifest.remove_stale_tmp()?;
+        write_atomic(&out.join(SCENARIO_COPY), sc.text.as_bytes())?;
         let mut r = Self {
             scenario: sc,
             state,
@@ -200,6 +240,8 @@ impl Runner {
             csv: None,
             wall_before,
             has_walls,
+            manifest,
+            _lock: lock,
         };
         // keep only the snapshots that exist in this folder
         let o = r.out.clone();
@@ -213,16 +255,27 @@ impl Runner {
     fn open_csv(&mut self, resume_at: Option<u64>) -> anyhow::Result<()> {
         let path = self.out.join(SERIES);
         let header = self.csv_header();
+        let fields = header.split(',').count();
         match resume_at {
             Some(step) if path.exists() => {
-                let old = fs::read_to_string(&path)?;
+                let old = fs::read_to_string(&path).map_err(|e| io_error("read", &path, e))?;
                 let mut kept = String::new();
-                for (i, l) in old.lines().enumerate() {
-                    let keep = i == 0 || l.split(',').next().and_then(|s| s.parse::<u64>().ok()).is_some_and(|s| s <= step);
+                // whole lines only: a killed run may leave an incomplete last row
+                let whole = match old.rfind('\n') {
+                    Some(k) => &old[..=k],
+                    None => "",
+                };
+                for (i, l) in whole.lines().enumerate() {
+                    let keep = i == 0
+                        || (l.split(',').count() == fields
+                            && l.split(',').next().and_then(|s| s.parse::<u64>().ok()).is_some_and(|s| s <= step));
                     if keep {
                         kept.push_str(l);
                         kept.push('\n');
                     }
+                }
+                if kept.is_empty() {
+                    kept = format!("{header}\n");
                 }
                 write_atomic(&path, kept.as_bytes())?;
             }
@@ -231,8 +284,15 @@ impl Runner {
         let f = OpenOptions::new()
             .append(true)
             .open(&path)
-            .with_context(|| format!("cannot open {}", path.display()))?;
+            .map_err(|e| io_error("open", &path, e))?;
         self.csv = Some(BufWriter::new(f));
+        Ok(())
+    }
+
+    fn flush_csv(&mut self) -> anyhow::Result<()> {
+        if let Some(w) = self.csv.as_mut() {
+            w.flush().map_err(|e| io_error("write", &self.out.join(SERIES), e))?;
+        }
         Ok(())
     }
 
@@ -245,6 +305,7 @@ impl Runner {
     }
 
     fn write_csv_row(&mut self) -> anyhow::Result<()> {
+        check_finite_state(&self.scenario.sim, &format!("a row of {}", self.out.join(SERIES).display()))?;
         let sim = &self.scenario.sim;
         let mut row = format!(
             "{},{:e},{:e},{},{:e}",
@@ -257,8 +318,34 @@ impl Runner {
         for l in &sim.wall_loads {
             row += &format!(",{:e},{:e},{:e}", l.force.x, l.force.y, l.force.z);
         }
+        if let Some(bad) = row.split(',').find(|f| f.parse::<f64>().is_ok_and(|x| !x.is_finite())) {
+            // finite positions and velocities whose sums overflow (v ~ 1e300 m/s): a blow-up
+            // of the fastest particle
+            let p = &sim.particles;
+            let k = (0..p.len())
+                .max_by(|&a, &b| p.vel[a].amax().total_cmp(&p.vel[b].amax()))
+                .unwrap_or(0);
+            return Err(dem_core::BlowUp {
+                id: p.id.get(k).copied().unwrap_or(0),
+                step: sim.step_count,
+                time: sim.time,
+                kind: dem_core::BlowUpKind::Velocity,
+                value: p.vel.get(k).map(|v| v.amax()).unwrap_or(f64::NAN),
+                radius: p.radius.get(k).copied().unwrap_or(f64::NAN),
+                count: 1,
+                cause: format!(
+                    "a column of {} would be {bad} (the kinetic energy or a wall force overflows): the velocities are far \
+                     too large to be physical; check the initial velocities and the time step. Nothing was written from this state",
+                    self.out.join(SERIES).display()
+                ),
+            }
+            .into());
+        }
+        row.push('\n');
         if let Some(w) = self.csv.as_mut() {
-            writeln!(w, "{row}")?;
+            // one write per row: the buffer flushes whole rows only
+            w.write_all(row.as_bytes())
+                .map_err(|e| io_error("write", &self.out.join(SERIES), e))?;
         }
         self.state.last_step[CSV] = sim.step_count;
         Ok(())
@@ -266,7 +353,7 @@ impl Runner {
 
     fn write_pvds(&self) -> anyhow::Result<()> {
         let parts: Vec<(f64, String)> = self.state.snapshots.iter().map(|(t, p, _)| (*t, p.clone())).collect();
-        vtu::write_pvd(&self.out.join("particles.pvd"), &parts)?;
+        vtu::write_pvd(&self.out.join(PARTICLES_PVD), &parts)?;
         if self.has_walls {
             let walls: Vec<(f64, String)> = self
                 .state
@@ -275,35 +362,35 @@ impl Runner {
                 .filter(|s| !s.2.is_empty())
                 .map(|(t, _, w)| (*t, w.clone()))
                 .collect();
-            vtu::write_pvd(&self.out.join("walls.pvd"), &walls)?;
+            vtu::write_pvd(&self.out.join(WALLS_PVD), &walls)?;
         }
         Ok(())
     }
 
     fn write_vtu(&mut self) -> anyhow::Result<()> {
         let sim = &self.scenario.sim;
-        let k = self.state.snapshots.len();
-        let pname = format!("particles_{k:06}.vtu");
-        write_atomic(&self.out.join(&pname), &vtu::particles_vtu(sim))?;
-        let wname = if self.has_walls {
-            let w = format!("walls_{k:06}.vtu");
-            write_atomic(&self.out.join(&w), &vtu::walls_vtu(sim))?;
-            w
-        } else {
-            String::new()
-        };
+        let step = sim.step_count;
+        let pname = particles_vtu_name(step);
+        let wname = if self.has_walls { walls_vtu_name(step) } else { String::new() };
+        check_finite_state(sim, &self.out.join(&pname).display().to_string())?;
+        self.manifest.claim(&[&pname, &wname])?;
+        vtu::write_particles_vtu(&self.out.join(&pname), sim)?;
+        if self.has_walls {
+            vtu::write_walls_vtu(&self.out.join(&wname), sim)?;
+        }
+        // a file is listed once: a second snapshot at one step replaces the entry
+        self.state.snapshots.retain(|(_, p, _)| *p != pname);
         self.state.snapshots.push((sim.time, pname, wname));
-        self.state.last_step[VTU] = sim.step_count;
+        self.state.last_step[VTU] = step;
         self.write_pvds()
     }
 
     /// Writes `checkpoint.ckpt` now (atomically) and returns its path.
     pub fn write_checkpoint(&mut self, wall_seconds: f64) -> anyhow::Result<PathBuf> {
+        check_finite_state(&self.scenario.sim, &self.out.join(CHECKPOINT).display().to_string())?;
+        self.flush_csv()?;
         let sc = &self.scenario;
         self.state.last_step[CKPT] = sc.sim.step_count;
-        if let Some(w) = self.csv.as_mut() {
-            w.flush()?;
-        }
         let ck = Checkpoint::capture(
             &sc.sim,
             &sc.name,
@@ -331,8 +418,21 @@ impl Runner {
             Every::Steps(n) => sim.step_count.is_multiple_of(n),
             Every::Interval(t) => {
                 if sim.time >= self.state.next_time[kind] - 0.5 * sim.dt {
-                    while self.state.next_time[kind] <= sim.time + 0.5 * sim.dt {
-                        self.state.next_time[kind] += t;
+                    let now = sim.time + 0.5 * sim.dt;
+                    let next = &mut self.state.next_time[kind];
+                    // one interval per step in any sane run; a step spanning many intervals
+                    // (dt ≫ interval) jumps in O(1) instead of looping (never a hang)
+                    let mut n = 0;
+                    while *next <= now && n < 64 {
+                        *next += t;
+                        n += 1;
+                    }
+                    if *next <= now {
+                        *next += ((now - *next) / t).floor().max(0.0) * t + t;
+                    }
+                    if *next <= now && now.is_finite() {
+                        // the interval is below the resolution of the time: output every step
+                        *next = f64::from_bits(now.abs().to_bits() + 1).max(now + t);
                     }
                     true
                 } else {
@@ -468,9 +568,7 @@ impl Runner {
     }
 
     fn summary(&mut self, start: Instant, first_step: u64, interrupted: bool) -> anyhow::Result<serde_json::Value> {
-        if let Some(w) = self.csv.as_mut() {
-            w.flush()?;
-        }
+        self.flush_csv()?;
         let sim = &self.scenario.sim;
         let wall = start.elapsed().as_secs_f64();
         let steps_here = sim.step_count - first_step;

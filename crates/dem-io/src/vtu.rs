@@ -55,7 +55,7 @@ fn vec3s<'a>(name: &'static str, v: impl IntoIterator<Item = &'a Vec3>) -> Array
 }
 
 /// Serialises an unstructured grid with appended raw binary data.
-fn grid_bytes(points: Array, cells: (Vec<i64>, Vec<i64>, Vec<u8>), point_data: Vec<Array>, cell_data: Vec<Array>, time: f64) -> Vec<u8> {
+fn grid_bytes(points: Array, cells: Cells, point_data: Vec<Array>, cell_data: Vec<Array>, time: f64) -> Vec<u8> {
     let n_points = points.bytes.len() / 24;
     let n_cells = cells.2.len();
     let (conn, offs, types) = cells;
@@ -111,13 +111,26 @@ fn grid_bytes(points: Array, cells: (Vec<i64>, Vec<i64>, Vec<u8>), point_data: V
     out
 }
 
-/// The particles as a VTU file (bytes), in stable-id order, as vertex cells.
-pub fn particles_vtu(sim: &Simulation) -> Vec<u8> {
+/// Finds the first non-finite value among the `Float64` arrays: (array name, tuple index).
+fn first_non_finite(arrays: &[&Array]) -> Option<(&'static str, usize)> {
+    for a in arrays.iter().filter(|a| a.vtk_type == "Float64") {
+        let bad = a.bytes.chunks_exact(8).position(|c| {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(c);
+            !f64::from_le_bytes(w).is_finite()
+        });
+        if let Some(k) = bad {
+            return Some((a.name, k / a.components.max(1)));
+        }
+    }
+    None
+}
+
+/// The particle arrays in stable-id order: points, point data and the ids.
+fn particle_arrays(sim: &Simulation) -> (Array, Vec<Array>, Vec<u64>) {
     let p = &sim.particles;
     let order: Vec<usize> = p.index_by_id().into_iter().map(|(_, k)| k as usize).collect();
-    let n = order.len();
     let points = vec3s("Points", order.iter().map(|&k| &p.pos[k]));
-    let cells = ((0..n as i64).collect(), (1..=n as i64).collect(), vec![1u8; n]);
     let pd = vec![
         i64s("id", order.iter().map(|&k| p.id[k] as i64)),
         f64s("radius", 1, order.iter().map(|&k| p.radius[k])),
@@ -128,11 +141,48 @@ pub fn particles_vtu(sim: &Simulation) -> Vec<u8> {
         i32s("material", order.iter().map(|&k| p.material[k] as i32)),
         i32s("coordination", order.iter().map(|&k| p.coordination[k] as i32)),
     ];
-    grid_bytes(points, cells, pd, Vec::new(), sim.time)
+    let ids = order.iter().map(|&k| p.id[k]).collect();
+    (points, pd, ids)
 }
 
-/// The walls as one VTU triangle mesh (bytes), clipped to the domain where unbounded.
-pub fn walls_vtu(sim: &Simulation) -> Vec<u8> {
+fn vertex_cells(n: usize) -> Cells {
+    ((0..n as i64).collect(), (1..=n as i64).collect(), vec![1u8; n])
+}
+
+/// The particles as a VTU file (bytes), in stable-id order, as vertex cells. Writes whatever
+/// the state holds; [`write_particles_vtu`] refuses non-finite values.
+pub fn particles_vtu(sim: &Simulation) -> Vec<u8> {
+    let (points, pd, ids) = particle_arrays(sim);
+    grid_bytes(points, vertex_cells(ids.len()), pd, Vec::new(), sim.time)
+}
+
+/// Writes [`particles_vtu`] to `path` atomically, refusing (with the array, the particle id
+/// and the path) to write a NaN or infinite value.
+pub fn write_particles_vtu(path: &Path, sim: &Simulation) -> anyhow::Result<()> {
+    let (points, pd, ids) = particle_arrays(sim);
+    let mut all: Vec<&Array> = vec![&points];
+    all.extend(pd.iter());
+    if let Some((name, k)) = first_non_finite(&all) {
+        let id = ids.get(k).copied().unwrap_or(0);
+        anyhow::bail!(
+            "refusing to write {}: array `{name}` of particle id {id} is not finite (step {}, t = {:e} s)",
+            path.display(),
+            sim.step_count,
+            sim.time
+        );
+    }
+    if !sim.time.is_finite() {
+        anyhow::bail!("refusing to write {}: the time is not finite", path.display());
+    }
+    let bytes = grid_bytes(points, vertex_cells(ids.len()), pd, Vec::new(), sim.time);
+    Ok(write_atomic(path, &bytes)?)
+}
+
+/// Cells of an unstructured grid: connectivity, offsets, VTK cell types.
+type Cells = (Vec<i64>, Vec<i64>, Vec<u8>);
+
+/// The wall mesh arrays: points, cells and cell data.
+fn wall_arrays(sim: &Simulation) -> (Array, Cells, Vec<Array>) {
     let (lo, hi) = (sim.domain.lo, sim.domain.hi);
     let mut pts: Vec<Vec3> = Vec::new();
     let (mut conn, mut offs, mut types) = (Vec::new(), Vec::new(), Vec::new());
@@ -154,11 +204,45 @@ pub fn walls_vtu(sim: &Simulation) -> Vec<u8> {
     }
     let points = vec3s("Points", pts.iter());
     let cd = vec![i32s("wall", wall_id), vec3s("force", force.iter())];
-    grid_bytes(points, (conn, offs, types), Vec::new(), cd, sim.time)
+    (points, (conn, offs, types), cd)
 }
 
-/// Writes a PVD collection listing `(time (s), file name relative to the PVD)` entries.
+/// The walls as one VTU triangle mesh (bytes), clipped to the domain where unbounded.
+pub fn walls_vtu(sim: &Simulation) -> Vec<u8> {
+    let (points, cells, cd) = wall_arrays(sim);
+    grid_bytes(points, cells, Vec::new(), cd, sim.time)
+}
+
+/// Writes [`walls_vtu`] to `path` atomically, refusing (with the array and the path) to
+/// write a NaN or infinite value.
+pub fn write_walls_vtu(path: &Path, sim: &Simulation) -> anyhow::Result<()> {
+    let (points, cells, cd) = wall_arrays(sim);
+    let mut all: Vec<&Array> = vec![&points];
+    all.extend(cd.iter());
+    if let Some((name, k)) = first_non_finite(&all) {
+        let what = if name == "Points" { "point" } else { "triangle" };
+        anyhow::bail!(
+            "refusing to write {}: array `{name}` of wall {what} {k} is not finite (step {}, t = {:e} s)",
+            path.display(),
+            sim.step_count,
+            sim.time
+        );
+    }
+    let bytes = grid_bytes(points, cells, Vec::new(), cd, sim.time);
+    Ok(write_atomic(path, &bytes)?)
+}
+
+/// Writes a PVD collection listing `(time (s), file name relative to the PVD)` entries,
+/// atomically. A file listed twice is listed once (its last entry). Errors name the path.
 pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> io::Result<()> {
+    let mut seen = std::collections::HashSet::new();
+    let keep: Vec<bool> = entries.iter().rev().map(|(_, f)| seen.insert(f.as_str())).collect();
+    let entries: Vec<&(f64, String)> = entries
+        .iter()
+        .zip(keep.into_iter().rev())
+        .filter(|(_, k)| *k)
+        .map(|(e, _)| e)
+        .collect();
     let mut s = String::from(
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
     );

@@ -115,7 +115,7 @@ fn vtu_and_pvd_read_by_vtk_match_the_simulation() {
     }
     assert_eq!(files.len(), 4);
     for (k, f) in files.iter().enumerate() {
-        assert_eq!(f.0, format!("particles_{k:06}.vtu"));
+        assert_eq!(f.0, format!("particles_{:09}.vtu", 200 * k), "snapshots named by step");
         assert_eq!(f.2, 150, "points in {}", f.0);
         assert_eq!(f.3, 150, "vertex cells in {}", f.0);
         assert_eq!(f.4.len(), 150);

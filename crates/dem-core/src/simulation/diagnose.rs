@@ -80,7 +80,7 @@ impl Simulation {
         let (limit, by) = self.stability_limit();
         if dt > limit {
             causes.push(format!(
-                "the time step dt = {dt:.4e} s is {:.1}× the stability limit {limit:.4e} s set by {by}; use dt ≤ {limit:.4e} s \
+                "the time step dt = {dt:.4e} s is {:.3}× the stability limit {limit:.4e} s set by {by}; use dt ≤ {limit:.4e} s \
                  (0.1-0.3 of it) and do not force it",
                 dt / limit
             ));
@@ -89,14 +89,14 @@ impl Simulation {
         let g = self.gravity.norm();
         if !g.is_finite() || g * dt * dt > 0.01 * r_min {
             causes.push(format!(
-                "gravity |g| = {g:e} m/s² moves a particle by {:e} m per step from rest (radius {r_min:e} m): check `gravity`",
+                "gravity |g| = {g:.3e} m/s² moves a particle by {:.3e} m per step from rest (radius {r_min:.3e} m): check `gravity`",
                 0.5 * g * dt * dt
             ));
         }
         if let (Some(v), Some(r)) = (p.vel.get(k), p.radius.get(k)) {
             if self.step_count < 10 && v.norm() * dt > 0.1 * r {
                 causes.push(format!(
-                    "the particle moves at {:e} m/s, {:.2} radii per step, from the start: check initial velocities",
+                    "the particle moves at {:.3e} m/s, {:.3e} radii per step, from the start: check initial velocities",
                     v.norm(),
                     v.norm() * dt / r
                 ));

@@ -12,7 +12,8 @@ use std::path::Path;
 /// Writes `bytes` to `path` through a temporary name and a rename (dem-io's `write_atomic`);
 /// errors name the path.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    dem_io::write_atomic(path, bytes).with_context(|| format!("{}: cannot write", path.display()))
+    // dem_io's errors name the path already
+    Ok(dem_io::write_atomic(path, bytes)?)
 }
 
 /// Suffix of the temporary a PNG is drawn into before its rename (the plot library picks the

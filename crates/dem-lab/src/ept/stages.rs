@@ -144,11 +144,13 @@ pub fn fill(m: &EptMaterial, seed: u64, stop: &Stop) -> anyhow::Result<(Particle
     };
     let (placed, failed) = place_spheres(&region, &radii, &[], &mut rng, 20_000)?;
     if !failed.is_empty() {
-        bail!(
+        // bad input (the die cannot hold the fill): exit code 2 at the command line
+        return Err(dem_core::BadInput(format!(
             "ept fill: {} of {} particles found no place; lower `test.fill_solid_fraction`",
             failed.len(),
             radii.len()
-        );
+        ))
+        .into());
     }
     let mut p = Particles::default();
     push_spheres(&mut p, &placed, 1, m.particles.density, 0, Vec3::zeros());
