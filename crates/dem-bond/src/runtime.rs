@@ -243,12 +243,14 @@ impl<M: BondModel> BondSet<M> {
             return Ok(Vec::new());
         }
         let reach = self.creation.criterion.reach(r_max);
-        let grid = CellGrid::new(domain, 2.0 * r_max + reach)?;
+        let extra = reach * (1.0 + 1e-12) + 1e-15;
+        // cells at least as wide as the widest pair sought, `extra` included
+        let grid = CellGrid::new(domain, 2.0 * r_max + extra)?;
         let len = domain.lengths();
         let inv_len = Vec3::new(1.0 / len.x, 1.0 / len.y, 1.0 / len.z);
         let mats = &self.creation.materials;
         let mut pairs: Vec<[u32; 2]> = grid
-            .pairs(domain, &p.pos, &p.radius, &p.id, reach * (1.0 + 1e-12) + 1e-15)
+            .try_pairs(domain, &p.pos, &p.radius, &p.id, extra)?
             .into_iter()
             .filter(|pr| {
                 let (i, j) = (pr[0] as usize, pr[1] as usize);

@@ -441,7 +441,8 @@ impl Simulation {
             }
         }
         let p = &self.particles;
-        let all = grid.pairs(&self.domain, &p.pos, &p.radius, &p.id, self.max_range + self.skin);
+        // refused with a MemoryLimit error when the list would not fit (e.g. particles piled up)
+        let all = grid.try_pairs(&self.domain, &p.pos, &p.radius, &p.id, self.max_range + self.skin)?;
         // group by law with a stable counting sort, so each law's pairs stay in search order
         let nl = self.laws.len();
         let nm = self.materials.len();
