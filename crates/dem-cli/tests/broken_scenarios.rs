@@ -150,6 +150,37 @@ fn cases() -> Vec<Case> {
         case("unknown_particle_material", &[("[[particles]]\nmaterial = \"glass\"", "[[particles]]\nmaterial = \"sand\" #!")], &["unknown material `sand`"]),
         case("toml_syntax_error", &[("seed = 1", "seed = = 1 #!")], &["key `seed`"]),
         case("lattice_outside_domain", &[(LATTICE, "lattice = { lo = [0.0, 0.0, 0.0], hi = [0.02, 0.01, 0.005] } #!")], &["outside the domain"]),
+        case(
+            "missing_wall_interaction",
+            &[(
+                "[[wall]]\ntype = \"plane\"\nmaterial = \"glass\"",
+                "[[material]]\nname = \"steel\"\ndensity = 7800.0\nyoungs_modulus = inf\npoisson_ratio = 0.3\n\n[[wall]]\ntype = \"plane\"\nmaterial = \"steel\" #!",
+            )],
+            &["key `material`", "no [[interaction]]", "wall[0]", "`steel`", "interact = false"],
+        ),
+        case(
+            "interact_false_with_a_law",
+            &[("materials = [\"glass\", \"glass\"]", "materials = [\"glass\", \"glass\"]\ninteract = false #!")],
+            &["key `interact` = false", "`law`"],
+        ),
+        case(
+            "lost_particles_unknown_value",
+            &[("periodic = [false, false, false]", "periodic = [false, false, false]\nlost_particles = \"keep\" #!")],
+            &["key `lost_particles` = \"keep\"", "\"warn\"", "\"remove\"", "\"stop\""],
+        ),
+        case(
+            "count_not_a_whole_number",
+            &[(LATTICE, "random = { lo = [0.0, 0.0, 0.0], hi = [0.01, 0.01, 0.005], count = 2.5 } #!")],
+            &["key `particles[0].random.count`", "whole number"],
+        ),
+        case(
+            "count_above_the_memory_limit",
+            &[
+                ("hi = [0.01, 0.01, 0.01]", "hi = [1.0, 1.0, 1.0]"),
+                (LATTICE, "random = { lo = [0.0, 0.0, 0.0], hi = [1.0, 1.0, 1.0], count = 1e12 } #!"),
+            ],
+            &["key `count` = 1000000000000", "1000000000000 particles", "TB", "DEM_MEMORY_LIMIT"],
+        ),
         Case {
             name: "no_stage",
             edits: &[("[[stage]]\ntime = 0.001\n", "")],
@@ -312,14 +343,13 @@ fn a_foreign_output_folder_is_refused_unless_forced() {
     let after = snapshot(&out_dir);
     assert_eq!(after["notes.txt"], b"keep me");
     assert_eq!(after["scenario.toml"], BASE.as_bytes());
-    for f in [
-        "particles.pvd",
-        "particles_000000.vtu",
-        "walls.pvd",
-        "series.csv",
-        "summary.json",
-        "checkpoint.ckpt",
-    ] {
+    // snapshots are named by step; the zero-padded width is the writer's business
+    assert!(
+        after.keys().any(|f| f.starts_with("particles_0") && f.ends_with(".vtu")),
+        "no step-0 particle snapshot in {:?}",
+        after.keys().collect::<Vec<_>>()
+    );
+    for f in ["particles.pvd", "walls.pvd", "series.csv", "summary.json", "checkpoint.ckpt"] {
         assert!(after.contains_key(f), "{f} missing");
     }
     let r = dem(&["run", &p, "--out", &o, "--quiet"]);
@@ -328,5 +358,105 @@ fn a_foreign_output_folder_is_refused_unless_forced() {
         "rerun into its own folder: {}",
         String::from_utf8_lossy(&r.stderr)
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A binary STL of a 1 cm × 1 cm floor at z = 0 (two triangles).
+fn floor_stl() -> Vec<u8> {
+    let mut b = vec![0u8; 80];
+    b.extend_from_slice(&2u32.to_le_bytes());
+    let l = 0.01f32;
+    for t in [
+        [[0.0, 0.0, 0.0], [l, 0.0, 0.0], [l, l, 0.0]],
+        [[0.0, 0.0, 0.0], [l, l, 0.0], [0.0, l, 0.0]],
+    ] {
+        for c in [0.0f32, 0.0, 1.0] {
+            b.extend_from_slice(&c.to_le_bytes());
+        }
+        for v in t {
+            for c in v {
+                b.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        b.extend_from_slice(&[0, 0]);
+    }
+    b
+}
+
+fn dem_in(cwd: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dem"))
+        .args(args)
+        .current_dir(cwd)
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn stl_paths_resolve_against_the_scenario_folder_and_resume_works_from_anywhere() {
+    let dir = tmp("stl");
+    std::fs::create_dir_all(dir.join("cases")).unwrap();
+    std::fs::write(dir.join("cases/floor.stl"), floor_stl()).unwrap();
+    let text = BASE
+        .replace(
+            "type = \"plane\"\nmaterial = \"glass\"\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]",
+            "type = \"mesh\"\nmaterial = \"glass\"\nfile = \"floor.stl\"",
+        )
+        .replace("time = 0.001", "steps = 20")
+        .replace("csv_every = 10", "csv_every = 10\ncheckpoint_every = 10");
+    assert!(text.contains("floor.stl"));
+    std::fs::write(dir.join("cases/mesh.toml"), &text).unwrap();
+    // named relative to the current folder, which is not the scenario's
+    let r = dem_in(&dir, &["run", "cases/mesh.toml", "--out", "out", "--quiet"]);
+    assert!(r.status.success(), "run: {}", String::from_utf8_lossy(&r.stderr));
+    // resumed from a third folder: the mesh is found through the checkpoint's scenario folder
+    let ck = dir.join("out/checkpoint.ckpt").display().to_string();
+    let other = tmp("stl-elsewhere");
+    let r = dem_in(&other, &["resume", &ck, "--quiet"]);
+    assert!(
+        r.status.success(),
+        "resume from another folder: {}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    // and a missing mesh is named with the path it was looked for at
+    std::fs::remove_file(dir.join("cases/floor.stl")).unwrap();
+    let r = dem_in(&other, &["check", &dir.join("cases/mesh.toml").display().to_string()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&dir.join("cases/floor.stl").display().to_string()) && err.contains("key `file`"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&other);
+}
+
+/// Must-show 3: `dem check` of a 1 m³ box with 200 spheres (r = 1 mm) finishes in under a
+/// second within 500 MB of address space (the cell grid scales with the particles, not the box).
+#[test]
+fn check_of_a_cubic_metre_with_200_spheres_is_quick_and_small() {
+    let dir = tmp("cubic-metre");
+    let text = BASE
+        .replace("hi = [0.01, 0.01, 0.01]", "hi = [1.0, 1.0, 1.0]")
+        .replace(LATTICE, "random = { lo = [0.0, 0.0, 0.0], hi = [1.0, 1.0, 1.0], count = 200 }");
+    let path = dir.join("box.toml");
+    std::fs::write(&path, &text).unwrap();
+    let t0 = std::time::Instant::now();
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 500000 && exec \"{}\" check \"{}\"",
+            env!("CARGO_BIN_EXE_dem"),
+            path.display()
+        ))
+        .env("MALLOC_ARENA_MAX", "2")
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .unwrap();
+    let secs = t0.elapsed().as_secs_f64();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("particles: 200"), "{stdout}");
+    assert!(secs < 1.0, "dem check took {secs:.2} s");
     let _ = std::fs::remove_dir_all(&dir);
 }

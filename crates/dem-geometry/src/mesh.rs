@@ -11,6 +11,11 @@
 //!
 //! Triangles are two-sided thin shells: the distance is never negative.
 //!
+//! A relative `file` is resolved by the scenario loader (`dem-io`) against the scenario file's
+//! folder; [`read_stl`] itself takes the path as given (relative to the current directory).
+//! Files that are not STL, a binary STL shorter than its header's triangle count, a mesh with no
+//! triangles and non-finite vertices are refused with the file named.
+//!
 //! **Limitation:** a particle that touches two non-coplanar faces at once in a *concave*
 //! corner (for example the floor and a side of a box made as one mesh) gets one contact, with
 //! the nearer face only. Build such containers from separate walls (one mesh or plane per
@@ -29,7 +34,7 @@ use serde::{Deserialize, Serialize};
 pub struct MeshConfig {
     /// Material name.
     pub material: String,
-    /// Path of the STL file (binary or ASCII).
+    /// Path of the STL file (binary or ASCII); in a scenario, relative to the scenario file.
     pub file: String,
     /// Scale factor from file units to m, > 0 (e.g. 0.001 for a file in mm). Default 1.
     #[serde(default = "one")]
@@ -62,7 +67,7 @@ pub const PARAMS: &[ParamDoc] = &[
         name: "file",
         unit: "-",
         default: "",
-        doc: "STL file (binary or ASCII)",
+        doc: "STL file (binary or ASCII), relative to the scenario file's folder",
     },
     ParamDoc {
         name: "scale",
@@ -114,20 +119,65 @@ impl WallConfig for MeshConfig {
             anyhow::bail!("mesh: `translate` = {:?}; allowed: finite numbers", self.translate);
         }
         let tris: Vec<[Vec3; 3]> = read_stl(&self.file)?.into_iter().map(|tr| tr.map(|p| p * self.scale + t)).collect();
-        let w = MeshWall::new(tris, material)?;
+        let w = MeshWall::new(tris, material).map_err(|e| {
+            let m = e.to_string();
+            anyhow::anyhow!(
+                "mesh: `file` = {:?} (scaled by `scale` = {:e}): {}",
+                self.file,
+                self.scale,
+                m.strip_prefix("mesh: ").unwrap_or(&m)
+            )
+        })?;
         Ok(Box::new(w.with_motion(self.motion.clone(), self.remove_at)?))
     }
 }
 
-/// Reads the triangles of a binary or ASCII STL file (coordinates in file units).
+/// Bytes of a binary STL's header and triangle count, and of each triangle record.
+const BINARY_HEADER: u64 = 84;
+const BINARY_TRIANGLE: u64 = 50;
+
+/// Reads the triangles of a binary or ASCII STL file (coordinates in file units). Refuses, with
+/// the path in the message: a file that cannot be opened, one that is neither ASCII STL nor a
+/// binary STL of the length its header announces, a mesh above the memory limit (about 300
+/// bytes per triangle once built), a mesh with no triangles and a non-finite vertex.
 pub fn read_stl(path: &str) -> anyhow::Result<Vec<[Vec3; 3]>> {
     let f = std::fs::File::open(path).map_err(|e| anyhow::anyhow!("mesh: cannot open `file` = {path:?}: {e}"))?;
+    let len = f.metadata().map(|m| m.len()).unwrap_or(0);
     let mut r = std::io::BufReader::new(f);
-    let reader = stl_io::create_stl_reader(&mut r).map_err(|e| anyhow::anyhow!("mesh: `file` = {path:?} is not an STL file: {e}"))?;
+    let not_stl = |why: String| anyhow::anyhow!("mesh: `file` = {path:?} is not an STL file ({len} bytes): {why}");
+    let reader = stl_io::create_stl_reader(&mut r).map_err(|e| not_stl(e.to_string()))?;
+    // a binary reader knows its triangle count from the header: check it against the length
+    let (lower, upper) = reader.size_hint();
+    let triangles = match upper {
+        Some(n) => {
+            let need = BINARY_HEADER.saturating_add(BINARY_TRIANGLE.saturating_mul(n as u64));
+            if len < need {
+                return Err(not_stl(format!(
+                    "not ASCII STL (no `solid ` first line), and read as binary STL its header announces {n} triangles ({need} bytes), \
+                     but the file is shorter"
+                )));
+            }
+            n as f64
+        }
+        None => (len as f64 / 250.0).max(lower as f64),
+    };
+    dem_core::guard::check_memory(format!("the STL mesh {path:?} ({triangles:.0} triangles)"), 300.0 * triangles)?;
     let mut out = Vec::new();
     for t in reader {
         let t = t.map_err(|e| anyhow::anyhow!("mesh: `file` = {path:?}: bad triangle {}: {e}", out.len()))?;
+        if let Some(v) = t.vertices.iter().find(|v| !(0..3).all(|a| v[a].is_finite())) {
+            anyhow::bail!(
+                "mesh: `file` = {path:?}: triangle {} has a non-finite vertex [{}, {}, {}]; allowed: finite coordinates",
+                out.len(),
+                v[0],
+                v[1],
+                v[2]
+            );
+        }
         out.push(t.vertices.map(|v| Vec3::new(v[0] as f64, v[1] as f64, v[2] as f64)));
+    }
+    if out.is_empty() {
+        anyhow::bail!("mesh: `file` = {path:?} holds no triangles; allowed: at least one");
     }
     Ok(out)
 }
@@ -320,6 +370,11 @@ impl MeshWall {
             let n = (t[1] - t[0]).cross(&(t[2] - t[0]));
             let l = n.norm();
             let scale = (t[1] - t[0]).norm_squared().max((t[2] - t[0]).norm_squared());
+            if !(l.is_finite() && scale.is_finite()) {
+                anyhow::bail!(
+                    "mesh: triangle {k} is too large to compute with (its area overflows); allowed: coordinates below about 1e150 m"
+                );
+            }
             if l > 1e-14 * scale {
                 tris.push(Tri {
                     a: t[0],

@@ -12,6 +12,7 @@
 //! lo = [0, 0, 0]                                # m
 //! hi = [0.02, 0.02, 0.05]                       # m, hi > lo on every axis
 //! periodic = [false, false, false]
+//! lost_particles = "warn"                       # or "remove" / "stop": particles leaving the box
 //!
 //! [[material]]
 //! name = "glass"
@@ -19,9 +20,14 @@
 //! youngs_modulus = 1e7                          # Pa (inf: rigid)
 //! poisson_ratio = 0.3                           # -1 < ν < 0.5
 //!
-//! [[interaction]]
+//! [[interaction]]                              # every pair that can touch needs one
 //! materials = ["glass", "glass"]
 //! law = { type = "hertz_mindlin", restitution = 0.5, friction = 0.5 }
+//!
+//! [[interaction]]
+//! materials = ["glass", "steel"]
+//! law = { type = "hertz_mindlin", restitution = 0.5, friction = 0.3 }
+//! # or: interact = false                        # declared not to touch (no law)
 //!
 //! [[wall]]
 //! type = "plane"
@@ -49,16 +55,37 @@
 //!
 //! Every table denies unknown keys. [`KEYS`] documents every key (it is printed by
 //! `dem models --markdown`).
+//!
+//! Decisions made for robustness (issue 13):
+//! - relative paths (particle CSV files, a wall's `file`, e.g. an STL mesh) are resolved
+//!   against the scenario file's folder, never the current directory ([`wall_files`]);
+//! - every material pair that can touch (particle–particle, particle–wall) needs an
+//!   `[[interaction]]`: a law, or `interact = false` ([`pairs`]);
+//! - particle counts are estimated against the memory limit before anything is generated, and
+//!   the overlap grid hashes occupied cells only ([`particles`]);
+//! - `[domain] lost_particles` chooses what happens to particles that leave a non-periodic
+//!   axis: reported (`"warn"`, the default), removed, or the run stops.
 
 // Key paths are built with `at![...]` (a Vec) and passed as slices.
 #![allow(clippy::useless_vec)]
 
+mod csv;
+mod keys;
+pub mod pairs;
+pub mod particles;
+mod plan;
+#[cfg(test)]
+mod tests;
+pub mod wall_files;
+
+pub use keys::KEYS;
+pub use plan::{Every, OutputPlan, OutputSpec, Stage, StageSpec};
+
 use crate::at;
 use crate::locate::{backticked, path_string, suggest, ScenarioError, Seg, Source};
-use crate::rng::SplitMix64;
-use dem_core::{ContactLawConfig, Domain, Material, Particles, Simulation, SimulationBuilder, Vec3, WallConfig};
+use dem_core::{ContactLawConfig, Domain, LostPolicy, Material, Particles, Simulation, SimulationBuilder, Vec3, WallConfig};
 use serde::Deserialize;
-use std::collections::HashMap;
+use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 
 /// The scenario file as written (see the module docs).
@@ -116,16 +143,25 @@ pub struct DomainSpec {
     /// Periodicity per axis (default none).
     #[serde(default)]
     pub periodic: [bool; 3],
+    /// Particles outside a non-periodic axis: `"warn"` (default), `"remove"` or `"stop"`.
+    #[serde(default)]
+    pub lost_particles: Option<String>,
 }
 
-/// `[[interaction]]`: the contact law between two materials (order does not matter).
+/// `[[interaction]]`: the contact law between two materials (order does not matter), or
+/// `interact = false` to declare that they never touch (see [`pairs`]).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InteractionSpec {
     /// The two material names.
     pub materials: [String; 2],
-    /// The law, `{ type = "hertz_mindlin", ... }` (see `dem models`).
-    pub law: Box<dyn ContactLawConfig>,
+    /// The law, `{ type = "hertz_mindlin", ... }` (see `dem models`); required unless
+    /// `interact = false`.
+    #[serde(default)]
+    pub law: Option<Box<dyn ContactLawConfig>>,
+    /// `false`: the two materials do not touch (no law). Default true.
+    #[serde(default)]
+    pub interact: Option<bool>,
 }
 
 /// `[[particles]]`: one source of particles; exactly one of `file`, `lattice`, `random`.
@@ -179,8 +215,8 @@ pub struct LatticeSpec {
     /// Site spacing (m), ≥ 2 r_max; default 2.1 r_max.
     #[serde(default)]
     pub spacing: Option<f64>,
-    /// Number of particles (default: every site of the box).
-    #[serde(default)]
+    /// Number of particles (default: every site of the box); a whole number, `2e3` accepted.
+    #[serde(default, deserialize_with = "particles::de_opt_count")]
     pub count: Option<usize>,
 }
 
@@ -192,139 +228,12 @@ pub struct RandomSpec {
     pub lo: [f64; 3],
     /// Upper corner of the box (m).
     pub hi: [f64; 3],
-    /// Number of particles, ≥ 1.
+    /// Number of particles, ≥ 1; a whole number, `2e3` accepted.
+    #[serde(deserialize_with = "particles::de_count")]
     pub count: usize,
     /// Attempts per particle before giving up (default 1000).
     #[serde(default)]
     pub max_attempts: Option<u64>,
-}
-
-/// `[[stage]]`: runs until one of its conditions holds. `time` or `steps` is required as an
-/// upper bound; the kinetic-energy conditions may end it earlier.
-#[derive(Debug, Deserialize, Clone)]
-#[serde(deny_unknown_fields)]
-pub struct StageSpec {
-    /// Name for reports (default `stage N`).
-    #[serde(default)]
-    pub name: Option<String>,
-    /// Duration (s), > 0.
-    #[serde(default)]
-    pub time: Option<f64>,
-    /// Number of steps, ≥ 1.
-    #[serde(default)]
-    pub steps: Option<u64>,
-    /// End when the kinetic energy (translational + rotational) is below this (J), ≥ 0.
-    #[serde(default)]
-    pub kinetic_energy_below: Option<f64>,
-    /// End when the kinetic energy is below this fraction of its peak in the stage, in (0, 1).
-    #[serde(default)]
-    pub kinetic_energy_ratio_below: Option<f64>,
-    /// Kinetic-energy conditions are not tested before this time into the stage (s), ≥ 0.
-    #[serde(default)]
-    pub min_time: f64,
-    /// Test the kinetic-energy conditions every this many steps (default 100).
-    #[serde(default)]
-    pub check_every: Option<u64>,
-}
-
-/// `[output]`: files written into the output folder and how often. For each kind give
-/// `*_every` (steps) or `*_interval` (s of simulated time), not both.
-#[derive(Debug, Deserialize, Clone, Default)]
-#[serde(deny_unknown_fields)]
-pub struct OutputSpec {
-    /// VTU snapshot every N steps (default: none besides the first and the last).
-    #[serde(default)]
-    pub vtu_every: Option<u64>,
-    /// VTU snapshot every this much simulated time (s).
-    #[serde(default)]
-    pub vtu_interval: Option<f64>,
-    /// CSV time-series row every N steps (default 100).
-    #[serde(default)]
-    pub csv_every: Option<u64>,
-    /// CSV time-series row every this much simulated time (s).
-    #[serde(default)]
-    pub csv_interval: Option<f64>,
-    /// Checkpoint every N steps (default: only at the end and on SIGINT/SIGTERM).
-    #[serde(default)]
-    pub checkpoint_every: Option<u64>,
-    /// Checkpoint every this much simulated time (s).
-    #[serde(default)]
-    pub checkpoint_interval: Option<f64>,
-}
-
-/// How often one kind of output is written.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Every {
-    /// Only at the start and the end.
-    Never,
-    /// Every N steps.
-    Steps(u64),
-    /// Every this many seconds of simulated time.
-    Interval(f64),
-}
-
-/// A validated stage.
-#[derive(Clone, Debug)]
-pub struct Stage {
-    /// Name for reports.
-    pub name: String,
-    /// Upper bound in steps, if given.
-    pub steps: Option<u64>,
-    /// Upper bound in simulated time (s), if given.
-    pub time: Option<f64>,
-    /// Kinetic-energy threshold (J).
-    pub ke_below: Option<f64>,
-    /// Kinetic-energy threshold relative to the stage's peak (-).
-    pub ke_ratio_below: Option<f64>,
-    /// Earliest time into the stage at which kinetic-energy conditions count (s).
-    pub min_time: f64,
-    /// Steps between kinetic-energy tests.
-    pub check_every: u64,
-}
-
-impl Stage {
-    /// Upper bound of the stage in steps at time step `dt` (s).
-    pub fn max_steps(&self, dt: f64) -> u64 {
-        let by_time = self.time.map(|t| (t / dt - 0.5).ceil().max(1.0) as u64);
-        match (self.steps, by_time) {
-            (Some(a), Some(b)) => a.min(b),
-            (Some(a), None) => a,
-            (None, Some(b)) => b,
-            (None, None) => 0,
-        }
-    }
-}
-
-/// The validated output plan.
-#[derive(Clone, Copy, Debug)]
-pub struct OutputPlan {
-    /// VTU/PVD snapshots.
-    pub vtu: Every,
-    /// CSV time series.
-    pub csv: Every,
-    /// Checkpoints.
-    pub checkpoint: Every,
-}
-
-/// Where a particle came from, for error messages.
-#[derive(Clone, Debug)]
-enum Origin {
-    Csv { file: String, line: usize, source: usize },
-    Generated { source: usize },
-}
-
-impl Origin {
-    fn source(&self) -> usize {
-        match self {
-            Origin::Csv { source, .. } | Origin::Generated { source } => *source,
-        }
-    }
-    fn describe(&self) -> String {
-        match self {
-            Origin::Csv { file, line, .. } => format!("{file}:{line}"),
-            Origin::Generated { source } => format!("generated by particles[{source}]"),
-        }
-    }
 }
 
 /// A loaded, validated scenario with its simulation built and ready to step.
@@ -345,6 +254,8 @@ pub struct Scenario {
     pub stability_limit: (f64, String),
     /// The scenario's `description`.
     pub description: Option<String>,
+    /// What happens to particles that leave a non-periodic axis (`[domain] lost_particles`).
+    pub lost_particles: LostPolicy,
 }
 
 impl std::fmt::Debug for Scenario {
@@ -370,7 +281,7 @@ pub fn parse(src: &Source) -> Result<ScenarioFile, ScenarioError> {
     toml::from_str::<ScenarioFile>(&src.text).map_err(|e| toml_error(src, &e))
 }
 
-fn toml_error(src: &Source, e: &toml::de::Error) -> ScenarioError {
+pub(crate) fn toml_error(src: &Source, e: &toml::de::Error) -> ScenarioError {
     let msg = e.message().trim().to_string();
     let span = e.span().unwrap_or(0..0);
     let mut offset = span.start;
@@ -430,7 +341,8 @@ fn toml_error(src: &Source, e: &toml::de::Error) -> ScenarioError {
 /// read or generated.
 pub fn from_text(name: &str, text: &str, base: &Path, particles: Option<Particles>) -> Result<Scenario, ScenarioError> {
     let src = Source::new(name, text);
-    let spec = parse(&src)?;
+    let mut spec = parse(&src)?;
+    wall_files::resolve_wall_files(&src, &mut spec, base)?;
     build(&src, spec, base, particles)
 }
 
@@ -469,6 +381,20 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         }
     }
     let domain = Domain::new(Vec3::from(d.lo), Vec3::from(d.hi), d.periodic);
+    let lost_particles = match d.lost_particles.as_deref() {
+        None | Some("warn") => LostPolicy::Warn,
+        Some("remove") => LostPolicy::Remove,
+        Some("stop") => LostPolicy::Stop,
+        Some(other) => {
+            let hint = suggest(other, ["warn", "remove", "stop"])
+                .map(|s| format!("; did you mean `{s}`?"))
+                .unwrap_or_default();
+            return Err(e(
+                at!["domain", "lost_particles"],
+                format!("key `lost_particles` = \"{other}\"; allowed: \"warn\" (keep and report them), \"remove\" or \"stop\"{hint}"),
+            ));
+        }
+    };
     if !finite3(&spec.gravity) {
         return Err(e(
             at!["gravity"],
@@ -555,6 +481,32 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
                 ),
             ));
         }
+        let law = match (&it.law, it.interact) {
+            (Some(_), Some(false)) => {
+                return Err(e(
+                    at!["interaction", i, "interact"],
+                    format!(
+                        "key `interact` = false with a `law` (interaction `{}`-`{}`); allowed: a `law`, or `interact = false` without one",
+                        it.materials[0], it.materials[1]
+                    ),
+                ))
+            }
+            (None, Some(false)) => {
+                seen_pairs.insert((ia.min(ib), ia.max(ib)), i);
+                continue;
+            }
+            (Some(l), _) => l,
+            (None, _) => {
+                return Err(e(
+                    at!["interaction", i],
+                    format!(
+                        "interaction[{i}] (`{}`-`{}`): no `law`; give `law = {{ type = \"...\", ... }}` (see `dem models`), \
+                         or `interact = false` to declare that these materials do not touch",
+                        it.materials[0], it.materials[1]
+                    ),
+                ))
+            }
+        };
         let law_err = |err: anyhow::Error| {
             let msg = format!("{err:#}");
             let lp = at!["interaction", i, "law"];
@@ -569,13 +521,13 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
             );
             src.error_at(&located.map(|x| x.0).unwrap_or(lp), m)
         };
-        it.law.validate().map_err(law_err)?;
-        it.law
-            .build(&spec.materials[ia as usize], &spec.materials[ib as usize])
+        law.validate().map_err(law_err)?;
+        law.build(&spec.materials[ia as usize], &spec.materials[ib as usize])
             .map_err(law_err)?;
     }
     // walls
     let mut walls = Vec::new();
+    let mut wall_materials = Vec::new();
     for (i, w) in spec.walls.iter().enumerate() {
         let m = lookup(w.material(), at!["wall", i, "material"], "material")?;
         let wall = w.build(m).map_err(|err| {
@@ -586,101 +538,21 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
             src.error_at(&located.map(|x| x.0).unwrap_or(wp), m)
         })?;
         walls.push(wall);
+        wall_materials.push(m);
     }
-    // stages
-    if spec.stages.is_empty() {
-        return Err(src.error_at_offset(0, "no [[stage]] table: at least one stage (with `time` or `steps`) is required"));
+    let (stages, output) = plan::stages_and_output(src, &spec)?;
+    // every pair that can touch has an interaction (before the possibly slow generation)
+    let mut particle_materials: BTreeSet<u16> = spec.particles.iter().filter_map(|s| mat_index.get(&s.material).copied()).collect();
+    if let Some(p) = &particles {
+        particle_materials.extend(p.material.iter().copied());
     }
-    let mut stages = Vec::new();
-    for (i, s) in spec.stages.iter().enumerate() {
-        let p = |k: &str| at!["stage", i, k];
-        let name = s.name.clone().unwrap_or_else(|| format!("stage {}", i + 1));
-        if s.time.is_none() && s.steps.is_none() {
-            return Err(e(
-                at!["stage", i],
-                format!("stage `{name}`: give `time` (s) or `steps` as an upper bound; `kinetic_energy_below` may end it earlier"),
-            ));
-        }
-        if let Some(t) = s.time {
-            if !(t > 0.0 && t.is_finite()) {
-                return Err(e(
-                    p("time"),
-                    format!("key `time` = {t} s (stage `{name}`); allowed: a finite value > 0"),
-                ));
-            }
-        }
-        if s.steps == Some(0) {
-            return Err(e(p("steps"), format!("key `steps` = 0 (stage `{name}`); allowed: ≥ 1")));
-        }
-        if let Some(k) = s.kinetic_energy_below {
-            if !(k >= 0.0 && k.is_finite()) {
-                return Err(e(
-                    p("kinetic_energy_below"),
-                    format!("key `kinetic_energy_below` = {k} J (stage `{name}`); allowed: a finite value ≥ 0"),
-                ));
-            }
-        }
-        if let Some(r) = s.kinetic_energy_ratio_below {
-            if !(r > 0.0 && r < 1.0) {
-                return Err(e(
-                    p("kinetic_energy_ratio_below"),
-                    format!("key `kinetic_energy_ratio_below` = {r} (stage `{name}`); allowed: 0 < ratio < 1"),
-                ));
-            }
-        }
-        if !(s.min_time >= 0.0 && s.min_time.is_finite()) {
-            return Err(e(
-                p("min_time"),
-                format!("key `min_time` = {} s (stage `{name}`); allowed: a finite value ≥ 0", s.min_time),
-            ));
-        }
-        if s.check_every == Some(0) {
-            return Err(e(p("check_every"), format!("key `check_every` = 0 (stage `{name}`); allowed: ≥ 1")));
-        }
-        stages.push(Stage {
-            name,
-            steps: s.steps,
-            time: s.time,
-            ke_below: s.kinetic_energy_below,
-            ke_ratio_below: s.kinetic_energy_ratio_below,
-            min_time: s.min_time,
-            check_every: s.check_every.unwrap_or(100),
-        });
-    }
-    // output
-    let o = &spec.output;
-    let every = |steps: Option<u64>, interval: Option<f64>, ks: &str, ki: &str, default: Every| -> Result<Every, ScenarioError> {
-        match (steps, interval) {
-            (Some(_), Some(_)) => Err(e(
-                at!["output", ki],
-                format!("keys `{ks}` and `{ki}` are both given; allowed: one of them"),
-            )),
-            (Some(0), None) => Err(e(at!["output", ks], format!("key `{ks}` = 0; allowed: ≥ 1 (steps)"))),
-            (Some(n), None) => Ok(Every::Steps(n)),
-            (None, Some(t)) if !(t > 0.0 && t.is_finite()) => {
-                Err(e(at!["output", ki], format!("key `{ki}` = {t} s; allowed: a finite value > 0")))
-            }
-            (None, Some(t)) => Ok(Every::Interval(t)),
-            (None, None) => Ok(default),
-        }
-    };
-    let output = OutputPlan {
-        vtu: every(o.vtu_every, o.vtu_interval, "vtu_every", "vtu_interval", Every::Never)?,
-        csv: every(o.csv_every, o.csv_interval, "csv_every", "csv_interval", Every::Steps(100))?,
-        checkpoint: every(
-            o.checkpoint_every,
-            o.checkpoint_interval,
-            "checkpoint_every",
-            "checkpoint_interval",
-            Every::Never,
-        )?,
-    };
+    pairs::check_pairs(src, &spec, &seen_pairs, &particle_materials, &wall_materials)?;
     // particles
     let mut rng_state = spec.seed;
     let particles = match particles {
         Some(p) => p,
         None => {
-            let (p, st) = make_particles(src, &spec, &domain, base, &mat_index)?;
+            let (p, st) = particles::make_particles(src, &spec, &domain, base, &mat_index)?;
             rng_state = st;
             p
         }
@@ -705,7 +577,9 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     let has_dt = dt.is_some();
     for it in interactions {
         let [a, c] = it.materials;
-        b.interaction(&a, &c, it.law);
+        if let Some(law) = it.law {
+            b.interaction(&a, &c, law);
+        }
     }
     for w in walls {
         b.wall(w);
@@ -717,7 +591,7 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     if let Some(s) = skin {
         b.skin(s);
     }
-    let sim = b.build().map_err(|err| {
+    let mut sim = b.build().map_err(|err| {
         let msg = format!("{err:#}");
         if let (Some(rest), true) = (msg.strip_prefix("dt "), has_dt) {
             src.error_at(&at!["dt"], format!("key `dt` {rest}; set `force_dt = true` to run it anyway"))
@@ -730,8 +604,12 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         }
     })?;
     if sim.laws.is_empty() {
-        tracing::warn!("{}: no [[interaction]]: particles will not touch each other or the walls", src.name);
+        tracing::warn!(
+            "{}: every [[interaction]] has `interact = false`: particles will not touch each other or the walls",
+            src.name
+        );
     }
+    sim.set_lost_policy(lost_particles);
     let stability_limit = sim.stability_limit();
     if sim.dt > stability_limit.0 {
         tracing::warn!(
@@ -749,6 +627,7 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         rng_state,
         stability_limit,
         description,
+        lost_particles,
     })
 }
 
@@ -765,711 +644,7 @@ fn plugin_message(msg: &str, located: &Option<(Vec<Seg>, std::ops::Range<usize>)
     }
 }
 
-/// Radius distribution of a source: (r_min, r_max), validated.
-fn radii(src: &Source, s: &ParticleSource, i: usize, needed: bool) -> Result<Option<(f64, f64)>, ScenarioError> {
-    let p = |k: &str| at!["particles", i, k];
-    match (s.radius, s.radius_range) {
-        (Some(_), Some(_)) => Err(src.error_at(
-            &p("radius_range"),
-            "keys `radius` and `radius_range` are both given; allowed: one of them",
-        )),
-        (Some(r), None) => {
-            if !(r > 0.0 && r.is_finite()) {
-                return Err(src.error_at(&p("radius"), format!("key `radius` = {r} m; allowed: a finite value > 0")));
-            }
-            Ok(Some((r, r)))
-        }
-        (None, Some([a, b])) => {
-            if !(a > 0.0 && a.is_finite() && b.is_finite()) {
-                return Err(src.error_at(
-                    &p("radius_range"),
-                    format!("key `radius_range` = [{a}, {b}] m; allowed: 0 < r_min ≤ r_max, finite"),
-                ));
-            }
-            if b < a {
-                return Err(src.error_at(
-                    &p("radius_range"),
-                    format!("key `radius_range` = [{a}, {b}] m: r_max < r_min; allowed: 0 < r_min ≤ r_max"),
-                ));
-            }
-            Ok(Some((a, b)))
-        }
-        (None, None) if needed => Err(src.error_at(
-            &at!["particles", i],
-            format!("particles[{i}]: give `radius` (m) or `radius_range` = [r_min, r_max] (m)"),
-        )),
-        (None, None) => Ok(None),
-    }
-}
-
-fn check_box(src: &Source, i: usize, kind: &str, lo: &[f64; 3], hi: &[f64; 3], domain: &Domain, rmax: f64) -> Result<(), ScenarioError> {
-    let p = |k: &str| at!["particles", i, kind, k];
-    for (k, v) in [("lo", lo), ("hi", hi)] {
-        if !finite3(v) {
-            return Err(src.error_at(&p(k), format!("key `{k}` = {}; allowed: finite coordinates (m)", fmt3(v))));
-        }
-    }
-    for a in 0..3 {
-        if hi[a] - lo[a] < 2.0 * rmax {
-            return Err(src.error_at(
-                &p("hi"),
-                format!(
-                    "key `hi` = {}: the {kind} box is {:.4e} m wide on axis {}, less than one particle diameter {:.4e} m; allowed: hi - lo ≥ 2 r_max",
-                    fmt3(hi),
-                    hi[a] - lo[a],
-                    ["x", "y", "z"][a],
-                    2.0 * rmax
-                ),
-            ));
-        }
-        if lo[a] < domain.lo[a] || hi[a] > domain.hi[a] {
-            let k = if lo[a] < domain.lo[a] { "lo" } else { "hi" };
-            return Err(src.error_at(
-                &p(k),
-                format!(
-                    "key `{k}`: the {kind} box [{}, {}] m on axis {} is outside the domain [{}, {}] m; allowed: inside the domain",
-                    lo[a],
-                    hi[a],
-                    ["x", "y", "z"][a],
-                    domain.lo[a],
-                    domain.hi[a]
-                ),
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// A uniform hash grid for overlap tests during generation and validation.
-struct Grid {
-    cell: f64,
-    lo: Vec3,
-    len: Vec3,
-    periodic: [bool; 3],
-    ncell: [i64; 3],
-    map: HashMap<[i64; 3], Vec<u32>>,
-}
-
-impl Grid {
-    fn new(domain: &Domain, cell: f64) -> Self {
-        let len = domain.lengths();
-        let mut ncell = [0i64; 3];
-        for a in 0..3 {
-            let n = (len[a] / cell).floor() as i64;
-            ncell[a] = if domain.periodic[a] && n >= 3 { n } else { 0 };
-        }
-        Self {
-            cell,
-            lo: domain.lo,
-            len,
-            periodic: domain.periodic,
-            ncell,
-            map: HashMap::new(),
-        }
-    }
-    fn key(&self, x: &Vec3) -> [i64; 3] {
-        let mut k = [0i64; 3];
-        for a in 0..3 {
-            if self.periodic[a] && self.ncell[a] == 0 {
-                k[a] = 0;
-                continue;
-            }
-            let c = ((x[a] - self.lo[a]) / self.cell).floor() as i64;
-            k[a] = if self.ncell[a] > 0 { c.rem_euclid(self.ncell[a]) } else { c };
-        }
-        k
-    }
-    fn insert(&mut self, x: &Vec3, k: u32) {
-        let key = self.key(x);
-        self.map.entry(key).or_default().push(k);
-    }
-    fn sep(&self, a: &Vec3, b: &Vec3) -> f64 {
-        let mut d = a - b;
-        for ax in 0..3 {
-            if self.periodic[ax] {
-                d[ax] -= self.len[ax] * (d[ax] / self.len[ax]).round();
-            }
-        }
-        d.norm()
-    }
-    /// Candidates near `x` (the 27 surrounding cells, deduplicated).
-    fn near(&self, x: &Vec3, out: &mut Vec<u32>) {
-        out.clear();
-        let c = self.key(x);
-        let mut keys = Vec::with_capacity(27);
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    let mut k = [c[0] + dx, c[1] + dy, c[2] + dz];
-                    for (a, ka) in k.iter_mut().enumerate() {
-                        if self.periodic[a] {
-                            *ka = if self.ncell[a] == 0 { 0 } else { ka.rem_euclid(self.ncell[a]) };
-                        }
-                    }
-                    if !keys.contains(&k) {
-                        keys.push(k);
-                    }
-                }
-            }
-        }
-        for k in keys {
-            if let Some(v) = self.map.get(&k) {
-                out.extend_from_slice(v);
-            }
-        }
-    }
-}
-
-struct CsvRow {
-    id: u64,
-    pos: [f64; 3],
-    r: Option<f64>,
-    line: usize,
-}
-
-/// Reads a particle CSV file `id,x,y,z[,r]` (m). Lines starting with `#` and a header line
-/// starting with `id` are skipped.
-fn read_csv(file_name: &str, text: &str) -> Result<Vec<CsvRow>, ScenarioError> {
-    let mut rows = Vec::new();
-    let fe = |line: usize, col: usize, m: String| ScenarioError {
-        file: file_name.to_string(),
-        line,
-        column: col,
-        message: m,
-        snippet: None,
-    };
-    for (ln, raw) in text.lines().enumerate() {
-        let line = ln + 1;
-        let l = raw.trim();
-        if l.is_empty() || l.starts_with('#') || (rows.is_empty() && l.to_ascii_lowercase().starts_with("id")) {
-            continue;
-        }
-        let fields: Vec<&str> = l.split(',').map(str::trim).collect();
-        if fields.len() != 4 && fields.len() != 5 {
-            return Err(fe(
-                line,
-                1,
-                format!("{} columns; expected 4 (id,x,y,z) or 5 (id,x,y,z,r)", fields.len()),
-            ));
-        }
-        let id: u64 = fields[0]
-            .parse()
-            .map_err(|_| fe(line, 1, format!("column `id` = `{}` is not a non-negative integer", fields[0])))?;
-        let mut v = [0.0; 4];
-        let names = ["x", "y", "z", "r"];
-        for c in 1..fields.len() {
-            let x: f64 = fields[c]
-                .parse()
-                .map_err(|_| fe(line, c + 1, format!("column `{}` = `{}` is not a number", names[c - 1], fields[c])))?;
-            if !x.is_finite() {
-                return Err(fe(line, c + 1, format!("column `{}` = {x}; allowed: finite", names[c - 1])));
-            }
-            v[c - 1] = x;
-        }
-        let r = if fields.len() == 5 {
-            if v[3] <= 0.0 {
-                return Err(fe(line, 5, format!("column `r` = {} m; allowed: radius > 0", v[3])));
-            }
-            Some(v[3])
-        } else {
-            None
-        };
-        rows.push(CsvRow {
-            id,
-            pos: [v[0], v[1], v[2]],
-            r,
-            line,
-        });
-    }
-    Ok(rows)
-}
-
-fn make_particles(
-    src: &Source,
-    spec: &ScenarioFile,
-    domain: &Domain,
-    base: &Path,
-    mat_index: &HashMap<String, u16>,
-) -> Result<(Particles, u64), ScenarioError> {
-    let names: Vec<&str> = spec.materials.iter().map(|m| m.name.as_str()).collect();
-    // pass 1: validate sources, read files, find r_max
-    let mut csv: Vec<Option<(String, Vec<CsvRow>)>> = Vec::new();
-    let mut rmax: f64 = 0.0;
-    for (i, s) in spec.particles.iter().enumerate() {
-        let p = |k: &str| at!["particles", i, k];
-        if !mat_index.contains_key(&s.material) {
-            let hint = suggest(&s.material, names.iter().copied())
-                .map(|x| format!("; did you mean `{x}`?"))
-                .unwrap_or_default();
-            return Err(src.error_at(&p("material"), format!("key `material`: unknown material `{}`{hint}", s.material)));
-        }
-        let n_kinds = s.file.is_some() as u8 + s.lattice.is_some() as u8 + s.random.is_some() as u8;
-        if n_kinds != 1 {
-            return Err(src.error_at(
-                &at!["particles", i],
-                format!("particles[{i}]: give exactly one of `file`, `lattice` or `random` (found {n_kinds})"),
-            ));
-        }
-        if !(s.max_overlap >= 0.0 && s.max_overlap <= 0.5) {
-            return Err(src.error_at(
-                &p("max_overlap"),
-                format!(
-                    "key `max_overlap` = {}; allowed: 0 ≤ max_overlap ≤ 0.5 (fraction of the smaller radius)",
-                    s.max_overlap
-                ),
-            ));
-        }
-        for (k, v) in [("velocity", &s.velocity), ("angular_velocity", &s.angular_velocity)] {
-            if !finite3(v) {
-                return Err(src.error_at(&p(k), format!("key `{k}` = {}; allowed: finite", fmt3(v))));
-            }
-        }
-        let rr = radii(src, s, i, s.file.is_none())?;
-        if let Some(f) = &s.file {
-            let path = base.join(f);
-            let text = std::fs::read_to_string(&path).map_err(|err| {
-                src.error_at(
-                    &p("file"),
-                    format!("key `file` = \"{f}\": cannot read the particle file {}: {err}", path.display()),
-                )
-            })?;
-            let fname = path.display().to_string();
-            let rows = read_csv(&fname, &text)?;
-            if rows.is_empty() {
-                return Err(src.error_at(
-                    &p("file"),
-                    format!("key `file` = \"{f}\": the particle file {fname} lists no particles"),
-                ));
-            }
-            for row in &rows {
-                let r = match (row.r, rr) {
-                    (Some(r), _) => r,
-                    (None, Some((a, _))) => a,
-                    (None, None) => {
-                        return Err(ScenarioError {
-                            file: fname.clone(),
-                            line: row.line,
-                            column: 1,
-                            message: format!(
-                                "no radius: this row has no `r` column and particles[{i}] of {} gives no `radius` (m)",
-                                src.name
-                            ),
-                            snippet: None,
-                        })
-                    }
-                };
-                rmax = rmax.max(r);
-            }
-            csv.push(Some((fname, rows)));
-        } else {
-            rmax = rmax.max(rr.map(|x| x.1).unwrap_or(0.0));
-            csv.push(None);
-        }
-    }
-    let mut particles = Particles::default();
-    let mut origin: Vec<Origin> = Vec::new();
-    let mut grid = Grid::new(domain, (2.0 * rmax).max(1e-300));
-    let mut near = Vec::new();
-    let mut rng_state = spec.seed;
-    for (i, s) in spec.particles.iter().enumerate() {
-        let mat = mat_index[&s.material];
-        let rho = spec.materials[mat as usize].density;
-        let v = Vec3::from(s.velocity);
-        let w = Vec3::from(s.angular_velocity);
-        let push = |particles: &mut Particles, origin: &mut Vec<Origin>, grid: &mut Grid, id: u64, x: Vec3, r: f64, o: Origin| {
-            let k = particles.len();
-            particles.push_sphere(id, x, r, rho, mat);
-            particles.vel[k] = v;
-            particles.omega[k] = w;
-            origin.push(o);
-            grid.insert(&x, k as u32);
-        };
-        if let Some((fname, rows)) = &csv[i] {
-            let r0 = s.radius.or(s.radius_range.map(|x| x[0]));
-            for row in rows {
-                let x = Vec3::from(row.pos);
-                for a in 0..3 {
-                    if !domain.periodic[a] && (x[a] < domain.lo[a] || x[a] > domain.hi[a]) {
-                        return Err(ScenarioError {
-                            file: fname.clone(),
-                            line: row.line,
-                            column: 1,
-                            message: format!(
-                                "particle id {} at {} = {} m is outside the domain [{}, {}] m (non-periodic axis); allowed: inside the domain",
-                                row.id,
-                                ["x", "y", "z"][a],
-                                x[a],
-                                domain.lo[a],
-                                domain.hi[a]
-                            ),
-                            snippet: None,
-                        });
-                    }
-                }
-                let r = row.r.or(r0).unwrap_or(0.0);
-                push(
-                    &mut particles,
-                    &mut origin,
-                    &mut grid,
-                    row.id,
-                    x,
-                    r,
-                    Origin::Csv {
-                        file: fname.clone(),
-                        line: row.line,
-                        source: i,
-                    },
-                );
-            }
-            continue;
-        }
-        let (rmin_s, rmax_s) = radii(src, s, i, true)?.unwrap_or((0.0, 0.0));
-        let mut rng = SplitMix64::new(s.seed.unwrap_or(spec.seed.wrapping_add(i as u64)));
-        let first = match s.first_id {
-            Some(f) => f,
-            None => particles.id.iter().max().map_or(1, |m| m + 1),
-        };
-        let radius = |rng: &mut SplitMix64| {
-            if rmax_s > rmin_s {
-                rng.range(rmin_s, rmax_s)
-            } else {
-                rmin_s
-            }
-        };
-        if let Some(l) = &s.lattice {
-            let sp = l.spacing.unwrap_or(2.1 * rmax_s);
-            if !(sp >= 2.0 * rmax_s && sp.is_finite()) {
-                return Err(src.error_at(
-                    &at!["particles", i, "lattice", "spacing"],
-                    format!("key `spacing` = {sp} m; allowed: ≥ 2 r_max = {:.4e} m (no overlaps)", 2.0 * rmax_s),
-                ));
-            }
-            check_box(src, i, "lattice", &l.lo, &l.hi, domain, rmax_s)?;
-            let n: Vec<usize> = (0..3)
-                .map(|a| (((l.hi[a] - l.lo[a] - 2.0 * rmax_s) / sp).floor() as usize) + 1)
-                .collect();
-            let sites = n[0] * n[1] * n[2];
-            let count = l.count.unwrap_or(sites);
-            if count == 0 || count > sites {
-                return Err(src.error_at(
-                    &at!["particles", i, "lattice", "count"],
-                    format!("key `count` = {count}; allowed: 1 ≤ count ≤ {sites} (sites of the box at spacing {sp:.4e} m)"),
-                ));
-            }
-            let mut id = first;
-            'outer: for kz in 0..n[2] {
-                for ky in 0..n[1] {
-                    for kx in 0..n[0] {
-                        if (id - first) as usize >= count {
-                            break 'outer;
-                        }
-                        let x = Vec3::new(
-                            l.lo[0] + rmax_s + kx as f64 * sp,
-                            l.lo[1] + rmax_s + ky as f64 * sp,
-                            l.lo[2] + rmax_s + kz as f64 * sp,
-                        );
-                        let r = radius(&mut rng);
-                        push(&mut particles, &mut origin, &mut grid, id, x, r, Origin::Generated { source: i });
-                        id += 1;
-                    }
-                }
-            }
-        } else if let Some(rs) = &s.random {
-            check_box(src, i, "random", &rs.lo, &rs.hi, domain, rmax_s)?;
-            if rs.count == 0 {
-                return Err(src.error_at(&at!["particles", i, "random", "count"], "key `count` = 0; allowed: ≥ 1"));
-            }
-            let attempts = rs.max_attempts.unwrap_or(1000).max(1);
-            for q in 0..rs.count {
-                let r = radius(&mut rng);
-                let mut placed = false;
-                for _ in 0..attempts {
-                    let x = Vec3::new(
-                        rng.range(rs.lo[0] + r, rs.hi[0] - r),
-                        rng.range(rs.lo[1] + r, rs.hi[1] - r),
-                        rng.range(rs.lo[2] + r, rs.hi[2] - r),
-                    );
-                    grid.near(&x, &mut near);
-                    if near
-                        .iter()
-                        .all(|&k| grid.sep(&x, &particles.pos[k as usize]) >= r + particles.radius[k as usize])
-                    {
-                        push(
-                            &mut particles,
-                            &mut origin,
-                            &mut grid,
-                            first + q as u64,
-                            x,
-                            r,
-                            Origin::Generated { source: i },
-                        );
-                        placed = true;
-                        break;
-                    }
-                }
-                if !placed {
-                    let vol: f64 = (0..3).map(|a| rs.hi[a] - rs.lo[a]).product();
-                    return Err(src.error_at(
-                        &at!["particles", i, "random", "count"],
-                        format!(
-                            "key `count` = {}: could only insert {q} particles without overlap ({attempts} attempts each; solid fraction so far {:.3}); \
-                             allowed: fewer particles or a larger box (random insertion jams near a solid fraction of 0.3)",
-                            rs.count,
-                            particles.radius.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r).sum::<f64>() / vol
-                        ),
-                    ));
-                }
-            }
-        }
-        rng_state = rng.state;
-    }
-    // ids unique, no overlaps beyond the allowed ones
-    let mut ids: HashMap<u64, usize> = HashMap::new();
-    for k in 0..particles.len() {
-        if let Some(j) = ids.insert(particles.id[k], k) {
-            let msg = format!(
-                "particle id {} appears twice ({} and {}); allowed: unique ids",
-                particles.id[k],
-                origin[j].describe(),
-                origin[k].describe()
-            );
-            return Err(located(src, &origin[k], msg));
-        }
-    }
-    for k in 0..particles.len() {
-        grid.near(&particles.pos[k], &mut near);
-        for &j in near.iter() {
-            let j = j as usize;
-            if j >= k {
-                continue;
-            }
-            let (ri, rj) = (particles.radius[k], particles.radius[j]);
-            let overlap = ri + rj - grid.sep(&particles.pos[k], &particles.pos[j]);
-            let tol = spec.particles[origin[k].source()]
-                .max_overlap
-                .max(spec.particles[origin[j].source()].max_overlap)
-                * ri.min(rj);
-            if overlap > tol {
-                let msg = format!(
-                    "particles id {} ({}) and id {} ({}) overlap by {:.4e} m ({:.2} % of the smaller radius); allowed: ≤ max_overlap × r = {:.4e} m \
-                     (set `max_overlap` in [[particles]] to accept settled beds)",
-                    particles.id[j],
-                    origin[j].describe(),
-                    particles.id[k],
-                    origin[k].describe(),
-                    overlap,
-                    100.0 * overlap / ri.min(rj),
-                    tol
-                );
-                return Err(located(src, &origin[k], msg));
-            }
-        }
-    }
-    Ok((particles, rng_state))
-}
-
-fn located(src: &Source, o: &Origin, msg: String) -> ScenarioError {
-    match o {
-        Origin::Csv { file, line, .. } => ScenarioError {
-            file: file.clone(),
-            line: *line,
-            column: 1,
-            message: msg,
-            snippet: None,
-        },
-        Origin::Generated { source } => {
-            let s = &at!["particles", *source];
-            let key = ["random", "lattice"]
-                .into_iter()
-                .find(|k| src.span_of(&[s[0].clone(), s[1].clone(), Seg::from(*k)]).is_some());
-            match key {
-                Some(k) => src.error_at(&at!["particles", *source, k], format!("key `{k}`: {msg}")),
-                None => src.error_at(s, msg),
-            }
-        }
-    }
-}
-
 /// The resolved absolute directory of a scenario file (for relative particle files).
 pub fn base_dir(path: &Path) -> PathBuf {
     path.parent().map(Path::to_path_buf).unwrap_or_default()
 }
-
-/// Every scenario key: (table, key, unit, default, meaning). Printed by `dem models --markdown`.
-pub const KEYS: &[(&str, &str, &str, &str, &str)] = &[
-    ("(top level)", "description", "-", "none", "free text describing the scenario"),
-    ("(top level)", "gravity", "m/s²", "[0, 0, 0]", "gravitational acceleration"),
-    (
-        "(top level)",
-        "dt",
-        "s",
-        "0.2 × stability limit",
-        "time step; refused above the stability limit unless `force_dt`",
-    ),
-    ("(top level)", "force_dt", "-", "false", "accept a `dt` above the stability limit"),
-    ("(top level)", "skin", "m", "0.2 × mean radius", "neighbour-list skin, ≥ 0"),
-    ("(top level)", "seed", "-", "0", "seed of the particle generators"),
-    ("[domain]", "lo", "m", "required", "lower corner [x, y, z]"),
-    ("[domain]", "hi", "m", "required", "upper corner; hi > lo on every axis"),
-    (
-        "[domain]",
-        "periodic",
-        "-",
-        "[false, false, false]",
-        "periodicity per axis; a periodic axis must be ≥ 3 interaction cells long",
-    ),
-    (
-        "[[material]]",
-        "name",
-        "-",
-        "required",
-        "name used by interactions, walls and particles",
-    ),
-    ("[[material]]", "density", "kg/m³", "2500", "density, > 0"),
-    (
-        "[[material]]",
-        "youngs_modulus",
-        "Pa",
-        "required",
-        "Young's modulus E > 0 (`inf`: rigid)",
-    ),
-    ("[[material]]", "poisson_ratio", "-", "required", "Poisson's ratio, −1 < ν < 0.5"),
-    (
-        "[[interaction]]",
-        "materials",
-        "-",
-        "required",
-        "the two material names, [\"a\", \"b\"]",
-    ),
-    (
-        "[[interaction]]",
-        "law",
-        "-",
-        "required",
-        "contact law `{ type = \"...\", ... }`; see the contact laws below",
-    ),
-    (
-        "[[wall]]",
-        "type",
-        "-",
-        "required",
-        "wall type; see the walls below (other keys are the wall's parameters)",
-    ),
-    ("[[particles]]", "material", "-", "required", "material name"),
-    (
-        "[[particles]]",
-        "file",
-        "-",
-        "-",
-        "CSV `id,x,y,z[,r]` (m) relative to the scenario; `#` lines and an `id,...` header skipped",
-    ),
-    (
-        "[[particles]]",
-        "lattice",
-        "-",
-        "-",
-        "`{ lo, hi, spacing = 2.1 r_max, count = all sites }`: simple cubic sites in a box (m)",
-    ),
-    (
-        "[[particles]]",
-        "random",
-        "-",
-        "-",
-        "`{ lo, hi, count, max_attempts = 1000 }`: random sequential insertion in a box, no overlaps",
-    ),
-    (
-        "[[particles]]",
-        "radius",
-        "m",
-        "-",
-        "radius, > 0 (one of `radius`, `radius_range` for generated particles)",
-    ),
-    (
-        "[[particles]]",
-        "radius_range",
-        "m",
-        "-",
-        "uniform radii in [r_min, r_max], 0 < r_min ≤ r_max",
-    ),
-    ("[[particles]]", "velocity", "m/s", "[0, 0, 0]", "initial velocity"),
-    (
-        "[[particles]]",
-        "angular_velocity",
-        "rad/s",
-        "[0, 0, 0]",
-        "initial angular velocity",
-    ),
-    (
-        "[[particles]]",
-        "seed",
-        "-",
-        "seed + source index",
-        "seed of this source's generator",
-    ),
-    (
-        "[[particles]]",
-        "first_id",
-        "-",
-        "largest id so far + 1",
-        "id of the first generated particle",
-    ),
-    (
-        "[[particles]]",
-        "max_overlap",
-        "-",
-        "0",
-        "accepted overlap as a fraction of the smaller radius, in [0, 0.5]",
-    ),
-    ("[[stage]]", "name", "-", "stage N", "name for reports"),
-    (
-        "[[stage]]",
-        "time",
-        "s",
-        "-",
-        "duration (upper bound); `time` or `steps` is required",
-    ),
-    ("[[stage]]", "steps", "-", "-", "number of steps (upper bound)"),
-    (
-        "[[stage]]",
-        "kinetic_energy_below",
-        "J",
-        "-",
-        "end early when the kinetic energy is below this",
-    ),
-    (
-        "[[stage]]",
-        "kinetic_energy_ratio_below",
-        "-",
-        "-",
-        "end early when the kinetic energy is below this fraction of its peak in the stage, in (0, 1)",
-    ),
-    (
-        "[[stage]]",
-        "min_time",
-        "s",
-        "0",
-        "kinetic-energy conditions count only after this time into the stage",
-    ),
-    ("[[stage]]", "check_every", "-", "100", "steps between kinetic-energy tests"),
-    (
-        "[output]",
-        "vtu_every / vtu_interval",
-        "steps / s",
-        "first and last only",
-        "VTU snapshots (particles and walls) with PVD series",
-    ),
-    (
-        "[output]",
-        "csv_every / csv_interval",
-        "steps / s",
-        "100 steps",
-        "rows of series.csv (time, kinetic energy, contacts, wall forces)",
-    ),
-    (
-        "[output]",
-        "checkpoint_every / checkpoint_interval",
-        "steps / s",
-        "end and SIGINT/SIGTERM only",
-        "checkpoint.ckpt (atomic rewrite)",
-    ),
-];

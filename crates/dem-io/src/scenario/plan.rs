@@ -1,0 +1,210 @@
+//! `[[stage]]` and `[output]`: the stages of a run and how often each kind of output is
+//! written, validated into a [`Stage`] list and an [`OutputPlan`].
+
+// Key paths are built with `at![...]` (a Vec) and passed as slices.
+#![allow(clippy::useless_vec)]
+
+use super::ScenarioFile;
+use crate::at;
+use crate::locate::{ScenarioError, Seg, Source};
+use serde::Deserialize;
+
+/// `[[stage]]`: runs until one of its conditions holds. `time` or `steps` is required as an
+/// upper bound; the kinetic-energy conditions may end it earlier.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct StageSpec {
+    /// Name for reports (default `stage N`).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Duration (s), > 0.
+    #[serde(default)]
+    pub time: Option<f64>,
+    /// Number of steps, ≥ 1.
+    #[serde(default)]
+    pub steps: Option<u64>,
+    /// End when the kinetic energy (translational + rotational) is below this (J), ≥ 0.
+    #[serde(default)]
+    pub kinetic_energy_below: Option<f64>,
+    /// End when the kinetic energy is below this fraction of its peak in the stage, in (0, 1).
+    #[serde(default)]
+    pub kinetic_energy_ratio_below: Option<f64>,
+    /// Kinetic-energy conditions are not tested before this time into the stage (s), ≥ 0.
+    #[serde(default)]
+    pub min_time: f64,
+    /// Test the kinetic-energy conditions every this many steps (default 100).
+    #[serde(default)]
+    pub check_every: Option<u64>,
+}
+
+/// `[output]`: files written into the output folder and how often. For each kind give
+/// `*_every` (steps) or `*_interval` (s of simulated time), not both.
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// VTU snapshot every N steps (default: none besides the first and the last).
+    #[serde(default)]
+    pub vtu_every: Option<u64>,
+    /// VTU snapshot every this much simulated time (s).
+    #[serde(default)]
+    pub vtu_interval: Option<f64>,
+    /// CSV time-series row every N steps (default 100).
+    #[serde(default)]
+    pub csv_every: Option<u64>,
+    /// CSV time-series row every this much simulated time (s).
+    #[serde(default)]
+    pub csv_interval: Option<f64>,
+    /// Checkpoint every N steps (default: only at the end and on SIGINT/SIGTERM).
+    #[serde(default)]
+    pub checkpoint_every: Option<u64>,
+    /// Checkpoint every this much simulated time (s).
+    #[serde(default)]
+    pub checkpoint_interval: Option<f64>,
+}
+
+/// How often one kind of output is written.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Every {
+    /// Only at the start and the end.
+    Never,
+    /// Every N steps.
+    Steps(u64),
+    /// Every this many seconds of simulated time.
+    Interval(f64),
+}
+
+/// A validated stage.
+#[derive(Clone, Debug)]
+pub struct Stage {
+    /// Name for reports.
+    pub name: String,
+    /// Upper bound in steps, if given.
+    pub steps: Option<u64>,
+    /// Upper bound in simulated time (s), if given.
+    pub time: Option<f64>,
+    /// Kinetic-energy threshold (J).
+    pub ke_below: Option<f64>,
+    /// Kinetic-energy threshold relative to the stage's peak (-).
+    pub ke_ratio_below: Option<f64>,
+    /// Earliest time into the stage at which kinetic-energy conditions count (s).
+    pub min_time: f64,
+    /// Steps between kinetic-energy tests.
+    pub check_every: u64,
+}
+
+impl Stage {
+    /// Upper bound of the stage in steps at time step `dt` (s).
+    pub fn max_steps(&self, dt: f64) -> u64 {
+        let by_time = self.time.map(|t| (t / dt - 0.5).ceil().max(1.0) as u64);
+        match (self.steps, by_time) {
+            (Some(a), Some(b)) => a.min(b),
+            (Some(a), None) => a,
+            (None, Some(b)) => b,
+            (None, None) => 0,
+        }
+    }
+}
+
+/// The validated output plan.
+#[derive(Clone, Copy, Debug)]
+pub struct OutputPlan {
+    /// VTU/PVD snapshots.
+    pub vtu: Every,
+    /// CSV time series.
+    pub csv: Every,
+    /// Checkpoints.
+    pub checkpoint: Every,
+}
+
+/// Validates the stages and the output plan of `spec`.
+pub(super) fn stages_and_output(src: &Source, spec: &ScenarioFile) -> Result<(Vec<Stage>, OutputPlan), ScenarioError> {
+    let e = |p: Vec<Seg>, m: String| src.error_at(&p, m);
+    if spec.stages.is_empty() {
+        return Err(src.error_at_offset(0, "no [[stage]] table: at least one stage (with `time` or `steps`) is required"));
+    }
+    let mut stages = Vec::new();
+    for (i, s) in spec.stages.iter().enumerate() {
+        let p = |k: &str| at!["stage", i, k];
+        let name = s.name.clone().unwrap_or_else(|| format!("stage {}", i + 1));
+        if s.time.is_none() && s.steps.is_none() {
+            return Err(e(
+                at!["stage", i],
+                format!("stage `{name}`: give `time` (s) or `steps` as an upper bound; `kinetic_energy_below` may end it earlier"),
+            ));
+        }
+        if let Some(t) = s.time {
+            if !(t > 0.0 && t.is_finite()) {
+                return Err(e(
+                    p("time"),
+                    format!("key `time` = {t} s (stage `{name}`); allowed: a finite value > 0"),
+                ));
+            }
+        }
+        if s.steps == Some(0) {
+            return Err(e(p("steps"), format!("key `steps` = 0 (stage `{name}`); allowed: ≥ 1")));
+        }
+        if let Some(k) = s.kinetic_energy_below {
+            if !(k >= 0.0 && k.is_finite()) {
+                return Err(e(
+                    p("kinetic_energy_below"),
+                    format!("key `kinetic_energy_below` = {k} J (stage `{name}`); allowed: a finite value ≥ 0"),
+                ));
+            }
+        }
+        if let Some(r) = s.kinetic_energy_ratio_below {
+            if !(r > 0.0 && r < 1.0) {
+                return Err(e(
+                    p("kinetic_energy_ratio_below"),
+                    format!("key `kinetic_energy_ratio_below` = {r} (stage `{name}`); allowed: 0 < ratio < 1"),
+                ));
+            }
+        }
+        if !(s.min_time >= 0.0 && s.min_time.is_finite()) {
+            return Err(e(
+                p("min_time"),
+                format!("key `min_time` = {} s (stage `{name}`); allowed: a finite value ≥ 0", s.min_time),
+            ));
+        }
+        if s.check_every == Some(0) {
+            return Err(e(p("check_every"), format!("key `check_every` = 0 (stage `{name}`); allowed: ≥ 1")));
+        }
+        stages.push(Stage {
+            name,
+            steps: s.steps,
+            time: s.time,
+            ke_below: s.kinetic_energy_below,
+            ke_ratio_below: s.kinetic_energy_ratio_below,
+            min_time: s.min_time,
+            check_every: s.check_every.unwrap_or(100),
+        });
+    }
+    // output
+    let o = &spec.output;
+    let every = |steps: Option<u64>, interval: Option<f64>, ks: &str, ki: &str, default: Every| -> Result<Every, ScenarioError> {
+        match (steps, interval) {
+            (Some(_), Some(_)) => Err(e(
+                at!["output", ki],
+                format!("keys `{ks}` and `{ki}` are both given; allowed: one of them"),
+            )),
+            (Some(0), None) => Err(e(at!["output", ks], format!("key `{ks}` = 0; allowed: ≥ 1 (steps)"))),
+            (Some(n), None) => Ok(Every::Steps(n)),
+            (None, Some(t)) if !(t > 0.0 && t.is_finite()) => {
+                Err(e(at!["output", ki], format!("key `{ki}` = {t} s; allowed: a finite value > 0")))
+            }
+            (None, Some(t)) => Ok(Every::Interval(t)),
+            (None, None) => Ok(default),
+        }
+    };
+    let output = OutputPlan {
+        vtu: every(o.vtu_every, o.vtu_interval, "vtu_every", "vtu_interval", Every::Never)?,
+        csv: every(o.csv_every, o.csv_interval, "csv_every", "csv_interval", Every::Steps(100))?,
+        checkpoint: every(
+            o.checkpoint_every,
+            o.checkpoint_interval,
+            "checkpoint_every",
+            "checkpoint_interval",
+            Every::Never,
+        )?,
+    };
+    Ok((stages, output))
+}
