@@ -1,6 +1,6 @@
 //! The workspace's dependency rules, checked from the manifests: dem-core depends on no other
 //! workspace crate; dem-contact, dem-geometry and dem-bond do not depend on each other; nothing
-//! depends on dem-cli; and every declared dependency is used somewhere in its crate's sources
+//! depends on dem-cli but the downstream example (examples/custom-law); and every declared dependency is used somewhere in its crate's sources
 //! (an `extern` name search over src/, tests/, examples/ and benches/, like `cargo machete`).
 #![allow(clippy::unwrap_used)]
 
@@ -65,7 +65,11 @@ fn crate_graph_follows_the_layout_rules() {
         }
     }
     for (n, ds) in &graph {
-        assert!(!ds.contains(&"dem-cli".to_string()), "{n} depends on dem-cli");
+        // the downstream example builds its own `dem` binary on the CLI library, as a user's
+        // crate would; no crate of the framework itself does
+        if n != "dem-custom-law" {
+            assert!(!ds.contains(&"dem-cli".to_string()), "{n} depends on dem-cli");
+        }
     }
 }
 

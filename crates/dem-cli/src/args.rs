@@ -1,0 +1,130 @@
+//! The command-line syntax: subcommands and their options (clap derive).
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Discrete element simulations of powders and cementitious materials.
+#[derive(Parser, Debug)]
+#[command(name = "dem", version, about, long_about = None)]
+pub(crate) struct Cli {
+    #[command(subcommand)]
+    pub(crate) command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub(crate) enum Command {
+    /// Run a scenario file, writing VTU/PVD snapshots, a CSV series, checkpoints and
+    /// summary.json into the output folder.
+    Run(RunArgs),
+    /// Validate a scenario without running or writing anything: particle count, time step
+    /// against the stability limit, estimated cost.
+    Check {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+    },
+    /// Continue a run from a checkpoint, bit for bit.
+    Resume(ResumeArgs),
+    /// List every registered contact law, bond model and wall type with its parameters.
+    Models {
+        /// Print a Markdown reference page (docs/models.md).
+        #[arg(long)]
+        markdown: bool,
+    },
+    /// Time the step on the shared benchmark bed; prints one JSON line.
+    Bench(BenchCmd),
+    /// Simulate the Edinburgh Powder Tester for a material: fill, confined consolidation,
+    /// unloading, die removal and unconfined compression for every consolidation stress and
+    /// seed; writes flow_function.csv, PNG plots, per-run CSVs, VTU snapshots and summary.json.
+    Ept(EptArgs),
+    /// Coarse-grain snapshot files (particles and contacts CSV) into continuum fields (VTI, CSV,
+    /// PNG profiles), as described by a TOML file. Every key and every dump row is checked
+    /// before any work (exit 2 naming the file and key, or line and column); the output folders
+    /// are created when missing; nothing non-finite is written.
+    Cg {
+        /// The coarse-graining description (TOML).
+        config: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct EptArgs {
+    /// The material and test description (TOML), e.g. examples/ept/material.toml.
+    pub(crate) material: PathBuf,
+    /// Output folder (default: `<material name>_ept` in the current folder).
+    #[arg(long)]
+    pub(crate) out: Option<PathBuf>,
+    /// Worker threads (default: all cores); runs of the sweep go in parallel.
+    #[arg(long)]
+    pub(crate) threads: Option<usize>,
+    /// No progress output.
+    #[arg(long, short)]
+    pub(crate) quiet: bool,
+    /// Write into a non-empty output folder that holds something else. A folder holding an
+    /// interrupted sweep of the same material is continued without it (finished runs in
+    /// `OUT/runs/` are kept, the rest computed).
+    #[arg(long)]
+    pub(crate) force: bool,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct RunArgs {
+    /// The scenario file (TOML).
+    pub(crate) scenario: PathBuf,
+    /// Output folder (default: `<scenario name>_out` in the current folder).
+    #[arg(long)]
+    pub(crate) out: Option<PathBuf>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub(crate) threads: Option<usize>,
+    /// No progress, no timer report; warnings and errors only.
+    #[arg(long, short)]
+    pub(crate) quiet: bool,
+    /// Write into a non-empty output folder that holds something else than this scenario's
+    /// output, or start an unfinished run there over: the files dem wrote there (listed in its
+    /// manifest.json) are deleted, all others left alone.
+    #[arg(long)]
+    pub(crate) force: bool,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct ResumeArgs {
+    /// The checkpoint file (`checkpoint.ckpt` in a run's output folder).
+    pub(crate) checkpoint: PathBuf,
+    /// Output folder (default: the checkpoint's folder).
+    #[arg(long)]
+    pub(crate) out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub(crate) threads: Option<usize>,
+    /// No progress, no timer report.
+    #[arg(long, short)]
+    pub(crate) quiet: bool,
+    /// Write into a non-empty folder that holds other output.
+    #[arg(long)]
+    pub(crate) force: bool,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct BenchCmd {
+    /// Tiles of the bed in x.
+    #[arg(long, default_value_t = 1)]
+    pub(crate) nx: usize,
+    /// Tiles of the bed in y.
+    #[arg(long, default_value_t = 1)]
+    pub(crate) ny: usize,
+    /// Timed steps.
+    #[arg(long, default_value_t = 1000)]
+    pub(crate) steps: u64,
+    /// Worker threads.
+    #[arg(long, default_value_t = 1)]
+    pub(crate) threads: usize,
+    /// Untimed warm-up steps.
+    #[arg(long, default_value_t = 200)]
+    pub(crate) warmup: u64,
+    /// Contact law.
+    #[arg(long, default_value = "hertz_mindlin", value_parser = ["hertz_mindlin", "eepa"])]
+    pub(crate) law: String,
+    /// Bed file (CSV id,x,y,z); default: the shared benchmark bed.
+    #[arg(long)]
+    pub(crate) bed: Option<PathBuf>,
+}

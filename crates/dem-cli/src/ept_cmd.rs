@@ -1,0 +1,187 @@
+//! `dem ept`: the powder tester sweep with its progress bar, output folder rule, signals and
+//! continuation.
+
+use crate::args::EptArgs;
+use crate::{set_threads, InputError};
+use dem_io::run::OutDirError;
+use anyhow::Context;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Output-folder rule of `dem ept`: a missing or empty folder, or one holding the output of the
+/// same material file (its `material.toml` copy is identical), is written; anything else needs
+/// `--force`. A folder holding only the temporary of `material.toml` (a sweep killed while
+/// writing it) counts as empty. A folder of the same material holding an interrupted sweep is
+/// continued (see `cmd_ept`).
+pub(crate) fn check_ept_out(dir: &Path, text: &str, force: bool) -> anyhow::Result<()> {
+    if !dir.exists() || force {
+        return Ok(());
+    }
+    if !dir.is_dir() {
+        return Err(OutDirError(format!("output folder {}: exists and is not a folder", dir.display())).into());
+    }
+    let empty = std::fs::read_dir(dir)
+        .map(|d| d.flatten().all(|e| e.file_name() == "material.toml.tmp"))
+        .unwrap_or(false);
+    let same = std::fs::read_to_string(dir.join("material.toml"))
+        .map(|t| t == text)
+        .unwrap_or(false);
+    if empty || same {
+        return Ok(());
+    }
+    Err(OutDirError(format!(
+        "output folder {}: not empty and not the output of this material file; choose another --out or pass --force",
+        dir.display()
+    ))
+    .into())
+}
+
+struct EptBar {
+    bar: indicatif::ProgressBar,
+    t0: Instant,
+    steps: std::sync::Mutex<f64>,
+}
+
+impl dem_lab::ept::Progress for EptBar {
+    fn start(&self, fills: usize, runs: usize) {
+        self.bar.set_length((fills + runs) as u64);
+    }
+    fn fill_done(&self, seed: u64, steps: u64, particles: usize, _seconds: f64) {
+        self.add(steps as f64 * particles as f64);
+        self.bar
+            .println(format!("fill of seed {seed} settled ({particles} particles, {steps} steps)"));
+    }
+    fn run_reused(&self, r: &dem_lab::RunResult) {
+        self.bar.inc(1);
+        self.bar.println(format!(
+            "σc = {:>8.1} Pa, seed {}: finished earlier, not recomputed",
+            r.sigma_c, r.seed
+        ));
+    }
+    fn run_done(&self, r: &dem_lab::RunResult) {
+        self.add(r.steps as f64 * r.particles as f64);
+        self.bar.println(format!(
+            "σc = {:>8.1} Pa, seed {}: σu = {:>8.1} Pa at {:.2} % strain, K0 = {:.2}, fill porosity {:.3}",
+            r.sigma_c,
+            r.seed,
+            r.sigma_u,
+            100.0 * r.strain_at_peak,
+            r.k0,
+            r.fill_porosity
+        ));
+    }
+}
+
+impl EptBar {
+    fn add(&self, ps: f64) {
+        if let Ok(mut s) = self.steps.lock() {
+            *s += ps;
+            let rate = *s / self.t0.elapsed().as_secs_f64().max(1e-9);
+            self.bar.set_message(format!("{rate:.3e} particle-steps/s"));
+        }
+        self.bar.inc(1);
+    }
+}
+
+/// `dem ept`: validates the material file (every key, the time step, the memory, the step
+/// bound of every stage; exit 2 naming the key), then runs the sweep. SIGINT/SIGTERM stop it
+/// within a few hundred steps: the finished runs' flow-function points are written, the
+/// command to continue is printed and the exit code is 128 + the signal; a second signal ends
+/// the process at once. Running the same command again continues: finished runs (stored in
+/// `OUT/runs/`) are read back, the rest computed; a folder holding a complete sweep of the
+/// material is re-read with nothing recomputed (exit 0).
+pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
+    let stop = Arc::new(AtomicUsize::new(0));
+    let again = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&again))?;
+        signal_hook::flag::register(sig, Arc::clone(&again))?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&stop), sig as usize)?;
+    }
+    set_threads(a.threads)?;
+    let text = std::fs::read_to_string(&a.material)
+        .map_err(|e| InputError(format!("{}: cannot read the material file: {e}", a.material.display())))?;
+    let m = dem_lab::EptMaterial::from_str_named(&text, &a.material.display().to_string())?;
+    let out = a.out.clone().unwrap_or_else(|| {
+        let stem = a
+            .material
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "material".into());
+        PathBuf::from(format!("{stem}_ept"))
+    });
+    check_ept_out(&out, &text, a.force)?;
+    std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    dem_lab::ept::write_atomic(&out.join("material.toml"), text.as_bytes())?;
+    let bar = indicatif::ProgressBar::new(1);
+    if a.quiet || !std::io::stderr().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} fills+runs, ETA {eta} ({msg})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.enable_steady_tick(Duration::from_millis(500));
+    let eb = EptBar {
+        bar,
+        t0: Instant::now(),
+        steps: std::sync::Mutex::new(0.0),
+    };
+    let lines = dem_lab::ept::LineProgress;
+    let progress: Option<&dyn dem_lab::ept::Progress> = if a.quiet {
+        None
+    } else if std::io::stderr().is_terminal() {
+        Some(&eb)
+    } else {
+        Some(&lines)
+    };
+    let sweep = dem_lab::ept::run_sweep_until(&m, Some(&out), progress, Some(&stop))?;
+    eb.bar.finish_and_clear();
+    if let dem_lab::ept::SweepState::Interrupted { signal, missing } = &sweep.state {
+        let total = sweep.runs.len() + missing.len();
+        eprintln!(
+            "interrupted by signal {signal}: {} of {total} runs finished; their flow-function points are in {} (summary.json: \"state\": \"interrupted\")",
+            sweep.runs.len(),
+            out.join("flow_function.csv").display()
+        );
+        let mut cmd = format!("dem ept {} --out {}", a.material.display(), out.display());
+        if let Some(t) = a.threads {
+            cmd += &format!(" --threads {t}");
+        }
+        eprintln!(
+            "continue with: {cmd}   (finished runs are kept in {}, the rest are computed)",
+            out.join("runs").display()
+        );
+        return Ok(ExitCode::from(u8::try_from(128 + *signal).unwrap_or(255)));
+    }
+    if !a.quiet {
+        if sweep.reused == sweep.runs.len() {
+            println!(
+                "{}: the sweep of this material was already complete ({} runs); nothing recomputed (delete {} to recompute)",
+                out.display(),
+                sweep.runs.len(),
+                out.join("runs").display()
+            );
+        } else if sweep.reused > 0 {
+            println!(
+                "continued: {} of {} runs were finished earlier and not recomputed",
+                sweep.reused,
+                sweep.runs.len()
+            );
+        }
+        println!("flow function ({}):", out.join("flow_function.csv").display());
+        println!("{:>12} {:>12} {:>8} {:>10}", "sigma_c/Pa", "sigma_u/Pa", "ffc", "spread/Pa");
+        for f in &sweep.flow_function {
+            println!("{:>12.1} {:>12.1} {:>8.2} {:>10.1}", f.sigma_c, f.sigma_u, f.ffc, f.sigma_u_std);
+        }
+        println!(
+            "slope dσu/dσc = {:.4}; σu d²/f_atp vs (1-η)Z: R² = {:.3}; plots: flow_function.png, unconfined_stress_strain.png; {:.1} s",
+            sweep.slope, sweep.micro_fit.2, sweep.wall_seconds
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
