@@ -9,13 +9,15 @@
 //!   contact; F jumps from −2πwR* to 0 at δ = 0).
 //! * Damping from the Hertz tangent stiffness Sₙ = 2E*√(R*δ): −2√(5/6)(−β)√(Sₙm*) vₙ.
 //! * Mindlin tangential S_t = 8G*√(R*δ) with the Coulomb limit μ N_eff, N_eff = F + 2·2πwR*
-//!   (the LAMMPS critical force |F + 2F_pulloff|, equal to the Hertz force plus 2πwR*).
+//!   (the LAMMPS critical force |F + 2F_pulloff|, equal to the Hertz force plus 2πwR*). The spring
+//!   history is rescaled by default ([`TangentialHistory`], as in `hertz_mindlin`: force kept on
+//!   loading, scaled with S_t on unloading, S_t,old from δ_prev = δ + v_n Δt).
 //! * Rolling resistance limited by N_eff. Time step: the Rayleigh time.
 
 use crate::cohesive_common::{check_nonneg, deformable, rayleigh_limit};
 use crate::damping::{beta, TWO_SQRT_5_6};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
-use crate::tangential::spring_coulomb;
+use crate::tangential::{mindlin_loading_factor, spring_coulomb, TangentialHistory};
 use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
 use dem_core::{Contact, ContactForce, Vec3};
@@ -101,6 +103,7 @@ impl DmtConfig {
             friction: self.friction,
             rolling: self.rolling,
             rayleigh_mats: deformable(a, b),
+            tangential_history: TangentialHistory::default(),
         })
     }
 }
@@ -137,6 +140,8 @@ pub struct Dmt {
     pub rolling: RollingConfig,
     /// (G, ν) of the deformable materials, for the Rayleigh time.
     pub rayleigh_mats: Vec<(f64, f64)>,
+    /// Tangential spring history: rescaled (default, energy-consistent) or total.
+    pub tangential_history: TangentialHistory,
 }
 
 /// History of a DMT contact (reset at separation).
@@ -172,6 +177,9 @@ impl PairLaw for Dmt {
         let st = 8.0 * self.gstar * sqrt_rd;
         let ct = self.damping * (st * c.mstar).sqrt();
         let mut xi = Vec3::from(h.xi);
+        if self.tangential_history == TangentialHistory::Rescaled {
+            xi *= mindlin_loading_factor(c.delta, c.vn, c.dt);
+        }
         let ft = spring_coulomb(&mut xi, &c.n, st, ct, &c.vt, c.dt, self.friction * n_eff);
         h.xi = xi.into();
         let torque = rolling_torque_hist(&self.rolling, c, n_eff, sn, &mut h.m_roll);

@@ -55,7 +55,10 @@
 //! * Tangential: Mindlin S_t = κt 8G*√(R*δ) or linear S_t = κt n k₁ δ^(n−1) (κt = 2/7 and n = 1
 //!   is Thakur's k_t = 2/7 k₁), damping of the same form as the normal one, Coulomb limit
 //!   μ N_eff with N_eff = (F_hys − f0) + k_adh δˣ ≥ 0 (§1.7, the normal force measured from the
-//!   adhesive limit curve, no damping), reset on slip.
+//!   adhesive limit curve, no damping), reset on slip. History `tangential_history`: `"rescaled"`
+//!   (default; the elastic force is kept while S_t grows and scaled by S_t/S_t,old while it
+//!   shrinks, S_t,old from the overlap of the previous step `delta_prev`, already in the history)
+//!   or `"total"` (F_t = −S_t(δ) ξ on the accumulated displacement, not conservative).
 //! * Rolling: [`rolling_torque`] with F_N = N_eff and Sₙ of the active branch (§1.8).
 //!
 //! # Time step
@@ -67,7 +70,7 @@
 use crate::cohesive_common::{check_nonneg, check_pos, Power};
 use crate::damping::{beta, TWO_SQRT_5_6};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
-use crate::tangential::spring_coulomb;
+use crate::tangential::{rescale_spring, spring_coulomb, TangentialHistory};
 use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
 use dem_core::{Contact, ContactForce, Vec3};
@@ -143,6 +146,9 @@ pub struct EepaConfig {
     /// Tangential stiffness multiplier κt (-), ≥ 0; default 1 for mindlin, 2/7 for linear.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tangential_stiffness_multiplier: Option<f64>,
+    /// Tangential spring history: rescaled (default, energy-consistent) or total.
+    #[serde(default)]
+    pub tangential_history: TangentialHistory,
     /// Rolling resistance (limited by N_eff).
     #[serde(default)]
     pub rolling: RollingConfig,
@@ -177,6 +183,7 @@ impl Default for EepaConfig {
             friction: 0.0,
             tangential: TangentialModel::Mindlin,
             tangential_stiffness_multiplier: None,
+            tangential_history: TangentialHistory::Rescaled,
             rolling: RollingConfig::None,
             dt_reference_overlap: 0.05,
         }
@@ -262,6 +269,12 @@ pub const PARAMS: &[ParamDoc] = &[
         unit: "-",
         default: "1 (mindlin), 2/7 (linear)",
         doc: "κt ≥ 0",
+    },
+    ParamDoc {
+        name: "tangential_history",
+        unit: "-",
+        default: "\"rescaled\"",
+        doc: "\"rescaled\" (force kept while S_t grows, scaled with S_t while it shrinks: energy-consistent) | \"total\" (−S_t(δ) ξ)",
     },
     ParamDoc {
         name: "rolling",
@@ -418,6 +431,7 @@ impl EepaConfig {
             friction: self.friction,
             tangential: self.tangential,
             kt_mult,
+            tangential_history: self.tangential_history,
             gstar: if gstar.is_finite() { gstar } else { 0.0 },
             rolling: self.rolling,
             dt_reference_overlap: self.dt_reference_overlap,
@@ -462,6 +476,8 @@ pub struct Eepa {
     pub tangential: TangentialModel,
     /// Tangential stiffness multiplier κt (-).
     pub kt_mult: f64,
+    /// Tangential spring history: rescaled (energy-consistent) or total.
+    pub tangential_history: TangentialHistory,
     /// Effective shear modulus G* (Pa), 0 when both materials are rigid.
     pub gstar: f64,
     /// Rolling resistance.
@@ -563,6 +579,17 @@ impl Eepa {
         }
     }
 
+    /// Tangential stiffness S_t (N/m) at overlap `delta` ≥ 0 (m) of a contact of effective
+    /// radius `rstar` (m): κt 8G*√(R*δ) (mindlin) or κt n k₁ δ^(n−1) (linear).
+    #[inline(always)]
+    pub fn tangential_stiffness(&self, rstar: f64, delta: f64) -> f64 {
+        self.kt_mult
+            * match self.tangential {
+                TangentialModel::Mindlin => 8.0 * self.gstar * (rstar * delta).sqrt(),
+                TangentialModel::Linear => self.n.value() * self.k1_of(rstar) * self.n.pow_minus_one(delta),
+            }
+    }
+
     /// The normal part of one step: updates the plastic history (not ξ or the rolling torque)
     /// and returns F_hys, Sₙ, N_eff, k_adh and the branch.
     #[inline(always)]
@@ -640,15 +667,16 @@ impl PairLaw for Eepa {
             *h = EepaHistory::default();
             return ContactForce::default();
         }
+        let delta_prev = h.delta_prev;
         let nf = self.normal(c, h);
         let f_n = nf.f_hys - self.damping * (nf.s_n * c.mstar).sqrt() * c.vn;
-        let st = self.kt_mult
-            * match self.tangential {
-                TangentialModel::Mindlin => 8.0 * self.gstar * (c.rstar * c.delta).sqrt(),
-                TangentialModel::Linear => self.n.value() * self.k1_of(c.rstar) * self.n.pow_minus_one(c.delta),
-            };
+        let st = self.tangential_stiffness(c.rstar, c.delta);
         let ct = self.damping * (st * c.mstar).sqrt();
         let mut xi = Vec3::from(h.xi);
+        if self.tangential_history == TangentialHistory::Rescaled && delta_prev < c.delta {
+            // loading (S_t grows with δ): keep the elastic force
+            rescale_spring(&mut xi, self.tangential_stiffness(c.rstar, delta_prev), st);
+        }
         let ft = spring_coulomb(&mut xi, &c.n, st, ct, &c.vt, c.dt, self.friction * nf.n_eff);
         h.xi = xi.into();
         let torque = rolling_torque_hist(&self.rolling, c, nf.n_eff, nf.s_n, &mut h.m_roll);

@@ -3,14 +3,18 @@
 //! * Normal: F = 4/3 E* √R* δ^{3/2}, tangent stiffness S_n = 2 E* √(R* δ).
 //! * Damping: F_d = −2√(5/6) β √(S_n m*) v_n, the tensile part of the damped force kept (so the
 //!   restitution equals the input `e`, Chung & Ooi Test 3).
-//! * Tangential: Mindlin spring S_t = 8 G* √(R* δ) on the accumulated tangential displacement,
-//!   damping −2√(5/6) β √(S_t m*) v_t, Coulomb limit μ F_el on the elastic (Hertz) normal
-//!   force, with reset on slip.
+//! * Tangential: Mindlin spring S_t = 8 G* √(R* δ), damping −2√(5/6) β √(S_t m*) v_t, Coulomb
+//!   limit μ F_el on the elastic (Hertz) normal force, with reset on slip. The spring history is
+//!   rescaled by default ([`TangentialHistory::Rescaled`]: the elastic force is kept while δ
+//!   grows and scales with S_t while δ shrinks; S_t,old/S_t = √(δ_prev/δ) with the previous
+//!   overlap δ_prev = δ + v_n Δt, so the 24-byte history stays); the field
+//!   [`HertzMindlin::tangential_history`] = `Total` gives the accumulated-displacement form
+//!   F_t = −S_t(δ) ξ of EDEM/LIGGGHTS, which creates energy on closed no-slip loops.
 //! * Rolling: none, constant torque or EPSD ([`RollingConfig`]), limited by the elastic normal force.
 
 use crate::damping::{beta, hertz_coefficient};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
-use crate::tangential::spring_coulomb;
+use crate::tangential::{mindlin_loading_factor, spring_coulomb, TangentialHistory};
 use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
 use dem_core::{Contact, ContactForce, Vec3};
@@ -56,8 +60,10 @@ pub const PARAMS: &[ParamDoc] = &[
 pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
     kind: "contact law",
     name: "hertz_mindlin",
-    summary: "Hertz normal force with Mindlin no-slip tangential spring (EDEM/LIGGGHTS form); damping from e; \
-              E and ν from the materials; stability limit: the Rayleigh time of the smallest particle",
+    summary: "Hertz normal force with Mindlin no-slip tangential spring (EDEM/LIGGGHTS form) whose force is kept \
+              on loading and rescaled with the stiffness on unloading (energy-consistent, Thornton / LAMMPS \
+              mindlin/rescale); damping from e; E and ν from the materials; stability limit: the Rayleigh time of \
+              the smallest particle",
     params: PARAMS,
 };
 dem_core::register_descriptor!(DESCRIPTOR);
@@ -91,6 +97,7 @@ impl HertzMindlinConfig {
             rolling: self.rolling,
             rayleigh_mats: mats,
             ct_over_cn: (4.0 * gstar / estar).sqrt(),
+            tangential_history: TangentialHistory::default(),
         })
     }
 }
@@ -129,6 +136,8 @@ pub struct HertzMindlin {
     pub rayleigh_mats: Vec<(f64, f64)>,
     /// √(4G*/E*) = c_t/c_n, precomputed.
     pub ct_over_cn: f64,
+    /// Tangential spring history: rescaled (default, energy-consistent) or total.
+    pub tangential_history: TangentialHistory,
 }
 
 /// History of a Hertz-Mindlin contact.
@@ -174,6 +183,10 @@ impl HertzMindlin {
         // c_t = −2√(5/6) β √(S_t m*) = c_n √(S_t/S_n), and S_t/S_n = 4G*/E* is constant.
         let ct = cn * self.ct_over_cn;
         let mut x = Vec3::from(*xi);
+        if self.tangential_history == TangentialHistory::Rescaled {
+            // S_t ∝ √δ: on loading keep the elastic force, on unloading keep ξ
+            x *= mindlin_loading_factor(c.delta, c.vn, c.dt);
+        }
         // Coulomb limit on the elastic normal force (contact-models.md §3.1: |F_t| ≤ μ F_n with F_n
         // the Hertz force). Since c_n depends on δ only, the damping impulse over a collision is
         // −∮c_n dδ = 0, so the friction impulse of a sliding impact is exactly μ × the normal

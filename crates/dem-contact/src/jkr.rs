@@ -33,7 +33,9 @@
 //!
 //! Sₙ = 2E*a (N/m); damping −2√(5/6)(−β)√(Sₙm*) vₙ; Mindlin tangential S_t = 8G*a with the
 //! same damping form and the Coulomb limit μ N_eff, N_eff = F + 3π w R* = F + 2|F_c| (LAMMPS
-//! critical force, > 0 on the stable branch); rolling resistance limited by N_eff.
+//! critical force, > 0 on the stable branch); rolling resistance limited by N_eff. The spring
+//! history is rescaled by default ([`TangentialHistory`]: force kept while a grows, scaled with
+//! S_t while a shrinks; S_t,old = 8G*a from the radius of the previous step kept in the history).
 //!
 //! # Time step
 //!
@@ -42,7 +44,7 @@
 use crate::cohesive_common::{check_nonneg, check_pos, deformable, rayleigh_limit};
 use crate::damping::{beta, TWO_SQRT_5_6};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
-use crate::tangential::spring_coulomb;
+use crate::tangential::{rescale_spring, spring_coulomb, TangentialHistory};
 use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
 use dem_core::{Contact, ContactForce, Vec3};
@@ -147,6 +149,7 @@ impl JkrConfig {
             rolling: self.rolling,
             range: -jkr_break_off_overlap(w, estar, self.range_radius),
             rayleigh_mats: deformable(a, b),
+            tangential_history: TangentialHistory::default(),
         })
     }
 }
@@ -246,6 +249,8 @@ pub struct Jkr {
     pub range: f64,
     /// (G, ν) of the deformable materials, for the Rayleigh time.
     pub rayleigh_mats: Vec<(f64, f64)>,
+    /// Tangential spring history: rescaled (default, energy-consistent) or total.
+    pub tangential_history: TangentialHistory,
 }
 
 /// History of a JKR contact.
@@ -254,7 +259,8 @@ pub struct Jkr {
 pub struct JkrHistory {
     /// 1 while the contact exists (from the first δ > 0 until δ ≤ δc), else 0.
     pub in_contact: f64,
-    /// Contact radius a of the last step (m), for output.
+    /// Contact radius a of the last step (m): the Newton start and S_t,old = 8G*a of the
+    /// rescaled tangential history; also for output.
     pub a: f64,
     /// Tangential spring displacement ξ (m).
     pub xi: [f64; 3],
@@ -281,7 +287,8 @@ impl PairLaw for Jkr {
             return ContactForce::default();
         }
         h.in_contact = 1.0;
-        let a = jkr_contact_radius_from(d, c.rstar, self.k, h.a);
+        let a_old = h.a;
+        let a = jkr_contact_radius_from(d, c.rstar, self.k, a_old);
         h.a = a;
         let f = jkr_force(self.estar, self.w, c.rstar, a);
         let sn = 2.0 * self.estar * a;
@@ -290,6 +297,10 @@ impl PairLaw for Jkr {
         let st = 8.0 * self.gstar * a;
         let ct = self.damping * (st * c.mstar).sqrt();
         let mut xi = Vec3::from(h.xi);
+        if self.tangential_history == TangentialHistory::Rescaled {
+            // S_t = 8G*a: the ratio of the radii is the ratio of the stiffnesses
+            rescale_spring(&mut xi, a_old, a);
+        }
         let ft = spring_coulomb(&mut xi, &c.n, st, ct, &c.vt, c.dt, self.friction * n_eff);
         h.xi = xi.into();
         let torque = rolling_torque_hist(&self.rolling, c, n_eff, sn, &mut h.m_roll);

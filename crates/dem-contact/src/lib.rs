@@ -29,6 +29,7 @@ pub use jkr::{Jkr, JkrConfig};
 pub use linear::{LinearConfig, LinearSpringDashpot};
 pub use luding::{Luding, LudingConfig};
 pub use rolling::RollingConfig;
+pub use tangential::TangentialHistory;
 
 /// Call once from a binary so the linker keeps this crate's law registrations.
 #[inline(never)]

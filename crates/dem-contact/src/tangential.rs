@@ -1,6 +1,73 @@
-//! Tangential spring with the Coulomb limit and reset on slip.
+//! Tangential spring with the Coulomb limit and reset on slip, and the energy-consistent
+//! (rescaled) history of a spring whose stiffness changes with the overlap.
+//!
+//! # Total and rescaled history
+//!
+//! The history is the spring displacement ξ (m); the elastic force is F_el = −k_t ξ with the
+//! current stiffness k_t (N/m). In the **total** form ξ is the accumulated tangential displacement
+//! (ξ += v_t Δt), so F_el = −k_t(δ) ξ. With a stiffness that depends on the overlap δ this is not
+//! conservative: a closed no-slip loop (shear at δ₁, compress to δ₂ > δ₁, unshear, decompress)
+//! returns energy ½(k_t(δ₂) − k_t(δ₁)) ξ² (J) per cycle that nothing put in.
+//!
+//! The **rescaled** form (Thornton et al. 2011, 2013; LAMMPS granular `mindlin/rescale`) is the
+//! incremental force update F_el ← F_el − k_t v_t Δt while the stiffness grows (loading), and
+//! F_el ← F_el·k_t/k_t,old while it shrinks (unloading). Kept as a displacement this is, before
+//! the usual ξ += v_t Δt and the Coulomb limit: ξ ← ξ·k_t,old/k_t on loading, ξ unchanged on
+//! unloading ([`rescale_spring`]). Its tangential elastic energy ½|F_el|²/k_t never grows without
+//! work put in (on the closed loop above it dissipates instead). The laws derive k_t,old from
+//! history they already keep, or from the previous overlap δ + v_n Δt (see each law), so the
+//! rescaled form needs no extra history.
 
 use dem_core::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// How the spring displacement of a tangential spring whose stiffness k_t (N/m) changes with the
+/// overlap is carried from one step to the next (see the module docs).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum TangentialHistory {
+    /// Energy-consistent incremental update: the elastic force is kept while k_t grows and
+    /// scaled by k_t,new/k_t,old while k_t shrinks (Thornton; LAMMPS `mindlin/rescale`).
+    #[default]
+    Rescaled,
+    /// F_el = −k_t(δ) ξ on the accumulated tangential displacement ξ (m) (EDEM/LIGGGHTS form);
+    /// not conservative when k_t changes.
+    Total,
+}
+
+impl TangentialHistory {
+    /// Name in scenario files (`"rescaled"` or `"total"`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TangentialHistory::Rescaled => "rescaled",
+            TangentialHistory::Total => "total",
+        }
+    }
+}
+
+/// Rescaled history for a stiffness change from `kt_old` to `kt` (both N/m, ≥ 0): on loading
+/// (`kt > kt_old`) ξ (m) is scaled by `kt_old/kt`, which keeps the elastic force −k_t ξ; on
+/// unloading ξ is kept, so the force scales with the stiffness.
+#[inline(always)]
+pub fn rescale_spring(xi: &mut Vec3, kt_old: f64, kt: f64) {
+    if kt > kt_old {
+        *xi *= kt_old / kt;
+    }
+}
+
+/// The loading factor k_t,old/k_t (-) of a stiffness ∝ √δ (Mindlin, 8G*√(R*δ)) at overlap
+/// `delta` > 0 (m), with the previous overlap taken as δ + v_n Δt (`vn` the normal relative
+/// velocity, m/s, negative approaching; `dt` in s): the positions of a step move with the
+/// velocities the pair pass sees, so this is the overlap of the previous step to second order
+/// in the tangential displacement per step. 1 when the contact is not being compressed.
+#[inline(always)]
+pub fn mindlin_loading_factor(delta: f64, vn: f64, dt: f64) -> f64 {
+    if vn < 0.0 {
+        ((delta + vn * dt).max(0.0) / delta).sqrt()
+    } else {
+        1.0
+    }
+}
 
 /// Rotates a stored tangential vector onto the current tangent plane (normal `n`), keeping its
 /// length, so that a contact that rolls or rotates as a whole keeps its spring.
@@ -20,7 +87,8 @@ pub fn rotate_onto_plane(v: Vec3, n: &Vec3) -> Vec3 {
 
 /// One step of a tangential spring-dashpot with a Coulomb limit.
 ///
-/// * `xi`: spring displacement (m), history; updated in place.
+/// * `xi`: spring displacement (m), history; updated in place (for the rescaled history, call
+///   [`rescale_spring`] first).
 /// * `kt`: tangent stiffness (N/m), `ct`: damping coefficient (N·s/m).
 /// * `vt`: tangential relative velocity (m/s), `dt` (s).
 /// * `limit`: largest tangential force magnitude μ N (N), ≥ 0.
@@ -41,4 +109,24 @@ pub fn spring_coulomb(xi: &mut Vec3, n: &Vec3, kt: f64, ct: f64, vt: &Vec3, dt: 
     };
     *xi = x;
     f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rescale_keeps_the_force_on_loading_and_the_spring_on_unloading() {
+        let xi0 = Vec3::new(2e-7, -1e-7, 0.0);
+        let mut xi = xi0;
+        rescale_spring(&mut xi, 1e4, 2e4);
+        assert!((xi * 2e4 - xi0 * 1e4).norm() <= 1e-15 * (xi0 * 1e4).norm());
+        let mut xi = xi0;
+        rescale_spring(&mut xi, 2e4, 1e4);
+        assert_eq!(xi, xi0);
+        // √δ stiffness: compressing from 1 µm to 4 µm halves ξ; no compression, no change
+        assert!((mindlin_loading_factor(4e-6, -3e-6 / 1e-7, 1e-7) - 0.5).abs() < 1e-15);
+        assert_eq!(mindlin_loading_factor(4e-6, 1.0, 1e-7), 1.0);
+        assert_eq!(mindlin_loading_factor(1e-6, -20.0, 1e-7), 0.0);
+    }
 }
