@@ -51,7 +51,7 @@ pub(crate) fn cmd_check(path: &Path) -> anyhow::Result<ExitCode> {
     let mut total = 0u64;
     for (i, s) in sc.stages.iter().enumerate() {
         let n = s.max_steps(sim.dt);
-        total += n;
+        total = total.saturating_add(n);
         let mut until = Vec::new();
         if let Some(t) = s.time {
             until.push(format!("time {t} s"));

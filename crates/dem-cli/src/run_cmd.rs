@@ -47,7 +47,7 @@ pub(crate) fn cmd_run(a: RunArgs) -> anyhow::Result<ExitCode> {
         sc.sim.walls.len(),
         sc.sim.dt,
         sc.sim.dt / limit,
-        sc.stages.iter().map(|s| s.max_steps(sc.sim.dt)).sum::<u64>(),
+        sc.stages.iter().fold(0u64, |a, s| a.saturating_add(s.max_steps(sc.sim.dt))),
         out.display()
     );
     let runner = Runner::new(sc, &a.scenario, &out)?;

@@ -3,6 +3,10 @@
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
 
+/// Largest coordinate of a box corner (m): far beyond any DEM specimen, small enough that box
+/// lengths, wall meshes clipped to the box and cell indices stay finite and exact.
+pub const MAX_COORDINATE: f64 = 1e9;
+
 /// An axis-aligned simulation box `[lo, hi]` (m) with optional periodicity per axis.
 ///
 /// On a periodic axis, particle coordinates are wrapped into `[lo, hi)` at each neighbour
@@ -29,9 +33,15 @@ impl Domain {
         self.hi - self.lo
     }
 
-    /// Checks that the box has positive extent on every axis.
+    /// Checks that the box has positive extent on every axis and corners within
+    /// ±[`MAX_COORDINATE`].
     pub fn validate(&self) -> anyhow::Result<()> {
         for a in 0..3 {
+            for (name, c) in [("lo", self.lo[a]), ("hi", self.hi[a])] {
+                if c.is_nan() || c.abs() > MAX_COORDINATE {
+                    anyhow::bail!("domain: {name} on axis {} is {c} m; allowed: within ±{MAX_COORDINATE:e} m", ["x", "y", "z"][a]);
+                }
+            }
             let l = self.hi[a] - self.lo[a];
             if !(l.is_finite() && l > 0.0) {
                 anyhow::bail!("domain: axis {} has length {l} m; hi must be greater than lo", ["x", "y", "z"][a]);

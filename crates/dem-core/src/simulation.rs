@@ -106,6 +106,8 @@ pub struct Simulation {
     /// Largest displacement in one step, as a fraction of the particle's radius, before the
     /// blow-up guard stops the run.
     max_step_fraction: f64,
+    /// The largest overlap at build (ids, overlap / smaller radius), for blow-up reports.
+    initial_overlap: Option<(u64, u64, f64)>,
 }
 
 /// What a simulation does with particles found outside a non-periodic axis of its box at a

@@ -127,6 +127,15 @@ pub fn check_unfinished(dir: &Path) -> Result<(), OutDirError> {
             return Ok(());
         }
     }
+    if let Some(msg) = summary.as_ref().and_then(|s| s["failed"].as_str()) {
+        let step = summary.as_ref().and_then(|s| s["failed_at_step"].as_u64()).unwrap_or(0);
+        return Err(OutDirError(format!(
+            "output folder {} holds a run that stopped on an error at step {step}:\n  {msg}\n\
+             Resuming its last checkpoint would repeat that; fix the scenario and pass --force to start over \
+             (deletes that run's output)",
+            dir.display()
+        )));
+    }
     let at = match &peek {
         Ok((step, time)) => format!(" (its checkpoint is at step {step}, t = {time:.6} s)"),
         Err(e) => format!(" (its checkpoint cannot be read: {e:#})"),

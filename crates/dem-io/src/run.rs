@@ -495,7 +495,9 @@ impl Runner {
         }
         let cur = st[self.state.stage].max_steps(sim.dt);
         let done = sim.step_count - self.state.stage_start_step;
-        sim.step_count + cur.saturating_sub(done) + st[self.state.stage + 1..].iter().map(|s| s.max_steps(sim.dt)).sum::<u64>()
+        st[self.state.stage + 1..]
+            .iter()
+            .fold(sim.step_count.saturating_add(cur.saturating_sub(done)), |a, s| a.saturating_add(s.max_steps(sim.dt)))
     }
 
     /// Runs the remaining stages. `stop` is polled after every step: a non-zero value (a signal
@@ -505,7 +507,10 @@ impl Runner {
         let first_step = self.scenario.sim.step_count;
         let mut reported = Instant::now();
         while self.state.stage < self.scenario.stages.len() {
-            self.scenario.sim.step()?;
+            if let Err(e) = self.scenario.sim.step() {
+                self.record_failure(&e);
+                return Err(e);
+            }
             let t0 = Instant::now();
             let mut stage_ended = false;
             if let Some(why) = self.stage_done() {
@@ -565,6 +570,29 @@ impl Runner {
             }
         }
         Ok(Outcome::Finished(self.summary(start, first_step, false)?))
+    }
+
+    /// Writes `summary.json` for a run that stopped on an error in the step (a blow-up): the
+    /// message and the step, so that a later `dem run` into this folder says why instead of
+    /// offering a resume that would repeat the failure. Best effort: a failure to write it is
+    /// logged, the original error is what the caller reports. The checkpoint and snapshots
+    /// of the last good state are left as they are.
+    fn record_failure(&mut self, e: &anyhow::Error) {
+        if let Some(w) = self.csv.as_mut() {
+            let _ = w.flush();
+        }
+        let sim = &self.scenario.sim;
+        let s = serde_json::json!({
+            "scenario": self.scenario.name,
+            "failed": format!("{e:#}"),
+            "failed_at_step": sim.step_count + 1,
+            "last_checkpoint_step": self.state.last_step[CKPT],
+            "interrupted": false,
+        });
+        let text = serde_json::to_string_pretty(&s).unwrap_or_default();
+        if let Err(w) = write_atomic(&self.out.join(SUMMARY), format!("{text}\n").as_bytes()) {
+            tracing::warn!("could not record the failure in {SUMMARY}: {w:#}");
+        }
     }
 
     fn summary(&mut self, start: Instant, first_step: u64, interrupted: bool) -> anyhow::Result<serde_json::Value> {

@@ -359,10 +359,14 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     // domain
     let d = &spec.domain;
     for (key, v) in [("lo", &d.lo), ("hi", &d.hi)] {
-        if !finite3(v) {
+        if !finite3(v) || v.iter().any(|c| c.abs() > dem_core::domain::MAX_COORDINATE) {
             return Err(e(
                 at!["domain", key],
-                format!("key `{key}` = {}; allowed: finite coordinates (m)", fmt3(v)),
+                format!(
+                    "key `{key}` = {}; allowed: finite coordinates within ±{:e} m",
+                    fmt3(v),
+                    dem_core::domain::MAX_COORDINATE
+                ),
             ));
         }
     }

@@ -164,7 +164,9 @@ fn scan_vtk(bytes: &[u8]) -> Option<String> {
     let mut rest = xml;
     while let Some(s) = rest.find("<DataArray") {
         let after = &rest[s..];
-        let Some(e) = after.find('>') else { return Some("unterminated DataArray tag".into()) };
+        let Some(e) = after.find('>') else {
+            return Some("unterminated DataArray tag".into());
+        };
         let tag = &after[..e];
         rest = &after[e + 1..];
         let name = attr(tag, "Name").unwrap_or("?");
@@ -175,7 +177,9 @@ fn scan_vtk(bytes: &[u8]) -> Option<String> {
         };
         let data: Vec<u8> = match attr(tag, "format") {
             Some("appended") => {
-                let Some(blob) = blob else { return Some(format!("array `{name}`: appended without AppendedData")) };
+                let Some(blob) = blob else {
+                    return Some(format!("array `{name}`: appended without AppendedData"));
+                };
                 let Some(off) = attr(tag, "offset").and_then(|o| o.parse::<usize>().ok()) else {
                     return Some(format!("array `{name}`: no offset"));
                 };
@@ -186,7 +190,9 @@ fn scan_vtk(bytes: &[u8]) -> Option<String> {
             }
             Some("binary") => {
                 let body = &rest[..rest.find("</DataArray>").unwrap_or(rest.len())];
-                let Some(raw) = base64(body.trim()) else { return Some(format!("array `{name}`: bad base64")) };
+                let Some(raw) = base64(body.trim()) else {
+                    return Some(format!("array `{name}`: bad base64"));
+                };
                 match block(&raw, 0, header64) {
                     Some(d) => d.to_vec(),
                     None => return Some(format!("array `{name}`: binary block shorter than its header says")),

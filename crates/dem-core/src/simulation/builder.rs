@@ -262,6 +262,7 @@ impl SimulationBuilder {
             lost_policy: Default::default(),
             lost_reported: 0,
             max_step_fraction: 0.5,
+            initial_overlap: None,
         };
         let (mut limit, mut by) = sim.stability_limit();
         for h in &sim.hooks {
@@ -290,6 +291,7 @@ impl SimulationBuilder {
             w.prepare(sim.skin, dt);
         }
         sim.rebuild()?;
+        sim.initial_overlap = sim.largest_overlap();
         sim.refresh_forces()?;
         Ok(sim)
     }

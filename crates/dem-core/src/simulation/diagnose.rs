@@ -9,6 +9,15 @@ fn finite(v: &Vec3) -> bool {
     v.iter().all(|c| c.is_finite())
 }
 
+/// |v| without overflow for huge components (NaN stays NaN).
+fn safe_norm(v: &Vec3) -> f64 {
+    let m = max_abs(v);
+    if m == 0.0 || !m.is_finite() {
+        return m;
+    }
+    m * (v / m).norm()
+}
+
 fn max_abs(v: &Vec3) -> f64 {
     v.iter().fold(0.0f64, |m, c| if c.is_nan() || c.abs() > m { c.abs() } else { m })
 }
@@ -48,7 +57,7 @@ impl Simulation {
             } else if !finite(&p.vel[k]) || !finite(&p.omega[k]) {
                 Some((BlowUpKind::Velocity, max_abs(&p.vel[k]).max(max_abs(&p.omega[k]))))
             } else {
-                let d = p.vel[k].norm() * dt;
+                let d = safe_norm(&p.vel[k]) * dt;
                 (d.is_nan() || d > frac * p.radius[k]).then_some((BlowUpKind::Displacement, d))
             };
             if let Some((kind, value)) = kind {
@@ -86,7 +95,7 @@ impl Simulation {
             ));
         }
         let r_min = p.radius.iter().copied().fold(f64::INFINITY, f64::min);
-        let g = self.gravity.norm();
+        let g = safe_norm(&self.gravity);
         if !g.is_finite() || g * dt * dt > 0.01 * r_min {
             causes.push(format!(
                 "gravity |g| = {g:.3e} m/s² moves a particle by {:.3e} m per step from rest (radius {r_min:.3e} m): check `gravity`",
@@ -94,20 +103,26 @@ impl Simulation {
             ));
         }
         if let (Some(v), Some(r)) = (p.vel.get(k), p.radius.get(k)) {
-            if self.step_count < 10 && v.norm() * dt > 0.1 * r {
+            let speed = safe_norm(v);
+            if self.step_count < 10 && speed * dt > 0.1 * r {
                 causes.push(format!(
-                    "the particle moves at {:.3e} m/s, {:.3e} radii per step, from the start: check initial velocities",
-                    v.norm(),
-                    v.norm() * dt / r
+                    "the particle moves at {speed:.3e} m/s, {:.3e} radii per step, from the start: check initial velocities",
+                    speed * dt / r
                 ));
             }
         }
-        if let Some((a, b, ratio)) = self.largest_overlap() {
+        // overlaps: at the start as built (the current positions have already moved by the
+        // broken step); later, the neighbour list's current overlaps
+        let (overlap, when) = if self.step_count < 10 {
+            (self.initial_overlap, " at the start")
+        } else {
+            (self.largest_overlap(), "")
+        };
+        if let Some((a, b, ratio)) = overlap {
             if ratio > 0.1 {
                 causes.push(format!(
-                    "particles id {a} and {b} overlap by {:.0} % of the smaller radius{}: check the initial packing or `max_overlap`",
-                    100.0 * ratio,
-                    if self.step_count < 10 { " at the start" } else { "" }
+                    "particles id {a} and {b} overlap by {:.0} % of the smaller radius{when}: check the initial packing or `max_overlap`",
+                    100.0 * ratio
                 ));
             }
         }
@@ -135,7 +150,7 @@ impl Simulation {
 
     /// The pair in the neighbour list with the largest overlap relative to the smaller
     /// radius: (id a, id b, overlap / r_min).
-    fn largest_overlap(&self) -> Option<(u64, u64, f64)> {
+    pub(super) fn largest_overlap(&self) -> Option<(u64, u64, f64)> {
         let p = &self.particles;
         let len = self.domain.lengths();
         let inv = len.map(|l| 1.0 / l);
