@@ -215,7 +215,12 @@ fn nothing_non_finite_is_written() {
     let e = r.run(&AtomicUsize::new(0), &mut |_| {}).unwrap_err();
     assert!(e.chain().any(|c| c.downcast_ref::<dem_core::BlowUp>().is_some()), "{e:#}");
     drop(r);
-    assert_eq!(names(&out), before, "no new file");
+    // no new file but the summary, which records why the run stopped
+    let mut after = names(&out);
+    after.retain(|n| n != "summary.json");
+    assert_eq!(after, before, "no new file");
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"failed\"") && summary.contains("blow-up"), "{summary}");
     assert_eq!(std::fs::read(out.join("checkpoint.ckpt")).unwrap(), good);
     let csv = std::fs::read_to_string(out.join("series.csv")).unwrap();
     assert!(!csv.contains("NaN") && !csv.contains("inf"), "{csv}");

@@ -152,19 +152,20 @@ fn particle_counts_are_checked_before_anything_is_generated() {
 
 #[test]
 fn the_overlap_grid_of_a_huge_box_does_not_overflow() {
+    // the largest box allowed (corners within ±1e9 m), a particle near its far corner
     let t = BASE
-        .replace("hi = [0.01, 0.01, 0.01]", "hi = [1e300, 1e300, 1e300]")
+        .replace("hi = [0.01, 0.01, 0.01]", "hi = [1e9, 1e9, 1e9]")
         .replace("lattice = { lo = [0.0, 0.0, 0.0], hi = [0.01, 0.01, 0.005] }", "file = \"bed.csv\"");
     let dir = scratch("huge");
-    std::fs::write(
-        dir.join("bed.csv"),
-        "1,0.005,0.005,0.002\n2,1e299,0.005,0.002\n3,0.0075,0.005,0.002\n",
-    )
-    .unwrap();
+    std::fs::write(dir.join("bed.csv"), "1,0.005,0.005,0.002\n2,9e8,0.005,0.002\n3,0.0075,0.005,0.002\n").unwrap();
     link();
     let sc = from_text("t.toml", &t, &dir, None).unwrap();
     assert_eq!(sc.sim.particles.len(), 3);
-    assert!(sc.sim.particles.pos.iter().any(|p| *p == Vec3::new(1e299, 0.005, 0.002)));
+    assert!(sc.sim.particles.pos.iter().any(|p| *p == Vec3::new(9e8, 0.005, 0.002)));
+    // a box beyond that is refused at its key
+    let t = BASE.replace("hi = [0.01, 0.01, 0.01]", "hi = [1e300, 1e300, 1e300]");
+    let e = from_text("t.toml", &t, &dir, None).unwrap_err().to_string();
+    assert!(e.contains("`hi`") && e.contains("1e9"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
