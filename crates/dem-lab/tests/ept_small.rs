@@ -2,7 +2,8 @@
 //! spheres, σc = 5 and 20 kPa): consolidation reaches σc within 2 %, confined unloading of the
 //! plastic material recovers less than 20 % of the strain, the sample stands after die removal
 //! and has a finite unconfined strength that grows with σc, with the peak at a few percent strain
-//! (ept.md §5.1-§5.2).
+//! (ept.md §5.1-§5.2); σu is read by the first-peak / plateau-onset rule with its flags, and
+//! every platen stage reports a finite inertial number (ept.md §5.4).
 #![allow(clippy::unwrap_used)]
 
 use std::path::Path;
@@ -33,6 +34,23 @@ fn small_ept_sweep() {
             r.strain_at_peak
         );
         assert!(r.fill_porosity > 0.35 && r.fill_porosity < 0.8, "fill porosity {}", r.fill_porosity);
+        assert!(r.fill_settled, "the cohesive fill settles");
+        // the readings: σu is the first peak or the plateau onset, never above the global maximum
+        assert!(r.sigma_u <= r.sigma_u_max && r.sigma_u_max.is_finite());
+        match r.sigma_u_rule {
+            "first_peak" => assert!(!r.no_peak && r.sigma_u == r.sigma_u_first_peak),
+            "plateau_onset" => assert!(r.no_peak && r.sigma_u == r.sigma_u_plateau),
+            other => panic!("σu rule {other}"),
+        }
+        assert_eq!(r.max_at_strain_cap, r.warnings.iter().any(|w| w.contains("strain cap")));
+        for i in [r.inertial_consolidation, r.inertial_unloading, r.inertial_unconfined] {
+            assert!(i > 0.0 && i.is_finite(), "inertial number {i}");
+        }
+        assert_eq!(
+            r.quasi_static,
+            r.inertial_consolidation.max(r.inertial_unloading).max(r.inertial_unconfined) <= m.test.max_inertial_number
+        );
+        assert_eq!(!r.quasi_static, r.warnings.iter().any(|w| w.contains("not quasi-static")));
         assert!(r.k0 > 0.1 && r.k0 < 1.5, "K0 {}", r.k0);
         assert!(r.porosity_consolidated < r.fill_porosity);
     }

@@ -74,6 +74,13 @@ pub struct EptTest {
     /// Settling criterion E_kin / (N m̄ g d̄) (−), finite ≥ 0, default 1e-6.
     #[serde(default = "default_settle_ke")]
     pub settle_ke: f64,
+    /// Settling criterion on motion (−), finite ≥ 0: the fill is also settled when its mean
+    /// particle displacement over 500 steps is below this fraction of the mean radius (the
+    /// criterion cohesive fills reach; see [`super::fill`]); 0 turns it off. Default 1e-4, or
+    /// 0 when `settle_ke` = 0 (a fill told not to settle on energy then settles by time only,
+    /// running to `max_settle_time`).
+    #[serde(default)]
+    pub settle_displacement: Option<f64>,
     /// Longest settling time (s), finite > 0, default 0.5: the fill stops there, settled or not.
     #[serde(default = "default_max_settle")]
     pub max_settle_time: f64,
@@ -92,15 +99,39 @@ pub struct EptTest {
     /// Steps between recorded rows, 1 to 1e6, default 50.
     #[serde(default = "default_record")]
     pub record_every: u64,
-    /// Records in the moving average of the unconfined stress, 1 to 1e6, default 20.
-    #[serde(default = "default_smooth")]
-    pub smooth: usize,
+    /// Width of the strain window over which the unconfined stress is averaged before σu is read
+    /// (axial strain, −), 0 < w ≤ 0.05, default 0.005 ([`super::reading`]).
+    #[serde(default = "default_smooth_strain")]
+    pub smooth_strain: f64,
+    /// Fractional drop of the smoothed unconfined stress after a maximum that makes it the first
+    /// peak (−), 0 < f < 1, default 0.05.
+    #[serde(default = "default_peak_drop")]
+    pub peak_drop: f64,
+    /// Largest strain between the first peak and its drop (−), 0 < ε < 1, default 0.02.
+    #[serde(default = "default_peak_drop_strain")]
+    pub peak_drop_strain: f64,
+    /// Fraction of the initial loading modulus below which the tangent modulus marks the onset
+    /// of a plateau (−), 0 < f < 1, default 0.05.
+    #[serde(default = "default_plateau_fraction")]
+    pub plateau_modulus_fraction: f64,
+    /// Largest inertial number I = γ̇ d̄ √(ρ_p/p) of a platen-driven stage (−), finite > 0,
+    /// default 1e-3 (ept.md §5.1); above it the run gets a warning ([`super::reading`]).
+    #[serde(default = "default_max_inertial")]
+    pub max_inertial_number: f64,
     /// Gravitational acceleration (m/s², acting along −z), finite > 0, default 9.81.
     #[serde(default = "default_g")]
     pub gravity: f64,
     /// Write VTU snapshots at the end of each stage, default true.
     #[serde(default = "default_true")]
     pub snapshots: bool,
+}
+
+impl EptTest {
+    /// The settling criterion on motion in effect (−): `settle_displacement`, else 1e-4, or 0
+    /// when `settle_ke` = 0.
+    pub fn settle_displacement(&self) -> f64 {
+        self.settle_displacement.unwrap_or(if self.settle_ke > 0.0 { 1e-4 } else { 0.0 })
+    }
 }
 
 fn default_seeds() -> Vec<u64> {
@@ -136,8 +167,20 @@ fn default_max_strain() -> f64 {
 fn default_record() -> u64 {
     50
 }
-fn default_smooth() -> usize {
-    20
+fn default_smooth_strain() -> f64 {
+    0.005
+}
+fn default_peak_drop() -> f64 {
+    0.05
+}
+fn default_peak_drop_strain() -> f64 {
+    0.02
+}
+fn default_plateau_fraction() -> f64 {
+    0.05
+}
+fn default_max_inertial() -> f64 {
+    1e-3
 }
 fn default_g() -> f64 {
     9.81
@@ -146,7 +189,7 @@ fn default_true() -> bool {
     true
 }
 
-/// Largest `test.record_every` and `test.smooth`.
+/// Largest `test.record_every`.
 pub const MAX_RECORD: u64 = 1_000_000;
 
 /// A material description for `dem ept` (TOML).
@@ -295,6 +338,9 @@ impl EptMaterial {
         finite_nonneg(&["test", "hold_time"], t.hold_time, "s")?;
         finite_nonneg(&["test", "relax_time"], t.relax_time, "s")?;
         finite_nonneg(&["test", "settle_ke"], t.settle_ke, "")?;
+        if let Some(d) = t.settle_displacement {
+            finite_nonneg(&["test", "settle_displacement"], d, "")?;
+        }
         finite_pos(&["test", "max_settle_time"], t.max_settle_time, "s")?;
         finite_nonneg(&["test", "post_peak_strain"], t.post_peak_strain, "")?;
         if !(t.max_unconfined_strain > 0.0 && t.max_unconfined_strain < 1.0) {
@@ -309,14 +355,20 @@ impl EptMaterial {
         if let Some(s) = t.skin {
             finite_nonneg(&["test", "skin"], s, "m")?;
         }
-        for (key, v) in [("record_every", t.record_every), ("smooth", t.smooth as u64)] {
-            if v == 0 || v > MAX_RECORD {
-                return Err(KeyError::new(
-                    at_key(&["test", key]),
-                    format!("`test.{key}` = {v}; allowed: a whole number from 1 to {MAX_RECORD}"),
-                ));
-            }
+        if t.record_every == 0 || t.record_every > MAX_RECORD {
+            return Err(KeyError::new(
+                at_key(&["test", "record_every"]),
+                format!(
+                    "`test.record_every` = {}; allowed: a whole number from 1 to {MAX_RECORD}",
+                    t.record_every
+                ),
+            ));
         }
+        open_range(&["test", "smooth_strain"], t.smooth_strain, 0.0, 0.05, true)?;
+        open_range(&["test", "peak_drop"], t.peak_drop, 0.0, 1.0, false)?;
+        open_range(&["test", "peak_drop_strain"], t.peak_drop_strain, 0.0, 1.0, false)?;
+        open_range(&["test", "plateau_modulus_fraction"], t.plateau_modulus_fraction, 0.0, 1.0, false)?;
+        finite_pos(&["test", "max_inertial_number"], t.max_inertial_number, "")?;
         finite_pos(&["test", "gravity"], t.gravity, "m/s²")?;
         Ok(())
     }
@@ -347,6 +399,18 @@ fn finite_nonneg(path: &[&str], v: f64, u: &str) -> Result<(), KeyError> {
     Err(KeyError::new(
         at_key(path),
         format!("`{}` = {v}{}; allowed: a finite value ≥ 0", path.join("."), unit(u)),
+    ))
+}
+
+/// `lo < v < hi`, or `lo < v ≤ hi` with `hi_closed`.
+fn open_range(path: &[&str], v: f64, lo: f64, hi: f64, hi_closed: bool) -> Result<(), KeyError> {
+    if v > lo && (v < hi || (hi_closed && v == hi)) {
+        return Ok(());
+    }
+    let op = if hi_closed { "≤" } else { "<" };
+    Err(KeyError::new(
+        at_key(path),
+        format!("`{}` = {v}; allowed: {lo} < value {op} {hi}", path.join(".")),
     ))
 }
 

@@ -2,25 +2,51 @@
 //!
 //! One run, for one consolidation stress σc and one seed:
 //!
-//! 1. **fill**: `count` spheres inserted at random (no overlaps) into the die above a pedestal
-//!    at a loose solid fraction, then settled under gravity until E_kin < `settle_ke` · N m g d̄;
-//!    fill porosity η_f = 1 − V_s/(A h₀), with h₀ the mean top height (z + r) of the highest 5 %
-//!    of the particles (a robust surface height for rough cohesive fills);
-//! 2. **confined consolidation**: the top platen descends at the strain rate
-//!    `consolidation_strain_rate` · h₀ until the platen stress reaches σc, then a PI servo holds
-//!    σc for `hold_time`; the die wall's radial stress gives K₀ = σ_h/σ_v;
+//! 1. **fill** ([`fill`]): `count` spheres inserted at random (no overlaps) into the die above a
+//!    pedestal at a loose solid fraction, then settled under gravity until E_kin <
+//!    `settle_ke` · N m̄ g d̄ or, the criterion cohesive fills reach, until the mean particle
+//!    displacement over 500 steps is below `settle_displacement` · r̄ (an unsettled fill is
+//!    flagged and warned about). Fill porosity η_f = 1 − V_s/(A h₀) and bulk density
+//!    ρ_b = M/(A h₀), with h₀ the mean top height (z + r) of the highest 5 % of the particles,
+//!    are measured on the settled state, and **that state is what the run continues**: the
+//!    whole simulation is copied (particles with velocities, contact history — plastic
+//!    overlaps, adhesion, tangential springs, rolling torques —, neighbour lists, walls), not
+//!    rebuilt from the particles, so the bed does not re-settle;
+//! 2. **confined consolidation**: the top platen, lowered at rest to just above the bed,
+//!    descends at the strain rate `consolidation_strain_rate` · h₀ until the platen stress
+//!    reaches σc, then a PI servo holds σc for `hold_time`; the die wall's radial stress gives
+//!    K₀ = σ_h/σ_v;
 //! 3. **unloading**: the platen rises at the same strain rate until its stress falls to zero;
 //!    recovered strain and bulk plasticity λ_b = ε_p/ε_max;
 //! 4. **die removal**: the die slides down past the pedestal at `die_speed` (the Edinburgh
 //!    model), then the sample relaxes for `relax_time`;
-//! 5. **unconfined compression**: the platen descends at `unconfined_strain_rate` · h past the
-//!    peak of σ = F/A (smoothed over `smooth` records); σu, strain at peak, and at the peak the
-//!    coordination number Z, porosity η = 1 − V_s/(A h) and the mean contact pull-off force.
+//! 5. **unconfined compression**: the platen descends at `unconfined_strain_rate` · h until the
+//!    first peak of the smoothed curve is passed by `post_peak_strain`, or to
+//!    `max_unconfined_strain`. The curve σ = F/A is smoothed over a strain window
+//!    (`smooth_strain`) and read three ways ([`reading`], ept.md §5.4): the **first peak** (a
+//!    running maximum followed by a drop of `peak_drop` within `peak_drop_strain`), the
+//!    **plateau onset** (where the tangent modulus first falls below
+//!    `plateau_modulus_fraction` of the initial loading modulus) and the **global maximum**
+//!    (the old reading). **σu**, the flow-function value, is the first peak of a brittle curve
+//!    (one at most `peak_drop_strain` past the plateau onset) — the peak a tester reads — and
+//!    otherwise (`no_peak`: a ductile plateau, perhaps with a later fluctuation reported as its
+//!    first peak) the plateau onset, the stress at which the sample starts to flow; each
+//!    reading is reported with its strain.
+//!    A run whose global maximum sits at the strain cap is flagged (`max_at_strain_cap`) and
+//!    warned about. At the σu reading: the coordination number Z, porosity
+//!    η = 1 − V_s/(A h) and the mean contact pull-off force.
+//!
+//! **Quasi-static control**: each platen-driven stage reports its inertial number
+//! I = γ̇ d̄ √(ρ_p/p) (γ̇ = v/h the platen's true strain rate, d̄ the mean diameter, ρ_p the
+//! particle density, p the stress of the stage's reading: σc in consolidation and unloading, σu
+//! in unconfined compression; [`reading`]); above `max_inertial_number` (default 10⁻³) the run
+//! is not `quasi_static` and gets a warning naming the strain rate that would pass.
 //!
 //! All stresses are compressive-positive (Pa); strains are engineering strains (−), positive in
 //! compression; A is the die cross-section. The sweep ([`run_sweep`]) fills once per seed and
-//! reuses the settled fill for every σc (a built copy of the filled state), running (σc, seed)
-//! pairs in parallel.
+//! runs every σc of that seed from a copy of the same settled simulation, running (σc, seed)
+//! pairs in parallel. Every run's warnings are in its result, in `summary.json` (per run and
+//! collected under `"warnings"`) and in the log.
 //!
 //! ## Safety of the test and of its results
 //!
@@ -38,17 +64,21 @@
 //!   recompute).
 //! - **Atomic files** ([`output`]): every file is written through a temporary and a rename.
 
+pub mod fill;
 mod locate;
 pub mod material;
 pub mod output;
 pub mod plan;
+pub mod reading;
 pub mod stages;
 pub mod store;
 pub mod sweep;
 mod tester;
 
+pub use fill::{fill, Fill};
 pub use material::{EptMaterial, EptTest, ParticleSpec, WallSpec};
 pub use output::{write_atomic, write_outputs};
-pub use stages::{fill, run_from_fill, RunResult, Stop, Stopped, POLL_STEPS};
+pub use reading::{inertial_number, Reading, ReadingConfig};
+pub use stages::{run_from_fill, RunResult, Stop, Stopped, POLL_STEPS};
 pub use sweep::{linear_fit, run_sweep, run_sweep_until, FlowPoint, LineProgress, Progress, Sweep, SweepState};
 pub use tester::Row;

@@ -71,7 +71,8 @@ pub fn remove_stale_temporaries(out: &Path) {
 
 /// Writes per-run CSVs, `flow_function.csv`, the two PNG plots and `summary.json` into `out`
 /// (the plots only when there is at least one finished run). `summary.json` records the
-/// sweep's state: `"complete"`, or `"interrupted"` with the signal and the missing runs.
+/// sweep's state: `"complete"`, or `"interrupted"` with the signal and the missing runs, and
+/// every run's warnings (`"warnings"`).
 pub fn write_outputs(s: &Sweep, out: &Path) -> anyhow::Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     for r in &s.runs {
@@ -109,8 +110,19 @@ pub fn write_outputs(s: &Sweep, out: &Path) -> anyhow::Result<()> {
                 .collect(),
         ),
     };
+    let warnings: Vec<String> = s
+        .runs
+        .iter()
+        .flat_map(|r| {
+            r.warnings
+                .iter()
+                .map(move |w| format!("σc = {} Pa, seed {}: {w}", r.sigma_c, r.seed))
+        })
+        .collect();
     let summary = serde_json::json!({
         "state": state,
+        "warnings": warnings,
+        "sigma_u_definition": "the unconfined stress is smoothed over test.smooth_strain; sigma_u is its first peak (a running maximum that stays the maximum for test.peak_drop_strain and drops by test.peak_drop within it) when that comes at most test.peak_drop_strain after the plateau onset, else (no_peak) the plateau onset (tangent modulus below test.plateau_modulus_fraction of the initial loading modulus); sigma_u_max is the global maximum, for comparison",
         "signal": signal,
         "finished_runs": s.runs.len(),
         "total_runs": s.runs.len() + missing.len(),

@@ -1,14 +1,15 @@
-//! The stages of one run: the fill (once per seed) and stages 2-5 for one σc
-//! ([`super`] lists them). Every stage loop has a finite step bound derived from the validated
-//! keys and polls a [`Stop`] at least every [`POLL_STEPS`] steps.
+//! Stages 2-5 of one run for one σc, continuing the settled fill's simulation ([`super`] lists
+//! them; the fill is [`super::fill`]). Every stage loop has a finite step bound derived from the
+//! validated keys and polls a [`Stop`] at least every [`POLL_STEPS`] steps.
 
+use super::fill::Fill;
 use super::material::EptMaterial;
 use super::output::write_atomic;
-use super::tester::{build, die_mut, geometry, platen_height, platen_mut, platen_stress, set_motion, surface_height, Recorder, Row};
+use super::reading::{inertial_number, read, Point, ReadingConfig};
+use super::tester::{die_mut, geometry, platen_height, platen_mut, platen_stress, set_motion, Recorder, Row};
 use anyhow::{bail, Context};
-use dem_core::{Particles, Simulation, Vec3};
-use dem_geometry::insertion::{place_spheres, push_spheres, Rng};
-use dem_geometry::{Motion, Region, ServoConfig};
+use dem_core::Simulation;
+use dem_geometry::{Motion, ServoConfig};
 use serde::Serialize;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -79,7 +80,7 @@ impl std::fmt::Display for Stopped {
 
 impl std::error::Error for Stopped {}
 
-/// Results of one (σc, seed) run.
+/// Results of one (σc, seed) run. The unconfined readings are those of [`super::reading`].
 #[derive(Clone, Debug, Serialize)]
 pub struct RunResult {
     /// Target consolidation stress (Pa).
@@ -90,10 +91,14 @@ pub struct RunResult {
     pub particles: usize,
     /// Fill height h₀ (m).
     pub fill_height: f64,
-    /// Fill porosity η_f (−).
+    /// Fill porosity η_f (−), measured on the settled state the run continues.
     pub fill_porosity: f64,
     /// Bulk density after fill (kg/m³).
     pub bulk_density: f64,
+    /// Whether the fill met a settle criterion ([`super::fill`]).
+    pub fill_settled: bool,
+    /// E_kin / (N m̄ g d̄) at the end of the fill (−).
+    pub fill_ke_ratio: f64,
     /// Mean platen stress over the second half of the servo hold (Pa).
     pub sigma_c_reached: f64,
     /// Strain at the end of consolidation (−).
@@ -108,16 +113,48 @@ pub struct RunResult {
     pub recovered_fraction: f64,
     /// Bulk plasticity λ_b = ε_p / ε_max (−).
     pub bulk_plasticity: f64,
-    /// Unconfined strength σu (Pa).
+    /// Unconfined strength σu (Pa): the first peak of a brittle curve, else the plateau onset,
+    /// else the global maximum of the smoothed curve (`sigma_u_rule` says which;
+    /// [`super::reading`]).
     pub sigma_u: f64,
-    /// Unconfined strain at the peak (−).
+    /// Unconfined strain at the σu reading (−).
     pub strain_at_peak: f64,
-    /// Coordination number at the peak (−).
+    /// Which reading σu is: `first_peak`, `plateau_onset` or `global_max`.
+    pub sigma_u_rule: &'static str,
+    /// First peak of the smoothed curve (Pa; NaN when it has none).
+    pub sigma_u_first_peak: f64,
+    /// Strain at the first peak (−; NaN when none).
+    pub strain_first_peak: f64,
+    /// Stress at the onset of the plateau (Pa; NaN when none was found).
+    pub sigma_u_plateau: f64,
+    /// Strain at the onset of the plateau (−; NaN when none).
+    pub strain_plateau: f64,
+    /// Global maximum of the smoothed curve (Pa; the old reading, for comparison).
+    pub sigma_u_max: f64,
+    /// Strain at the global maximum (−).
+    pub strain_max: f64,
+    /// σu is not a peak: the curve has no first peak, or only one later on its plateau (σu is
+    /// the plateau onset or the global maximum).
+    pub no_peak: bool,
+    /// The global maximum sits at the strain cap `test.max_unconfined_strain`.
+    pub max_at_strain_cap: bool,
+    /// Coordination number at the σu reading (−).
     pub coordination_at_peak: f64,
-    /// Porosity at the peak (−).
+    /// Porosity at the σu reading (−).
     pub porosity_at_peak: f64,
-    /// Mean pull-off force magnitude of the contacts at the peak (N).
+    /// Mean pull-off force magnitude of the contacts at the σu reading (N).
     pub pull_off_at_peak: f64,
+    /// Inertial number of confined consolidation at σc (−; [`super::reading`]).
+    pub inertial_consolidation: f64,
+    /// Inertial number of unloading, at its start (σc) (−).
+    pub inertial_unloading: f64,
+    /// Inertial number of unconfined compression at the σu reading (−).
+    pub inertial_unconfined: f64,
+    /// Every inertial number is at most `test.max_inertial_number`.
+    pub quasi_static: bool,
+    /// Warnings of the run (also logged): an unsettled fill, an inertial number above the
+    /// bound, a maximum at the strain cap, σu taken as the global maximum.
+    pub warnings: Vec<String>,
     /// Simulated steps.
     pub steps: u64,
     /// Wall-clock seconds.
@@ -127,83 +164,36 @@ pub struct RunResult {
     pub rows: Vec<Row>,
 }
 
-/// Inserts and settles the fill for `seed`; returns the settled particles (velocities zeroed),
-/// the settling time (s) and steps. Settling ends when E_kin falls below the criterion or at
-/// `test.max_settle_time` (at most max_settle_time/dt + 200 steps), whichever comes first.
-pub fn fill(m: &EptMaterial, seed: u64, stop: &Stop) -> anyhow::Result<(Particles, f64, u64)> {
-    stop.check()?;
-    let mut rng = Rng::new(seed);
-    let radii: Vec<f64> = (0..m.particles.count).map(|_| m.particles.distribution.sample(&mut rng)).collect();
-    let g = geometry(m, &radii);
-    let rmax = radii.iter().copied().fold(0.0, f64::max);
-    let region = Region::Cylinder {
-        centre: [0.0, 0.0, 0.0],
-        axis: [0.0, 0.0, 1.0],
-        radius: g.radius,
-        height: g.fill_height,
-    };
-    let (placed, failed) = place_spheres(&region, &radii, &[], &mut rng, 20_000)?;
-    if !failed.is_empty() {
-        // bad input (the die cannot hold the fill): exit code 2 at the command line
-        return Err(dem_core::BadInput(format!(
-            "ept fill: {} of {} particles found no place; lower `test.fill_solid_fraction`",
-            failed.len(),
-            radii.len()
-        ))
-        .into());
+/// The reading settings of a material.
+pub(crate) fn reading_config(m: &EptMaterial) -> ReadingConfig {
+    let t = &m.test;
+    ReadingConfig {
+        smooth_strain: t.smooth_strain,
+        peak_drop: t.peak_drop,
+        peak_drop_strain: t.peak_drop_strain,
+        plateau_modulus_fraction: t.plateau_modulus_fraction,
+        max_strain: t.max_unconfined_strain,
     }
-    let mut p = Particles::default();
-    push_spheres(&mut p, &placed, 1, m.particles.density, 0, Vec3::zeros());
-    let mut sim = build(m, &g, p, g.fill_height + 2.0 * rmax + 2.0 * g.d_mean)?;
-    let ke_ref = m.particles.count as f64 * g.m_mean * m.test.gravity * g.d_mean;
-    let t_fall = (2.0 * g.fill_height / m.test.gravity).sqrt();
-    let max_steps = (m.test.max_settle_time / sim.dt).ceil() as u64 + 200;
-    loop {
-        stop.check()?;
-        sim.run(200)?;
-        let ke = sim.particles.kinetic_energy();
-        if sim.time > t_fall && ke < m.test.settle_ke * ke_ref {
-            break;
-        }
-        if sim.time > m.test.max_settle_time || sim.step_count >= max_steps {
-            tracing::warn!("ept fill: not settled after {:.3} s (E_kin ratio {:.2e})", sim.time, ke / ke_ref);
-            break;
-        }
-    }
-    let mut p = sim.particles.clone();
-    for v in p.vel.iter_mut().chain(p.omega.iter_mut()) {
-        *v = Vec3::zeros();
-    }
-    Ok((p, sim.time, sim.step_count))
 }
 
-/// Runs stages 2-5 from a settled fill for one σc. Each stage is bounded: consolidation and
+/// Runs stages 2-5 for one σc, continuing a copy of the settled fill's simulation
+/// ([`Fill::tester`]: contact history kept). Each stage is bounded: consolidation and
 /// unloading by 90 % strain at the platen speed, the hold, die removal and relaxation by their
 /// durations, unconfined compression by `test.max_unconfined_strain`.
-pub fn run_from_fill(
-    m: &EptMaterial,
-    filled: &Particles,
-    sigma_c: f64,
-    seed: u64,
-    fill_steps: u64,
-    snapshot_dir: Option<&Path>,
-    stop: &Stop,
-) -> anyhow::Result<RunResult> {
+pub fn run_from_fill(m: &EptMaterial, fill: &Fill, sigma_c: f64, snapshot_dir: Option<&Path>, stop: &Stop) -> anyhow::Result<RunResult> {
     stop.check()?;
     let t_start = Instant::now();
+    let filled = fill.particles();
     let g = geometry(m, &filled.radius);
     let t = &m.test;
-    let h0 = surface_height(filled);
-    let top = (0..filled.len()).map(|k| filled.pos[k].z + filled.radius[k]).fold(0.0, f64::max);
-    let mut sim = build(m, &g, filled.clone(), top + 0.05 * g.d_mean)?;
+    let h0 = fill.height;
+    let mut sim = fill.tester(m)?;
     let dt = sim.dt;
     let mut rec = Recorder {
         rows: Vec::new(),
         g: &g,
         every: t.record_every,
     };
-    let fill_porosity = 1.0 - g.v_solid / (g.area * h0);
-    let mass: f64 = filled.mass.iter().sum();
     let snap = |sim: &Simulation, name: &str| -> anyhow::Result<()> {
         if let Some(d) = snapshot_dir {
             std::fs::create_dir_all(d).with_context(|| format!("{}: cannot create the snapshot folder", d.display()))?;
@@ -244,6 +234,7 @@ pub fn run_from_fill(
     // servo gain from the tangent stiffness of the loading curve: dσ/dz ≈ σ / (strain-dependent
     // height change); a closed-loop time constant of 300 steps.
     let cur = rec.record(&mut sim, "consolidation", h0)?;
+    let inertial_consolidation = inertial_number(v_c, cur.height, g.d_mean, m.particles.density, sigma_c);
     let slope = match &last {
         Some(l) if cur.height < l.height => ((cur.sigma_v - l.sigma_v) / (l.height - cur.height)).max(sigma_c / h0),
         _ => 10.0 * sigma_c / h0,
@@ -289,6 +280,7 @@ pub fn run_from_fill(
     };
 
     // 3. unloading
+    let inertial_unloading = inertial_number(v_c, end_c.height, g.d_mean, m.particles.density, sigma_c);
     set_motion(&mut platen_mut(&mut sim)?.kin, Motion::Velocity { velocity: [0.0, 0.0, v_c] });
     let mut k = 0u64;
     loop {
@@ -354,7 +346,8 @@ pub fn run_from_fill(
     }
     snap(&sim, "4_unconfined")?;
 
-    // 5. unconfined compression past the peak
+    // 5. unconfined compression: until the first peak is confirmed and passed by
+    // `post_peak_strain`, or to the strain cap
     let h_u = platen_height(&mut sim)?;
     let v_u = t.unconfined_strain_rate * h_u;
     set_motion(
@@ -363,10 +356,11 @@ pub fn run_from_fill(
             velocity: [0.0, 0.0, -v_u],
         },
     );
+    let cfg = reading_config(m);
     let first_uc = rec.rows.len();
-    let mut best = (f64::NEG_INFINITY, 0usize, 0.0f64); // smoothed σ, row index, pull-off
-                                                        // strain = rate · t, so max_unconfined_strain is reached after max/(rate dt) steps; the
-                                                        // stop is checked at recorded rows only, hence the extra `every`.
+    let (mut strain, mut stress, mut pull_off) = (Vec::new(), Vec::new(), Vec::new());
+    // strain = rate · t, so max_unconfined_strain is reached after max/(rate dt) steps; the
+    // stop is checked at recorded rows only, hence the extra `every`.
     let max_uc_steps = (t.max_unconfined_strain / t.unconfined_strain_rate / dt).ceil() as u64 + 2 * rec.every + 1;
     let mut k = 0u64;
     loop {
@@ -383,32 +377,94 @@ pub fn run_from_fill(
             continue;
         }
         let row = rec.record(&mut sim, "unconfined", h_u)?;
-        let uc = &rec.rows[first_uc..];
-        let w = t.smooth.min(uc.len());
-        let smooth = uc[uc.len() - w..].iter().map(|r| r.sigma_v).sum::<f64>() / w as f64;
-        if smooth > best.0 {
-            let po = sim.contact_pull_off_forces(40);
-            let mean_po = if po.is_empty() {
-                0.0
-            } else {
-                -po.iter().sum::<f64>() / po.len() as f64
-            };
-            best = (smooth, rec.rows.len() - 1 - w / 2, mean_po);
-        }
-        let peak_strain = rec.rows[best.1].strain;
-        if (row.strain > peak_strain + t.post_peak_strain && smooth < 0.9 * best.0) || row.strain > t.max_unconfined_strain {
+        let po = sim.contact_pull_off_forces(40);
+        pull_off.push(if po.is_empty() {
+            0.0
+        } else {
+            -po.iter().sum::<f64>() / po.len() as f64
+        });
+        strain.push(row.strain);
+        stress.push(row.sigma_v);
+        if row.strain > t.max_unconfined_strain {
             break;
+        }
+        if let Some(p) = read(&strain, &stress, &cfg).first_peak {
+            if row.strain > p.strain + t.post_peak_strain {
+                break;
+            }
         }
     }
     snap(&sim, "5_failed")?;
-    let peak = rec.rows[best.1].clone();
+    let reading = read(&strain, &stress, &cfg);
+    let (su, rule) = reading.sigma_u(&cfg).context("ept: no unconfined record")?;
+    let rule = rule.name();
+    let at = &rec.rows[first_uc + su.index];
+    let inertial_unconfined = inertial_number(v_u, at.height, g.d_mean, m.particles.density, su.stress);
+    let gmax = reading.max.unwrap_or(su);
+    let nan = |p: Option<Point>| p.map_or((f64::NAN, f64::NAN), |p| (p.stress, p.strain));
+    let (fp, fp_e) = nan(reading.first_peak);
+    let (pl, pl_e) = nan(reading.plateau);
+
+    let mut warnings = Vec::new();
+    if !fill.settled {
+        warnings.push(format!(
+            "the fill did not settle by test.max_settle_time = {} s (E_kin ratio {:.2e}, mean displacement {:.2e} r̄ per check)",
+            t.max_settle_time, fill.ke_ratio, fill.displacement_ratio
+        ));
+    }
+    let bound = t.max_inertial_number;
+    for (stage, i, key, rate) in [
+        (
+            "confined consolidation",
+            inertial_consolidation,
+            "consolidation_strain_rate",
+            t.consolidation_strain_rate,
+        ),
+        (
+            "unloading",
+            inertial_unloading,
+            "consolidation_strain_rate",
+            t.consolidation_strain_rate,
+        ),
+        (
+            "unconfined compression",
+            inertial_unconfined,
+            "unconfined_strain_rate",
+            t.unconfined_strain_rate,
+        ),
+    ] {
+        if i.is_nan() || i > bound {
+            warnings.push(format!(
+                "{stage} is not quasi-static: inertial number {i:.3e} > test.max_inertial_number = {bound:e} \
+                 (test.{key} ≤ {:.3e} 1/s would keep it below)",
+                rate * bound / i
+            ));
+        }
+    }
+    if reading.max_at_strain_cap {
+        warnings.push(format!(
+            "the maximum of the smoothed unconfined stress ({:.1} Pa at ε = {:.4}) sits at the strain cap test.max_unconfined_strain = {}",
+            gmax.stress, gmax.strain, t.max_unconfined_strain
+        ));
+    }
+    if rule == "global_max" {
+        warnings.push("the unconfined curve has neither a peak nor a plateau: σu is its global maximum".into());
+    }
+    for w in &warnings {
+        tracing::warn!("ept σc = {sigma_c} Pa, seed {}: {w}", fill.seed);
+    }
+    let quasi_static = [inertial_consolidation, inertial_unloading, inertial_unconfined]
+        .iter()
+        .all(|i| *i <= bound);
     Ok(RunResult {
         sigma_c,
-        seed,
+        seed: fill.seed,
         particles: filled.len(),
         fill_height: h0,
-        fill_porosity,
-        bulk_density: mass / (g.area * h0),
+        fill_porosity: fill.porosity,
+        bulk_density: fill.bulk_density,
+        fill_settled: fill.settled,
+        fill_ke_ratio: fill.ke_ratio,
         sigma_c_reached,
         strain_consolidated: eps_max,
         porosity_consolidated: end_c.porosity,
@@ -416,12 +472,26 @@ pub fn run_from_fill(
         strain_unloaded: eps_after,
         recovered_fraction: (eps_max - eps_after) / eps_max,
         bulk_plasticity: eps_after / eps_max,
-        sigma_u: best.0,
-        strain_at_peak: peak.strain,
-        coordination_at_peak: peak.coordination,
-        porosity_at_peak: peak.porosity,
-        pull_off_at_peak: best.2,
-        steps: sim.step_count + fill_steps,
+        sigma_u: su.stress,
+        strain_at_peak: su.strain,
+        sigma_u_rule: rule,
+        sigma_u_first_peak: fp,
+        strain_first_peak: fp_e,
+        sigma_u_plateau: pl,
+        strain_plateau: pl_e,
+        sigma_u_max: gmax.stress,
+        strain_max: gmax.strain,
+        no_peak: rule != "first_peak",
+        max_at_strain_cap: reading.max_at_strain_cap,
+        coordination_at_peak: at.coordination,
+        porosity_at_peak: at.porosity,
+        pull_off_at_peak: pull_off[su.index],
+        inertial_consolidation,
+        inertial_unloading,
+        inertial_unconfined,
+        quasi_static,
+        warnings,
+        steps: sim.step_count,
         wall_seconds: t_start.elapsed().as_secs_f64(),
         rows: rec.rows,
     })

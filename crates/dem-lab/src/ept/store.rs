@@ -5,7 +5,8 @@
 //! `runs/sc<i>_seed<seed>.json` (i: the index of σc in `test.consolidation_stresses`). The file
 //! holds a fingerprint of the material (every key except the sweep lists
 //! `consolidation_stresses` and `seeds` and the `snapshots` switch, plus the dem version),
-//! σc, the seed, and every result and recorded row with its floating-point values written
+//! the format version (`dem-ept-run/2`: a run stored by an older format is recomputed), σc, the
+//! seed, the σu rule, the flags and warnings of the run, and every result and recorded row with its floating-point values written
 //! exactly (shortest round-trip decimal, `NaN` and `inf` included), so a stored run read back
 //! gives the bits it was computed with and the flow function computed from stored runs is
 //! byte-identical to an uninterrupted sweep's. A stored run is used only when its fingerprint,
@@ -24,7 +25,11 @@ use std::path::{Path, PathBuf};
 /// The folder of stored runs inside the output folder.
 pub const RUNS_DIR: &str = "runs";
 
-const FORMAT: &str = "dem-ept-run/1";
+/// Version 2: the σu readings of [`super::reading`], the inertial numbers, the fill's settle
+/// state and the run's warnings; runs stored by version 1 are recomputed.
+const FORMAT: &str = "dem-ept-run/2";
+
+static RULES: [&str; 3] = ["first_peak", "plateau_onset", "global_max"];
 
 static STAGES: [&str; 7] = ["fill", "consolidation", "hold", "unloading", "die_removal", "relax", "unconfined"];
 
@@ -37,6 +42,9 @@ struct StoredRun {
     particles: usize,
     steps: u64,
     values: BTreeMap<String, String>,
+    rule: String,
+    flags: BTreeMap<String, bool>,
+    warnings: Vec<String>,
     /// stage, then time, height, strain, sigma_v, sigma_h, porosity, coordination, kinetic energy.
     rows: Vec<(String, [String; 8])>,
 }
@@ -63,7 +71,16 @@ fn x(v: f64) -> String {
     format!("{v:?}")
 }
 
-fn scalars(r: &RunResult) -> [(&'static str, f64); 18] {
+fn flags(r: &RunResult) -> [(&'static str, bool); 4] {
+    [
+        ("fill_settled", r.fill_settled),
+        ("no_peak", r.no_peak),
+        ("max_at_strain_cap", r.max_at_strain_cap),
+        ("quasi_static", r.quasi_static),
+    ]
+}
+
+fn scalars(r: &RunResult) -> [(&'static str, f64); 28] {
     [
         ("fill_height", r.fill_height),
         ("fill_porosity", r.fill_porosity),
@@ -80,6 +97,16 @@ fn scalars(r: &RunResult) -> [(&'static str, f64); 18] {
         ("coordination_at_peak", r.coordination_at_peak),
         ("porosity_at_peak", r.porosity_at_peak),
         ("pull_off_at_peak", r.pull_off_at_peak),
+        ("fill_ke_ratio", r.fill_ke_ratio),
+        ("sigma_u_first_peak", r.sigma_u_first_peak),
+        ("strain_first_peak", r.strain_first_peak),
+        ("sigma_u_plateau", r.sigma_u_plateau),
+        ("strain_plateau", r.strain_plateau),
+        ("sigma_u_max", r.sigma_u_max),
+        ("strain_max", r.strain_max),
+        ("inertial_consolidation", r.inertial_consolidation),
+        ("inertial_unloading", r.inertial_unloading),
+        ("inertial_unconfined", r.inertial_unconfined),
         ("wall_seconds", r.wall_seconds),
         // kept for a complete record; σc and the seed are checked separately
         ("sigma_c", r.sigma_c),
@@ -99,6 +126,9 @@ pub fn save(out: &Path, ci: usize, fingerprint: &str, r: &RunResult) -> anyhow::
         particles: r.particles,
         steps: r.steps,
         values: scalars(r).iter().map(|(k, v)| (k.to_string(), x(*v))).collect(),
+        rule: r.sigma_u_rule.into(),
+        flags: flags(r).iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        warnings: r.warnings.clone(),
         rows: r
             .rows
             .iter()
@@ -153,6 +183,11 @@ fn parse(text: &str, sigma_c: f64, seed: u64, fingerprint: &str) -> Result<RunRe
         ));
     }
     let v = |k: &str| -> Result<f64, String> { f(s.values.get(k).ok_or_else(|| format!("`{k}` missing"))?) };
+    let flag = |k: &str| -> Result<bool, String> { s.flags.get(k).copied().ok_or_else(|| format!("`{k}` missing")) };
+    let rule: &'static str = RULES
+        .iter()
+        .find(|n| **n == s.rule.as_str())
+        .ok_or_else(|| format!("unknown σu rule `{}`", s.rule))?;
     let mut rows = Vec::with_capacity(s.rows.len());
     for (stage, w) in &s.rows {
         let name: &'static str = STAGES
@@ -178,6 +213,8 @@ fn parse(text: &str, sigma_c: f64, seed: u64, fingerprint: &str) -> Result<RunRe
         fill_height: v("fill_height")?,
         fill_porosity: v("fill_porosity")?,
         bulk_density: v("bulk_density")?,
+        fill_settled: flag("fill_settled")?,
+        fill_ke_ratio: v("fill_ke_ratio")?,
         sigma_c_reached: v("sigma_c_reached")?,
         strain_consolidated: v("strain_consolidated")?,
         porosity_consolidated: v("porosity_consolidated")?,
@@ -187,9 +224,23 @@ fn parse(text: &str, sigma_c: f64, seed: u64, fingerprint: &str) -> Result<RunRe
         bulk_plasticity: v("bulk_plasticity")?,
         sigma_u: v("sigma_u")?,
         strain_at_peak: v("strain_at_peak")?,
+        sigma_u_rule: rule,
+        sigma_u_first_peak: v("sigma_u_first_peak")?,
+        strain_first_peak: v("strain_first_peak")?,
+        sigma_u_plateau: v("sigma_u_plateau")?,
+        strain_plateau: v("strain_plateau")?,
+        sigma_u_max: v("sigma_u_max")?,
+        strain_max: v("strain_max")?,
+        no_peak: flag("no_peak")?,
+        max_at_strain_cap: flag("max_at_strain_cap")?,
         coordination_at_peak: v("coordination_at_peak")?,
         porosity_at_peak: v("porosity_at_peak")?,
         pull_off_at_peak: v("pull_off_at_peak")?,
+        inertial_consolidation: v("inertial_consolidation")?,
+        inertial_unloading: v("inertial_unloading")?,
+        inertial_unconfined: v("inertial_unconfined")?,
+        quasi_static: flag("quasi_static")?,
+        warnings: s.warnings.clone(),
         steps: s.steps,
         wall_seconds: v("wall_seconds")?,
         rows,

@@ -1,12 +1,12 @@
 //! The sweep: every σc for every seed, in parallel, with its flow function; continued from the
 //! finished runs stored in the output folder ([`super::store`]) and stoppable by a signal.
 
+use super::fill::{fill, Fill};
 use super::material::EptMaterial;
 use super::output::{remove_stale_temporaries, write_outputs};
-use super::stages::{fill, run_from_fill, RunResult, Stop, Stopped};
+use super::stages::{run_from_fill, RunResult, Stop, Stopped};
 use super::store;
 use anyhow::Context;
-use dem_core::Particles;
 use dem_geometry::insertion::Rng;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -88,8 +88,12 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> (f64, f64, f64) {
 pub trait Progress: Sync {
     /// Called once with the number of fills and runs.
     fn start(&self, fills: usize, runs: usize);
-    /// A fill (seed) has settled.
+    /// A fill (seed) has finished (settled or not).
     fn fill_done(&self, seed: u64, steps: u64, particles: usize, seconds: f64);
+    /// A fill has finished, with what was measured on it; by default [`fill_done`](Self::fill_done).
+    fn fill_finished(&self, f: &Fill, seconds: f64) {
+        self.fill_done(f.seed, f.steps, f.particles().len(), seconds);
+    }
     /// A run has finished.
     fn run_done(&self, r: &RunResult);
     /// A run was read back from the output folder (finished by an earlier, interrupted sweep).
@@ -106,13 +110,44 @@ impl Progress for LineProgress {
         eprintln!("ept: {fills} fill(s), {runs} run(s)");
     }
     fn fill_done(&self, seed: u64, steps: u64, particles: usize, seconds: f64) {
-        eprintln!("ept: fill of seed {seed} settled: {particles} particles, {steps} steps, {seconds:.1} s");
+        eprintln!("ept: fill of seed {seed} finished: {particles} particles, {steps} steps, {seconds:.1} s");
+    }
+    fn fill_finished(&self, f: &Fill, seconds: f64) {
+        eprintln!(
+            "ept: fill of seed {} {}: {} particles, {} steps ({:.3} s simulated), porosity {:.3}, E_kin ratio {:.2e}, {seconds:.1} s",
+            f.seed,
+            if f.settled { "settled" } else { "NOT settled" },
+            f.particles().len(),
+            f.steps,
+            f.time,
+            f.porosity,
+            f.ke_ratio
+        );
     }
     fn run_done(&self, r: &RunResult) {
         eprintln!(
-            "ept: σc = {:>9.1} Pa seed {:>3}: σu = {:>9.1} Pa at ε = {:.3}, K0 = {:.2}, {} steps, {:.1} s",
-            r.sigma_c, r.seed, r.sigma_u, r.strain_at_peak, r.k0, r.steps, r.wall_seconds
+            "ept: σc = {:>9.1} Pa seed {:>3}: σu = {:>9.1} Pa ({}) at ε = {:.4} (first peak {:.1} Pa at {:.4}, plateau onset {:.1} Pa at {:.4}, \
+             maximum {:.1} Pa at {:.4}), I = {:.2e}/{:.2e}, K0 = {:.2}, {} steps, {:.1} s",
+            r.sigma_c,
+            r.seed,
+            r.sigma_u,
+            r.sigma_u_rule,
+            r.strain_at_peak,
+            r.sigma_u_first_peak,
+            r.strain_first_peak,
+            r.sigma_u_plateau,
+            r.strain_plateau,
+            r.sigma_u_max,
+            r.strain_max,
+            r.inertial_consolidation,
+            r.inertial_unconfined,
+            r.k0,
+            r.steps,
+            r.wall_seconds
         );
+        for w in &r.warnings {
+            eprintln!("ept:   warning: {w}");
+        }
     }
     fn run_reused(&self, r: &RunResult) {
         eprintln!(
@@ -184,16 +219,16 @@ pub fn run_sweep_until(
         }
     }
     // fills of the seeds with a missing run, in parallel
-    let fills: Vec<(usize, anyhow::Result<(Particles, u64)>)> = need
+    let fills: Vec<(usize, anyhow::Result<Fill>)> = need
         .par_iter()
         .map(|&si| {
             let seed = t.seeds[si];
             let t1 = Instant::now();
-            let r = fill(m, seed, &stop).map(|(p, _, steps)| (p, steps));
+            let r = fill(m, seed, &stop);
             match &r {
-                Ok((p, steps)) => {
+                Ok(f) => {
                     if let Some(pr) = progress {
-                        pr.fill_done(seed, *steps, p.len(), t1.elapsed().as_secs_f64());
+                        pr.fill_finished(f, t1.elapsed().as_secs_f64());
                     }
                 }
                 Err(e) if !is_stop(e) => stop.abort(),
@@ -214,7 +249,7 @@ pub fn run_sweep_until(
             let ci = jobs[j].1;
             let (seed, sc) = (t.seeds[si], t.consolidation_stresses[ci]);
             let r = (|| {
-                let (p, steps) = match fills.iter().find(|(f, _)| *f == si) {
+                let f = match fills.iter().find(|(f, _)| *f == si) {
                     Some((_, Ok(f))) => f,
                     _ => anyhow::bail!("ept: no fill for seed {seed}"),
                 };
@@ -222,7 +257,7 @@ pub fn run_sweep_until(
                     Some(o) if t.snapshots => Some(o.join(format!("run_sc{ci}_seed{seed}"))),
                     _ => None,
                 };
-                let r = run_from_fill(m, p, sc, seed, *steps, dir.as_deref(), &stop)?;
+                let r = run_from_fill(m, f, sc, dir.as_deref(), &stop)?;
                 if let Some(o) = out {
                     store::save(o, ci, &fp, &r)?;
                 }
