@@ -53,7 +53,18 @@ impl dem_lab::ept::Progress for EptBar {
     fn fill_done(&self, seed: u64, steps: u64, particles: usize, _seconds: f64) {
         self.add(steps as f64 * particles as f64);
         self.bar
-            .println(format!("fill of seed {seed} settled ({particles} particles, {steps} steps)"));
+            .println(format!("fill of seed {seed} finished ({particles} particles, {steps} steps)"));
+    }
+    fn fill_finished(&self, f: &dem_lab::ept::Fill, _seconds: f64) {
+        let n = f.particles().len();
+        self.add(f.steps as f64 * n as f64);
+        self.bar.println(format!(
+            "fill of seed {} {} ({n} particles, {} steps, {:.3} s simulated)",
+            f.seed,
+            if f.settled { "settled" } else { "NOT settled" },
+            f.steps,
+            f.time
+        ));
     }
     fn run_reused(&self, r: &dem_lab::RunResult) {
         self.bar.inc(1);

@@ -17,7 +17,7 @@
 use crate::cohesive_common::{check_nonneg, deformable, rayleigh_limit};
 use crate::damping::{beta, TWO_SQRT_5_6};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
-use crate::tangential::{mindlin_loading_factor, spring_coulomb, TangentialHistory};
+use crate::tangential::{mindlin_loading_ratio, spring_coulomb_scaled, TangentialHistory};
 use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
 use dem_core::{Contact, ContactForce, Vec3};
@@ -177,10 +177,11 @@ impl PairLaw for Dmt {
         let st = 8.0 * self.gstar * sqrt_rd;
         let ct = self.damping * (st * c.mstar).sqrt();
         let mut xi = Vec3::from(h.xi);
-        if self.tangential_history == TangentialHistory::Rescaled {
-            xi *= mindlin_loading_factor(c.delta, c.vn, c.dt);
-        }
-        let ft = spring_coulomb(&mut xi, &c.n, st, ct, &c.vt, c.dt, self.friction * n_eff);
+        let (num, den) = match self.tangential_history {
+            TangentialHistory::Rescaled => mindlin_loading_ratio(c.delta, c.vn, c.dt),
+            TangentialHistory::Total => (1.0, 1.0),
+        };
+        let ft = spring_coulomb_scaled(&mut xi, &c.n, st, ct, &c.vt, c.dt, self.friction * n_eff, num, den);
         h.xi = xi.into();
         let torque = rolling_torque_hist(&self.rolling, c, n_eff, sn, &mut h.m_roll);
         ContactForce {

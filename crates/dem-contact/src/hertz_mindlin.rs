@@ -14,7 +14,7 @@
 
 use crate::damping::{beta, hertz_coefficient};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
-use crate::tangential::{mindlin_loading_factor, spring_coulomb, TangentialHistory};
+use crate::tangential::{mindlin_loading_ratio, spring_coulomb_scaled, TangentialHistory};
 use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
 use dem_core::{Contact, ContactForce, Vec3};
@@ -183,16 +183,18 @@ impl HertzMindlin {
         // c_t = −2√(5/6) β √(S_t m*) = c_n √(S_t/S_n), and S_t/S_n = 4G*/E* is constant.
         let ct = cn * self.ct_over_cn;
         let mut x = Vec3::from(*xi);
-        if self.tangential_history == TangentialHistory::Rescaled {
-            // S_t ∝ √δ: on loading keep the elastic force, on unloading keep ξ
-            x *= mindlin_loading_factor(c.delta, c.vn, c.dt);
-        }
+        // S_t ∝ √δ: on loading keep the elastic force (ξ scaled by √(δ_prev/δ)), on unloading
+        // keep ξ; the scale is fused into the spring's rotation (no extra division or root)
+        let (num, den) = match self.tangential_history {
+            TangentialHistory::Rescaled => mindlin_loading_ratio(c.delta, c.vn, c.dt),
+            TangentialHistory::Total => (1.0, 1.0),
+        };
         // Coulomb limit on the elastic normal force (contact-models.md §3.1: |F_t| ≤ μ F_n with F_n
         // the Hertz force). Since c_n depends on δ only, the damping impulse over a collision is
         // −∮c_n dδ = 0, so the friction impulse of a sliding impact is exactly μ × the normal
         // impulse (Chung & Ooi Tests 4-8); limiting on the damped force, clipped at 0, would add
         // μ × the tensile impulse of the rebound (3.3 % at e = 0.5).
-        let ft = spring_coulomb(&mut x, &c.n, st, ct, &c.vt, c.dt, self.friction * f_el);
+        let ft = spring_coulomb_scaled(&mut x, &c.n, st, ct, &c.vt, c.dt, self.friction * f_el, num, den);
         *xi = x.into();
         (f_n, ft, f_el, sn)
     }

@@ -62,11 +62,26 @@ pub fn rescale_spring(xi: &mut Vec3, kt_old: f64, kt: f64) {
 /// in the tangential displacement per step. 1 when the contact is not being compressed.
 #[inline(always)]
 pub fn mindlin_loading_factor(delta: f64, vn: f64, dt: f64) -> f64 {
-    if vn < 0.0 {
-        ((delta + vn * dt).max(0.0) / delta).sqrt()
-    } else {
-        1.0
+    // branch-free (loading and unloading contacts alternate unpredictably in a dense bed):
+    // x = min(v_n, 0) Δt / δ ∈ [−1, 0], factor √(1 + x)
+    let x = (vn.min(0.0) * dt / delta).max(-1.0);
+    (1.0 + x).sqrt()
+}
+
+/// Rotates `v` onto the tangent plane (normal `n`) and scales its length by √(num/den)
+/// (num ≥ 0, den > 0), with one division and one square root.
+#[inline(always)]
+pub fn rotate_scaled_onto_plane(v: Vec3, n: &Vec3, num: f64, den: f64) -> Vec3 {
+    let m2 = v.norm_squared();
+    if m2 == 0.0 {
+        return v;
     }
+    let p = v - n * v.dot(n);
+    let p2 = p.norm_squared();
+    if p2 == 0.0 {
+        return Vec3::zeros();
+    }
+    p * ((m2 * num) / (p2 * den)).sqrt()
 }
 
 /// Rotates a stored tangential vector onto the current tangent plane (normal `n`), keeping its
@@ -97,7 +112,25 @@ pub fn rotate_onto_plane(v: Vec3, n: &Vec3) -> Vec3 {
 /// scaled to the limit, damping is dropped and the spring is reset to `xi = −F/kt`.
 #[inline(always)]
 pub fn spring_coulomb(xi: &mut Vec3, n: &Vec3, kt: f64, ct: f64, vt: &Vec3, dt: f64, limit: f64) -> Vec3 {
-    let mut x = rotate_onto_plane(*xi, n) + vt * dt;
+    spring_coulomb_scaled(xi, n, kt, ct, vt, dt, limit, 1.0, 1.0)
+}
+
+/// The overlaps (m) whose ratio is the square of the Mindlin loading factor
+/// ([`mindlin_loading_factor`]): `(num, den)` = (max(δ + min(v_n, 0) Δt, 0), δ), for
+/// [`spring_coulomb_scaled`].
+#[inline(always)]
+pub fn mindlin_loading_ratio(delta: f64, vn: f64, dt: f64) -> (f64, f64) {
+    ((delta + vn.min(0.0) * dt).max(0.0), delta)
+}
+
+/// [`spring_coulomb`] with the stored spring first scaled by √(num/den) (the rescaled history's
+/// loading factor, e.g. from [`mindlin_loading_ratio`]), fused into the rotation onto the
+/// tangent plane so that it costs no extra division or square root on the contact's critical
+/// path. `num = den = 1` gives `spring_coulomb`'s bits.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn spring_coulomb_scaled(xi: &mut Vec3, n: &Vec3, kt: f64, ct: f64, vt: &Vec3, dt: f64, limit: f64, num: f64, den: f64) -> Vec3 {
+    let mut x = rotate_scaled_onto_plane(*xi, n, num, den) + vt * dt;
     let trial = -(x * kt) - vt * ct;
     let t2 = trial.norm_squared();
     let f = if t2 > limit * limit {

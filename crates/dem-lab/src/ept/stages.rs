@@ -4,7 +4,6 @@
 
 use super::fill::Fill;
 use super::material::EptMaterial;
-use super::output::write_atomic;
 use super::reading::{inertial_number, read, Point, ReadingConfig};
 use super::tester::{die_mut, geometry, platen_height, platen_mut, platen_stress, set_motion, Recorder, Row};
 use anyhow::{bail, Context};
@@ -197,8 +196,9 @@ pub fn run_from_fill(m: &EptMaterial, fill: &Fill, sigma_c: f64, snapshot_dir: O
     let snap = |sim: &Simulation, name: &str| -> anyhow::Result<()> {
         if let Some(d) = snapshot_dir {
             std::fs::create_dir_all(d).with_context(|| format!("{}: cannot create the snapshot folder", d.display()))?;
-            write_atomic(&d.join(format!("{name}_particles.vtu")), &dem_io::vtu::particles_vtu(sim))?;
-            write_atomic(&d.join(format!("{name}_walls.vtu")), &dem_io::vtu::walls_vtu(sim))?;
+            // the checked writers: a non-finite value is refused, never written
+            dem_io::vtu::write_particles_vtu(&d.join(format!("{name}_particles.vtu")), sim)?;
+            dem_io::vtu::write_walls_vtu(&d.join(format!("{name}_walls.vtu")), sim)?;
         }
         Ok(())
     };
