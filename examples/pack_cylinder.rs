@@ -22,12 +22,12 @@ fn main() -> anyhow::Result<()> {
         0.37,
     );
     let (p, r) = pack(&cfg, &|e, mu| {
-            Box::new(HertzMindlinConfig {
-                restitution: e,
-                friction: mu,
-                rolling: Default::default(),
-            })
-        })?;
+        Box::new(HertzMindlinConfig {
+            restitution: e,
+            friction: mu,
+            rolling: Default::default(),
+        })
+    })?;
     println!("particles         {}", p.len());
     println!(
         "porosity          {:.4} interior (target 0.37 ± 0.01), {:.4} global",

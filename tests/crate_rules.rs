@@ -54,7 +54,10 @@ fn crate_graph_follows_the_layout_rules() {
     let names: Vec<&str> = ms.iter().map(|(n, _)| n.as_str()).collect();
     let mut graph: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for (n, dir) in &ms {
-        let ws: Vec<String> = deps(dir, "dependencies").into_iter().filter(|d| names.contains(&d.as_str())).collect();
+        let ws: Vec<String> = deps(dir, "dependencies")
+            .into_iter()
+            .filter(|d| names.contains(&d.as_str()))
+            .collect();
         graph.insert(n.clone(), ws);
     }
     println!("workspace graph: {graph:#?}");
@@ -86,19 +89,32 @@ fn every_declared_dependency_is_used() {
                 rust_sources(&p, &mut files);
             }
         }
-        let text: String = files.iter().map(|f| std::fs::read_to_string(f).unwrap_or_default()).collect::<Vec<_>>().join("\n");
+        let text: String = files
+            .iter()
+            .map(|f| std::fs::read_to_string(f).unwrap_or_default())
+            .collect::<Vec<_>>()
+            .join("\n");
         for table in ["dependencies", "dev-dependencies"] {
             for d in deps(&dir, table) {
                 let ident = d.replace('-', "_");
                 // the root package is used as `dem::` by the CLI and the examples
-                let used = [format!("{ident}::"), format!("use {ident}"), format!("extern crate {ident}"), format!("{ident} as ")]
-                    .iter()
-                    .any(|pat| text.contains(pat.as_str()));
+                let used = [
+                    format!("{ident}::"),
+                    format!("use {ident}"),
+                    format!("extern crate {ident}"),
+                    format!("{ident} as "),
+                ]
+                .iter()
+                .any(|pat| text.contains(pat.as_str()));
                 if !used {
                     unused.push(format!("{name}: [{table}] {d}"));
                 }
             }
         }
     }
-    assert!(unused.is_empty(), "declared but never named in the crate's sources:\n{}", unused.join("\n"));
+    assert!(
+        unused.is_empty(),
+        "declared but never named in the crate's sources:\n{}",
+        unused.join("\n")
+    );
 }

@@ -35,7 +35,9 @@ fn builder(periodic: [bool; 3]) -> SimulationBuilder {
 
 fn blow_up(sim: &mut Simulation, steps: u64) -> BlowUp {
     let e = sim.run(steps).unwrap_err();
-    e.downcast_ref::<BlowUp>().cloned().unwrap_or_else(|| panic!("not a blow-up: {e:#}"))
+    e.downcast_ref::<BlowUp>()
+        .cloned()
+        .unwrap_or_else(|| panic!("not a blow-up: {e:#}"))
 }
 
 #[test]
@@ -189,7 +191,10 @@ fn typed_wall_handles_give_guarded_access() {
     }
     assert!(sim.force_rebuild);
     sim.step().unwrap();
-    assert!(sim.wall_load(floor).force.z < 0.0, "the bottom layer now presses on the raised floor");
+    assert!(
+        sim.wall_load(floor).force.z < 0.0,
+        "the bottom layer now presses on the raised floor"
+    );
     // a handle of another type is refused with the wall's type named
     let wrong: dem::core::WallId<dem::geometry::CylinderWall> = other_type(floor);
     let e = sim.wall_mut(wrong).err().unwrap().to_string();

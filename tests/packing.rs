@@ -2,8 +2,8 @@
 //! 5 %), and radius-expansion packing to porosity 0.37 (the concrete specimen, reduced size).
 #![allow(clippy::unwrap_used)]
 
-use dem::geometry::insertion::{InsertionConfig, Region, SizeDistribution, Sphere};
 use dem::contact::HertzMindlinConfig;
+use dem::geometry::insertion::{InsertionConfig, Region, SizeDistribution, Sphere};
 use dem::geometry::packing::{pack, Container, PackingConfig};
 
 /// Kolmogorov-Smirnov statistic D of a sample against a CDF.
@@ -152,12 +152,13 @@ fn radius_expansion_reaches_porosity_037() {
         0.37,
     );
     let (p, r) = pack(&cfg, &|e, mu| {
-            Box::new(HertzMindlinConfig {
-                restitution: e,
-                friction: mu,
-                rolling: Default::default(),
-            })
-        }).unwrap();
+        Box::new(HertzMindlinConfig {
+            restitution: e,
+            friction: mu,
+            rolling: Default::default(),
+        })
+    })
+    .unwrap();
     println!("{r:#?}");
     assert_eq!(p.len(), r.n);
     assert!(r.n > 1500 && r.n < 2500, "n = {}", r.n);

@@ -3,8 +3,8 @@
 
 use crate::args::EptArgs;
 use crate::{set_threads, InputError};
-use dem_io::run::OutDirError;
 use anyhow::Context;
+use dem_io::run::OutDirError;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

@@ -15,11 +15,11 @@ mod run_cmd;
 
 use anyhow::Context;
 use args::{Cli, Command, ResumeArgs, RunArgs};
-use clap::Parser;
 use check_cmd::cmd_check;
+use clap::Parser;
+use dem_io::run::OutDirError;
 use ept_cmd::cmd_ept;
 use run_cmd::{cmd_resume, cmd_run};
-use dem_io::run::OutDirError;
 use std::io::IsTerminal;
 use std::process::ExitCode;
 
@@ -70,8 +70,7 @@ pub fn main_with(link: impl FnOnce()) -> ExitCode {
 /// 2 for invalid input (scenario, material file, checkpoint, output folder,
 /// usage, a planned allocation above the memory limit), 1 for any other run-time failure.
 fn exit_code(e: &anyhow::Error) -> u8 {
-    if e
-        .chain()
+    if e.chain()
         .any(|c| c.downcast_ref::<dem_core::BlowUp>().is_some() || c.downcast_ref::<dem_core::LostParticles>().is_some())
     {
         return 3;

@@ -39,7 +39,10 @@ impl Domain {
         for a in 0..3 {
             for (name, c) in [("lo", self.lo[a]), ("hi", self.hi[a])] {
                 if c.is_nan() || c.abs() > MAX_COORDINATE {
-                    anyhow::bail!("domain: {name} on axis {} is {c} m; allowed: within ±{MAX_COORDINATE:e} m", ["x", "y", "z"][a]);
+                    anyhow::bail!(
+                        "domain: {name} on axis {} is {c} m; allowed: within ±{MAX_COORDINATE:e} m",
+                        ["x", "y", "z"][a]
+                    );
                 }
             }
             let l = self.hi[a] - self.lo[a];

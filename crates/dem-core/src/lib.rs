@@ -32,8 +32,8 @@ pub mod timestep;
 pub mod wall;
 
 pub use domain::Domain;
-pub use handle::{HookId, WallId, WallMut};
 pub use guard::{BadInput, BlowUp, BlowUpKind, MemoryLimit};
+pub use handle::{HookId, WallId, WallMut};
 pub use hook::{ForceHook, HookContext};
 pub use law::{Contact, ContactForce, ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 pub use material::Material;

@@ -497,7 +497,9 @@ impl Runner {
         let done = sim.step_count - self.state.stage_start_step;
         st[self.state.stage + 1..]
             .iter()
-            .fold(sim.step_count.saturating_add(cur.saturating_sub(done)), |a, s| a.saturating_add(s.max_steps(sim.dt)))
+            .fold(sim.step_count.saturating_add(cur.saturating_sub(done)), |a, s| {
+                a.saturating_add(s.max_steps(sim.dt))
+            })
     }
 
     /// Runs the remaining stages. `stop` is polled after every step: a non-zero value (a signal

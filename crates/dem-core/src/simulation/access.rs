@@ -10,7 +10,10 @@ use std::marker::PhantomData;
 impl Simulation {
     /// The wall `id` as its concrete type.
     pub fn wall<T: Wall + 'static>(&self, id: WallId<T>) -> anyhow::Result<&T> {
-        let w = self.walls.get(id.index()).with_context(|| format!("no wall {} (the simulation has {})", id.index(), self.walls.len()))?;
+        let w = self
+            .walls
+            .get(id.index())
+            .with_context(|| format!("no wall {} (the simulation has {})", id.index(), self.walls.len()))?;
         match handle::downcast_ref::<T>(w.as_ref()) {
             Some(t) => Ok(t),
             None => bail!("wall {} is a `{}`, not the type of {id:?}", id.index(), w.type_name()),
@@ -21,7 +24,10 @@ impl Simulation {
     /// neighbour rebuild when dropped (see [`crate::handle`]).
     pub fn wall_mut<T: Wall + 'static>(&mut self, id: WallId<T>) -> anyhow::Result<WallMut<'_, T>> {
         let n = self.walls.len();
-        let w = self.walls.get_mut(id.index()).with_context(|| format!("no wall {} (the simulation has {n})", id.index()))?;
+        let w = self
+            .walls
+            .get_mut(id.index())
+            .with_context(|| format!("no wall {} (the simulation has {n})", id.index()))?;
         if handle::downcast_mut::<T>(w.as_mut()).is_none() {
             bail!("wall {} is a `{}`, not the type of {id:?}", id.index(), w.type_name());
         }
@@ -41,14 +47,20 @@ impl Simulation {
 
     /// The hook `id` as its concrete type.
     pub fn hook<T: ForceHook + 'static>(&self, id: HookId<T>) -> anyhow::Result<&T> {
-        let h = self.hooks.get(id.index()).with_context(|| format!("no force hook {}", id.index()))?;
+        let h = self
+            .hooks
+            .get(id.index())
+            .with_context(|| format!("no force hook {}", id.index()))?;
         handle::hook_ref::<T>(h.as_ref()).with_context(|| format!("force hook {} is `{}`, not the type of {id:?}", id.index(), h.name()))
     }
 
     /// Mutable access to the hook `id`. A hook that changes which pairs are excluded from
     /// the contact laws requests a rebuild itself (through its context at the next step).
     pub fn hook_mut<T: ForceHook + 'static>(&mut self, id: HookId<T>) -> anyhow::Result<&mut T> {
-        let h = self.hooks.get_mut(id.index()).with_context(|| format!("no force hook {}", id.index()))?;
+        let h = self
+            .hooks
+            .get_mut(id.index())
+            .with_context(|| format!("no force hook {}", id.index()))?;
         let name = h.name().to_string();
         handle::hook_mut::<T>(h.as_mut()).with_context(|| format!("force hook {} is `{name}`, not the type of {id:?}", id.index()))
     }
@@ -97,7 +109,10 @@ impl Simulation {
     /// refused (use a fresh simulation for a law of another kind).
     pub fn replace_law(&mut self, l: usize, cfg: &dyn crate::ContactLawConfig) -> anyhow::Result<()> {
         let n = self.laws.len();
-        let slot = self.laws.get(l).with_context(|| format!("replace_law: no law slot {l} (the simulation has {n})"))?;
+        let slot = self
+            .laws
+            .get(l)
+            .with_context(|| format!("replace_law: no law slot {l} (the simulation has {n})"))?;
         cfg.validate()?;
         let (a, b) = slot.materials;
         let model = cfg.build(&self.materials[a as usize], &self.materials[b as usize])?;

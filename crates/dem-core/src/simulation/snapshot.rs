@@ -28,4 +28,3 @@ pub struct NeighbourSnapshot {
     /// Per-law lists and history.
     pub laws: Vec<LawSnapshot>,
 }
-

@@ -157,7 +157,11 @@ fn the_overlap_grid_of_a_huge_box_does_not_overflow() {
         .replace("hi = [0.01, 0.01, 0.01]", "hi = [1e9, 1e9, 1e9]")
         .replace("lattice = { lo = [0.0, 0.0, 0.0], hi = [0.01, 0.01, 0.005] }", "file = \"bed.csv\"");
     let dir = scratch("huge");
-    std::fs::write(dir.join("bed.csv"), "1,0.005,0.005,0.002\n2,9e8,0.005,0.002\n3,0.0075,0.005,0.002\n").unwrap();
+    std::fs::write(
+        dir.join("bed.csv"),
+        "1,0.005,0.005,0.002\n2,9e8,0.005,0.002\n3,0.0075,0.005,0.002\n",
+    )
+    .unwrap();
     link();
     let sc = from_text("t.toml", &t, &dir, None).unwrap();
     assert_eq!(sc.sim.particles.len(), 3);
