@@ -115,6 +115,7 @@ fn main() {
         restitution: 0.5,
         friction: 0.5,
         rolling,
+        tangential_history: Default::default(),
     }
     .law(&mat, &mat)
     .unwrap_or_else(|e| panic!("{e}"));

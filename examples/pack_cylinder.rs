@@ -26,6 +26,7 @@ fn main() -> anyhow::Result<()> {
             restitution: e,
             friction: mu,
             rolling: Default::default(),
+            tangential_history: dem_contact::TangentialHistory::Total,
         })
     })?;
     println!("particles         {}", p.len());

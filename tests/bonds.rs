@@ -106,6 +106,7 @@ fn cubic_lattice_between_platens() {
             restitution: 0.5,
             friction: 0.0,
             rolling: Default::default(),
+            tangential_history: Default::default(),
         })
     };
     b.interaction("concrete", "concrete", hm());

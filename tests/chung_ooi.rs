@@ -83,6 +83,7 @@ fn hm(e: f64, mu: f64) -> HertzMindlinConfig {
         restitution: e,
         friction: mu,
         rolling: RollingConfig::None,
+        tangential_history: Default::default(),
     }
 }
 

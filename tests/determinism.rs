@@ -42,6 +42,7 @@ fn law() -> HertzMindlinConfig {
         restitution: 0.5,
         friction: 0.5,
         rolling: RollingConfig::None,
+        tangential_history: Default::default(),
     }
 }
 

@@ -39,6 +39,7 @@ fn elastic() -> HertzMindlinConfig {
         restitution: 1.0,
         friction: 0.0,
         rolling: RollingConfig::None,
+        tangential_history: Default::default(),
     }
 }
 
@@ -184,6 +185,7 @@ fn pour_of_1000_spheres_comes_to_rest() {
         restitution: 0.5,
         friction: 0.5,
         rolling: RollingConfig::Epsd { mu_r: 0.1, eta_r: 0.3 },
+        tangential_history: Default::default(),
     };
     b.interaction("grain", "grain", Box::new(law.clone()));
     b.interaction("grain", "floor", Box::new(law));

@@ -11,6 +11,7 @@ fn hertz() -> Box<HertzMindlinConfig> {
         restitution: 0.5,
         friction: 0.5,
         rolling: Default::default(),
+        tangential_history: Default::default(),
     })
 }
 

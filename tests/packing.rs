@@ -156,6 +156,7 @@ fn radius_expansion_reaches_porosity_037() {
             restitution: e,
             friction: mu,
             rolling: Default::default(),
+            tangential_history: dem_contact::TangentialHistory::Total,
         })
     })
     .unwrap();

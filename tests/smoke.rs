@@ -17,6 +17,7 @@ fn head_on_hertz_peak_force() {
             restitution: 1.0,
             friction: 0.0,
             rolling: Default::default(),
+            tangential_history: Default::default(),
         }),
     );
     let m = 2800.0 * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;

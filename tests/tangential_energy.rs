@@ -137,6 +137,7 @@ fn hertz_mindlin(mode: TangentialHistory) -> dem::contact::HertzMindlin {
         restitution: 1.0,
         friction: MU,
         rolling: RollingConfig::None,
+        tangential_history: Default::default(),
     };
     let mut law = cfg.law(&mat(), &mat()).unwrap();
     assert_eq!(law.tangential_history, TangentialHistory::Rescaled, "rescaled is the default");
@@ -219,6 +220,9 @@ fn rescaled_spring_jkr_dmt() {
     .unwrap();
     assert_eq!(jkr.tangential_history, TangentialHistory::Rescaled);
     assert_eq!(dmt.tangential_history, TangentialHistory::Rescaled);
+    let (mut jkr, mut dmt) = (jkr, dmt);
+    jkr.tangential_history = TangentialHistory::Rescaled;
+    dmt.tangential_history = TangentialHistory::Rescaled;
     let gstar = effective_shear(&mat(), &mat());
     let jkr_st = |d: f64| 8.0 * gstar * dem::contact::jkr::jkr_contact_radius(d, 0.5 * R, jkr.k);
     let cases: [(&str, &Path); 2] = [("box", &box_loop), ("ellipse", &ellipse)];

@@ -9,11 +9,15 @@ use dem::geometry::insertion::{push_spheres, InsertionConfig, PourConfig, Pourer
 use dem::geometry::mesh::{write_stl, MeshConfig};
 use dem::geometry::{CylinderSide, CylinderWall, Motion, PlaneWall, PlatenWall, ServoConfig, WallSeries};
 
+/// Hertz-Mindlin with the total tangential history: the servo-hold figures below were set with
+/// it (with the rescaled default the periodic-bed hold fluctuates by 9.6 % instead of 0.9 %; see
+/// `dem_contact::tangential`).
 fn hertz(friction: f64) -> Box<HertzMindlinConfig> {
     Box::new(HertzMindlinConfig {
         restitution: 0.3,
         friction,
         rolling: Default::default(),
+        tangential_history: dem::contact::TangentialHistory::Total,
     })
 }
 

@@ -215,6 +215,7 @@ fn breakage_is_independent_of_thread_count() {
                     restitution: 0.5,
                     friction: 0.5,
                     rolling: Default::default(),
+                    tangential_history: Default::default(),
                 }),
             );
             let mut cfg = bond(0.8);

@@ -7,9 +7,11 @@
 //!   limit μ F_el on the elastic (Hertz) normal force, with reset on slip. The spring history is
 //!   rescaled by default ([`TangentialHistory::Rescaled`]: the elastic force is kept while δ
 //!   grows and scales with S_t while δ shrinks; S_t,old/S_t = √(δ_prev/δ) with the previous
-//!   overlap δ_prev = δ + v_n Δt, so the 24-byte history stays); the field
-//!   [`HertzMindlin::tangential_history`] = `Total` gives the accumulated-displacement form
-//!   F_t = −S_t(δ) ξ of EDEM/LIGGGHTS, which creates energy on closed no-slip loops.
+//!   overlap δ_prev = δ + v_n Δt, so the 24-byte history stays); `tangential_history = "total"`
+//!   gives the accumulated-displacement form F_t = −S_t(δ) ξ of EDEM/LIGGGHTS, which creates
+//!   energy on closed no-slip loops. Radius growth changes δ without a normal velocity, which the
+//!   rescaled form does not see: the dense packing of the concrete specimen keeps the total form
+//!   (see [`crate::tangential`]).
 //! * Rolling: none, constant torque or EPSD ([`RollingConfig`]), limited by the elastic normal force.
 
 use crate::damping::{beta, hertz_coefficient};
@@ -32,6 +34,9 @@ pub struct HertzMindlinConfig {
     /// Rolling resistance.
     #[serde(default)]
     pub rolling: RollingConfig,
+    /// Form of the tangential spring's history (default: energy-consistent `rescaled`).
+    #[serde(default)]
+    pub tangential_history: TangentialHistory,
 }
 
 /// Parameters of `hertz_mindlin`, for `dem models`.
@@ -53,6 +58,12 @@ pub const PARAMS: &[ParamDoc] = &[
         unit: "-",
         default: "{ model = \"none\" }",
         doc: "rolling resistance: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }",
+    },
+    ParamDoc {
+        name: "tangential_history",
+        unit: "-",
+        default: "\"rescaled\"",
+        doc: "\"rescaled\" (force kept while S_t grows, scaled with S_t while it shrinks: energy-consistent) | \"total\" (−S_t(δ) ξ)",
     },
 ];
 
@@ -97,7 +108,7 @@ impl HertzMindlinConfig {
             rolling: self.rolling,
             rayleigh_mats: mats,
             ct_over_cn: (4.0 * gstar / estar).sqrt(),
-            tangential_history: TangentialHistory::default(),
+            tangential_history: self.tangential_history,
         })
     }
 }

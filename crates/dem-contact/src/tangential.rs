@@ -18,6 +18,16 @@
 //! history they already keep, or from the previous overlap δ + v_n Δt (see each law), so the
 //! rescaled form needs no extra history.
 
+//!
+//! **Default.** The rescaled form is the default. Two procedures keep the total form on
+//! purpose: radius-expansion packing, whose growth changes δ without a normal velocity (with the
+//! rescaled form the concrete specimen's packing ends at interior porosity 0.382 instead of
+//! 0.37), and the servo-platen hold test of `tests/walls.rs` (a platen holding 5 kPa on a
+//! periodic bed fluctuates by 9.6 % with it against 0.9 % with the total form; not yet
+//! understood). With the total form as the default, the small EEPA powder tester of
+//! `dem-lab/tests/ept_continue.rs` blows up (overlaps of 40 %): the energy the total form
+//! creates on loading-unloading cycles matters for cohesive, plastic contacts.
+
 use dem_core::Vec3;
 use serde::{Deserialize, Serialize};
 

@@ -159,6 +159,7 @@ fn full_law_normal_force_is_elastic_minus_damping() {
         restitution: 0.5,
         friction: 0.5,
         rolling: RollingConfig::None,
+        tangential_history: Default::default(),
     }
     .law(&mat(), &mat())
     .unwrap();
@@ -234,6 +235,7 @@ fn rolling_type_a_constant_torque() {
         restitution: 0.5,
         friction: 0.5,
         rolling: cfg,
+        tangential_history: Default::default(),
     }
     .law(&mat(), &mat())
     .unwrap();
@@ -296,6 +298,7 @@ fn hertz_mindlin_sliding_equals_full_law_without_rolling() {
         restitution: 0.5,
         friction: 0.5,
         rolling: RollingConfig::None,
+        tangential_history: Default::default(),
     }
     .law(&mat(), &mat())
     .unwrap();

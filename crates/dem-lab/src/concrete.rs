@@ -182,6 +182,7 @@ pub fn pack_cylinder(radius: f64, height: f64, params: &Params, seed: u64) -> an
             restitution: e,
             friction: mu,
             rolling: Default::default(),
+            tangential_history: dem_contact::TangentialHistory::Total,
         })
     })
 }
@@ -272,6 +273,7 @@ pub fn specimen(p: Particles, params: &Params, mu: f64, axis: usize) -> anyhow::
             restitution: 0.5,
             friction: 1.0,
             rolling: Default::default(),
+            tangential_history: Default::default(),
         }),
     );
     b.interaction(
@@ -281,6 +283,7 @@ pub fn specimen(p: Particles, params: &Params, mu: f64, axis: usize) -> anyhow::
             restitution: 0.5,
             friction: params.platen_friction,
             rolling: Default::default(),
+            tangential_history: Default::default(),
         }),
     );
     let gap0 = hi[axis] - lo[axis];

@@ -66,9 +66,27 @@ pub fn run_path(out: &Path, ci: usize, seed: u64) -> PathBuf {
     out.join(RUNS_DIR).join(format!("sc{ci}_seed{seed}.json"))
 }
 
+/// A reading as text: `{:?}` is the shortest decimal that parses back to the same bits; a reading
+/// that does not exist (NaN, e.g. no plateau found) is stored as `undefined` and ±∞ as
+/// `±infinite`, so that no output file carries a non-finite number.
 fn x(v: f64) -> String {
-    // `{:?}` is the shortest decimal that parses back to the same bits (NaN, inf, -inf too).
-    format!("{v:?}")
+    if v.is_nan() {
+        "undefined".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "infinite" } else { "-infinite" }.into()
+    } else {
+        format!("{v:?}")
+    }
+}
+
+/// Reads back what [`x`] wrote.
+fn parse_x(t: &str) -> Result<f64, String> {
+    match t {
+        "undefined" => Ok(f64::NAN),
+        "infinite" => Ok(f64::INFINITY),
+        "-infinite" => Ok(f64::NEG_INFINITY),
+        _ => t.parse::<f64>().map_err(|_| format!("`{t}` is not a number")),
+    }
 }
 
 fn flags(r: &RunResult) -> [(&'static str, bool); 4] {
@@ -175,7 +193,7 @@ fn parse(text: &str, sigma_c: f64, seed: u64, fingerprint: &str) -> Result<RunRe
     if s.material != fingerprint {
         return Err("it was computed for another material or dem version".into());
     }
-    let f = |t: &str| t.parse::<f64>().map_err(|_| format!("`{t}` is not a number"));
+    let f = parse_x;
     if f(&s.sigma_c)?.to_bits() != sigma_c.to_bits() || s.seed != seed {
         return Err(format!(
             "it holds σc = {} Pa, seed {}, expected σc = {sigma_c} Pa, seed {seed}",
@@ -262,8 +280,10 @@ mod tests {
             -0.0,
             f64::INFINITY,
         ] {
-            assert_eq!(x(v).parse::<f64>().map(f64::to_bits), Ok(v.to_bits()), "{v:e}");
+            assert_eq!(parse_x(&x(v)).map(f64::to_bits), Ok(v.to_bits()), "{v:e}");
         }
-        assert!(x(f64::NAN).parse::<f64>().is_ok_and(f64::is_nan));
+        assert!(parse_x(&x(f64::NAN)).is_ok_and(f64::is_nan));
+        assert_eq!(x(f64::NAN), "undefined");
+        assert!(x(f64::NEG_INFINITY).parse::<f64>().is_err(), "no non-finite number in the file");
     }
 }
