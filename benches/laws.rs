@@ -161,6 +161,7 @@ fn main() {
         friction: 0.5,
         rolling,
         range_radius: 1e-3,
+        tangential_history: Default::default(),
     }
     .law(&mat, &mat)
     .unwrap_or_else(|e| panic!("{e}"));
@@ -170,6 +171,7 @@ fn main() {
         restitution: 0.5,
         friction: 0.5,
         rolling,
+        tangential_history: Default::default(),
     }
     .law(&mat, &mat)
     .unwrap_or_else(|e| panic!("{e}"));

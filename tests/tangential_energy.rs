@@ -207,6 +207,7 @@ fn rescaled_spring_jkr_dmt() {
         friction: MU,
         rolling: RollingConfig::None,
         range_radius: 1e-3,
+        tangential_history: Default::default(),
     }
     .law(&mat(), &mat())
     .unwrap();
@@ -215,6 +216,7 @@ fn rescaled_spring_jkr_dmt() {
         restitution: 1.0,
         friction: MU,
         rolling: RollingConfig::None,
+        tangential_history: Default::default(),
     }
     .law(&mat(), &mat())
     .unwrap();
@@ -325,4 +327,49 @@ fn eepa_tangential_history_key() {
         TangentialHistory::Rescaled
     );
     assert!(parse("tangential_history = \"incremental\"").is_err());
+}
+
+/// The same key on Hertz-Mindlin, JKR and DMT: "rescaled" by default, "total" on request and
+/// carried into the built law, anything else refused.
+#[test]
+fn tangential_history_key_of_the_other_laws() {
+    let hm = |extra: &str| toml::from_str::<HertzMindlinConfig>(&format!("restitution = 0.5\nfriction = 0.3\n{extra}"));
+    let jkr = |extra: &str| {
+        toml::from_str::<dem::contact::JkrConfig>(&format!("work_of_adhesion = 0.05\nrestitution = 0.5\nfriction = 0.3\n{extra}"))
+    };
+    let dmt = |extra: &str| {
+        toml::from_str::<dem::contact::DmtConfig>(&format!("work_of_adhesion = 0.05\nrestitution = 0.5\nfriction = 0.3\n{extra}"))
+    };
+    let total = "tangential_history = \"total\"";
+    assert_eq!(
+        hm("").unwrap().law(&mat(), &mat()).unwrap().tangential_history,
+        TangentialHistory::Rescaled
+    );
+    assert_eq!(
+        hm(total).unwrap().law(&mat(), &mat()).unwrap().tangential_history,
+        TangentialHistory::Total
+    );
+    assert_eq!(
+        jkr("").unwrap().law(&mat(), &mat()).unwrap().tangential_history,
+        TangentialHistory::Rescaled
+    );
+    assert_eq!(
+        jkr(total).unwrap().law(&mat(), &mat()).unwrap().tangential_history,
+        TangentialHistory::Total
+    );
+    assert_eq!(
+        dmt("").unwrap().law(&mat(), &mat()).unwrap().tangential_history,
+        TangentialHistory::Rescaled
+    );
+    assert_eq!(
+        dmt(total).unwrap().law(&mat(), &mat()).unwrap().tangential_history,
+        TangentialHistory::Total
+    );
+    for bad in [
+        hm("tangential_history = 1").is_err(),
+        jkr("tangential_history = \"x\"").is_err(),
+        dmt("tangential_history = \"\"").is_err(),
+    ] {
+        assert!(bad);
+    }
 }

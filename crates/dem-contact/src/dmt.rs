@@ -38,6 +38,9 @@ pub struct DmtConfig {
     /// Rolling resistance (limited by N_eff).
     #[serde(default)]
     pub rolling: RollingConfig,
+    /// Form of the tangential spring's history (default: energy-consistent `rescaled`).
+    #[serde(default)]
+    pub tangential_history: TangentialHistory,
 }
 
 /// Parameters of `dmt`, for `dem models`.
@@ -65,6 +68,12 @@ pub const PARAMS: &[ParamDoc] = &[
         unit: "-",
         default: "{ model = \"none\" }",
         doc: "rolling resistance limited by N_eff: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }",
+    },
+    ParamDoc {
+        name: "tangential_history",
+        unit: "-",
+        default: "\"rescaled\"",
+        doc: "\"rescaled\" (force kept while S_t grows, scaled with S_t while it shrinks: energy-consistent) | \"total\" (−S_t(δ) ξ)",
     },
 ];
 
@@ -103,7 +112,7 @@ impl DmtConfig {
             friction: self.friction,
             rolling: self.rolling,
             rayleigh_mats: deformable(a, b),
-            tangential_history: TangentialHistory::default(),
+            tangential_history: self.tangential_history,
         })
     }
 }

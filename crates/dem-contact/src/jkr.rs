@@ -69,6 +69,9 @@ pub struct JkrConfig {
     /// overlap, > 0; default 1 m.
     #[serde(default = "default_range_radius")]
     pub range_radius: f64,
+    /// Form of the tangential spring's history (default: energy-consistent `rescaled`).
+    #[serde(default)]
+    pub tangential_history: TangentialHistory,
 }
 
 fn default_range_radius() -> f64 {
@@ -100,6 +103,12 @@ pub const PARAMS: &[ParamDoc] = &[
         unit: "-",
         default: "{ model = \"none\" }",
         doc: "rolling resistance limited by N_eff: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }",
+    },
+    ParamDoc {
+        name: "tangential_history",
+        unit: "-",
+        default: "\"rescaled\"",
+        doc: "\"rescaled\" (force kept while S_t grows, scaled with S_t while it shrinks: energy-consistent) | \"total\" (−S_t(δ) ξ)",
     },
     ParamDoc {
         name: "range_radius",
@@ -149,7 +158,7 @@ impl JkrConfig {
             rolling: self.rolling,
             range: -jkr_break_off_overlap(w, estar, self.range_radius),
             rayleigh_mats: deformable(a, b),
-            tangential_history: TangentialHistory::default(),
+            tangential_history: self.tangential_history,
         })
     }
 }

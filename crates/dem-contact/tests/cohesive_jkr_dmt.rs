@@ -41,6 +41,7 @@ fn jkr() -> dem_contact::Jkr {
         friction: 0.0,
         rolling: Default::default(),
         range_radius: 1e-3,
+        tangential_history: Default::default(),
     }
     .law(&soft(), &soft())
     .unwrap()
@@ -155,6 +156,7 @@ fn jkr_wall_contact_and_zero_adhesion_is_hertz() {
         friction: 0.0,
         rolling: Default::default(),
         range_radius: 1e-3,
+        tangential_history: Default::default(),
     }
     .law(&soft(), &soft())
     .unwrap();
@@ -174,6 +176,7 @@ fn dmt_pull_off() {
         restitution: 1.0,
         friction: 0.0,
         rolling: Default::default(),
+        tangential_history: Default::default(),
     }
     .law(&soft(), &soft())
     .unwrap();
@@ -211,6 +214,7 @@ fn bad_parameters_and_time_steps() {
         friction: 0.0,
         rolling: Default::default(),
         range_radius: 1.0,
+        tangential_history: Default::default(),
     }
     .law(&soft(), &soft())
     .err()
@@ -223,6 +227,7 @@ fn bad_parameters_and_time_steps() {
         friction: 0.0,
         rolling: Default::default(),
         range_radius: 0.0,
+        tangential_history: Default::default(),
     }
     .law(&soft(), &soft())
     .err()
@@ -234,6 +239,7 @@ fn bad_parameters_and_time_steps() {
         restitution: 1.0,
         friction: 0.0,
         rolling: Default::default(),
+        tangential_history: Default::default(),
     }
     .law(&soft(), &soft())
     .err()

@@ -186,7 +186,7 @@ proptest! {
 
     #[test]
     fn jkr_finite_on_paths_through_negative_overlap(w in 0.0..1.0f64, fr in prop::collection::vec(-1.5..1.0f64, 1..100), scale in 1e-9..1e-5f64, wall in any::<bool>(), vn in -1.0..1.0f64) {
-        let law = JkrConfig { work_of_adhesion: w, restitution: 0.3, friction: 0.4, rolling: RollingConfig::Epsd { mu_r: 0.1, eta_r: 0.3 }, range_radius: 1e-3 }
+        let law = JkrConfig { work_of_adhesion: w, restitution: 0.3, friction: 0.4, rolling: RollingConfig::Epsd { mu_r: 0.1, eta_r: 0.3 }, range_radius: 1e-3, tangential_history: Default::default() }
             .law(&mat(), &mat()).unwrap();
         let mut h = JkrHistory::default();
         for &f in &fr {
