@@ -1,13 +1,18 @@
-//! Criterion benchmark of one whole time step of the 10k benchmark bed (Hertz-Mindlin), on one
-//! thread and on all threads. Throughput is reported per particle.
+//! Criterion benchmarks of one whole time step of the 10k benchmark bed (Hertz-Mindlin), on one
+//! thread and on two, and of one neighbour rebuild (cell sort, pair search, history carry-over)
+//! of the 100k bed on one thread. Throughput is reported per particle.
 #![allow(missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 fn bed(threads: usize) -> (rayon::ThreadPool, dem::core::Simulation) {
+    tiled_bed(1, threads)
+}
+
+fn tiled_bed(nx: usize, threads: usize) -> (rayon::ThreadPool, dem::core::Simulation) {
     dem::link();
     let args = dem::bench::BenchArgs {
-        nx: 1,
+        nx,
         ny: 1,
         steps: 0,
         threads,
@@ -34,5 +39,14 @@ fn step(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step);
+fn rebuild(c: &mut Criterion) {
+    let mut g = c.benchmark_group("rebuild_bed100k");
+    g.throughput(Throughput::Elements(100_000));
+    g.sample_size(10);
+    let (pool, mut sim) = tiled_bed(10, 1);
+    g.bench_function("hertz_mindlin_1t", |b| b.iter(|| pool.install(|| sim.rebuild()).expect("rebuild")));
+    g.finish();
+}
+
+criterion_group!(benches, step, rebuild);
 criterion_main!(benches);

@@ -1,7 +1,10 @@
-//! The neighbour state a checkpoint holds for a bit-exact resume.
+//! What checkpoints and determinism checks read of a simulation: the state hash, the stability
+//! limit, and the neighbour state a checkpoint holds for a bit-exact resume.
 
+use super::Simulation;
 use crate::store::ContactStore;
 use crate::Vec3;
+use anyhow::bail;
 
 /// Saved neighbour lists of one law.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
@@ -27,4 +30,135 @@ pub struct NeighbourSnapshot {
     pub pairs: Vec<[u32; 2]>,
     /// Per-law lists and history.
     pub laws: Vec<LawSnapshot>,
+}
+
+impl Simulation {
+    /// A hash of every bit of the dynamic state: particles (by id order), contact history (by key
+    /// order), walls, time.
+    pub fn state_hash(&self) -> u64 {
+        let mut h = crate::hash::StateHasher::default();
+        let p = &self.particles;
+        for (_, k) in p.index_by_id() {
+            let k = k as usize;
+            h.word(p.id[k]);
+            for v in [&p.pos[k], &p.vel[k], &p.omega[k], &p.force[k], &p.torque[k]] {
+                for c in v.iter() {
+                    h.f64(*c);
+                }
+            }
+            for c in p.orientation[k].coords.iter() {
+                h.f64(*c);
+            }
+        }
+        for slot in &self.laws {
+            for st in [&slot.pairs, &slot.walls] {
+                let mut order: Vec<usize> = (0..st.len()).collect();
+                order.sort_unstable_by_key(|&k| st.keys[k]);
+                for k in order {
+                    let (a, b) = st.keys[k];
+                    let hs = &st.hist[k * st.stride..(k + 1) * st.stride];
+                    if hs.iter().all(|x| *x == 0.0) {
+                        continue; // untouched candidates carry no state
+                    }
+                    h.word(a);
+                    h.word(b);
+                    for x in hs {
+                        h.f64(*x);
+                    }
+                }
+            }
+        }
+        for w in &self.walls {
+            for x in w.state() {
+                h.f64(x);
+            }
+        }
+        h.f64(self.time);
+        h.word(self.step_count);
+        h.finish()
+    }
+
+    /// The largest stable time step over all laws (s), and the law that sets it.
+    pub fn stability_limit(&self) -> (f64, String) {
+        let p = &self.particles;
+        let mut best = (f64::INFINITY, String::new());
+        for slot in &self.laws {
+            let (a, b) = slot.materials;
+            let mut rmin = f64::INFINITY;
+            let mut mmin = f64::INFINITY;
+            for k in 0..p.len() {
+                if p.material[k] == a || p.material[k] == b {
+                    rmin = rmin.min(p.radius[k]);
+                    mmin = mmin.min(p.mass[k]);
+                }
+            }
+            if !rmin.is_finite() {
+                continue;
+            }
+            let lim = slot.model.max_time_step(rmin, mmin);
+            if lim < best.0 {
+                best = (
+                    lim,
+                    format!(
+                        "{} between `{}` and `{}`",
+                        slot.model.name(),
+                        self.materials[a as usize].name,
+                        self.materials[b as usize].name
+                    ),
+                );
+            }
+        }
+        best
+    }
+
+    /// The neighbour state a checkpoint must hold to resume bit for bit.
+    pub fn neighbour_snapshot(&self) -> NeighbourSnapshot {
+        NeighbourSnapshot {
+            x_build: self.x_build.clone(),
+            wall_moved: self.wall_moved,
+            pairs: self.pairs.clone(),
+            laws: self
+                .laws
+                .iter()
+                .map(|s| LawSnapshot {
+                    pair_range: (s.pair_range.start, s.pair_range.end),
+                    pairs: s.pairs.clone(),
+                    wall_contacts: s.wall_contacts.clone(),
+                    walls: s.walls.clone(),
+                })
+                .collect(),
+        }
+    }
+
+    /// Restores a [`NeighbourSnapshot`] taken with the same particle order.
+    pub fn restore_neighbour_snapshot(&mut self, s: NeighbourSnapshot) -> anyhow::Result<()> {
+        let n = self.particles.len();
+        if s.x_build.len() != n || s.laws.len() != self.laws.len() {
+            bail!(
+                "checkpoint: neighbour state does not match the scenario ({} particles, {} laws)",
+                n,
+                self.laws.len()
+            );
+        }
+        if s.pairs.iter().any(|p| p[0] as usize >= n || p[1] as usize >= n) {
+            bail!("checkpoint: pair list refers to a particle out of range");
+        }
+        for (slot, l) in self.laws.iter_mut().zip(s.laws) {
+            if l.pairs.stride != slot.model.history_len()
+                || l.pair_range.1 > s.pairs.len()
+                || l.pair_range.1 - l.pair_range.0 != l.pairs.len()
+            {
+                bail!("checkpoint: history of law `{}` does not match its layout", slot.model.name());
+            }
+            slot.pair_range = l.pair_range.0..l.pair_range.1;
+            slot.pairs = l.pairs;
+            slot.wall_contacts = l.wall_contacts;
+            slot.walls = l.walls;
+        }
+        self.pairs = s.pairs;
+        self.x_build = s.x_build;
+        self.wall_moved = s.wall_moved;
+        self.finish_lists();
+        Ok(())
+    }
 }
