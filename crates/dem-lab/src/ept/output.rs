@@ -9,12 +9,8 @@ use crate::plot;
 use anyhow::Context;
 use std::path::Path;
 
-/// Writes `bytes` to `path` through a temporary name and a rename (dem-io's `write_atomic`);
-/// errors name the path.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    // dem_io's errors name the path already
-    Ok(dem_io::write_atomic(path, bytes)?)
-}
+/// Writes `bytes` to `path` through a temporary name and a rename; errors name the path.
+pub use dem_io::write_atomic;
 
 /// Suffix of the temporary a PNG is drawn into before its rename (the plot library picks the
 /// image format from the extension, so the name ends in `.png`).

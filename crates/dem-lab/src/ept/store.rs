@@ -168,7 +168,7 @@ pub fn save(out: &Path, ci: usize, fingerprint: &str, r: &RunResult) -> anyhow::
             .collect(),
     };
     let text = serde_json::to_string(&s).context("ept: stored run")?;
-    write_atomic(&run_path(out, ci, r.seed), text.as_bytes())
+    Ok(write_atomic(&run_path(out, ci, r.seed), text.as_bytes())?)
 }
 
 /// The stored run for σc number `ci` = `sigma_c` and `seed`, if one exists and matches
