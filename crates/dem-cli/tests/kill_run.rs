@@ -230,7 +230,9 @@ fn same_as_reference(reference: &Path, dir: &Path, what: &str) {
 fn sigterm_and_sigkill_at_random_points_lose_nothing_and_resume_exactly() {
     let dir = tmp("random");
     let scen = dir.join("slide.toml");
-    std::fs::write(&scen, SCENARIO).unwrap();
+    // four times the stages of the other tests: the run lasts long enough (~0.6 s) that process
+    // start-up jitter cannot make a run finish before a signal drawn inside its first 60 %
+    std::fs::write(&scen, SCENARIO.replace("steps = 3000", "steps = 12000")).unwrap();
     let s = scen.display().to_string();
     let reference = dir.join("ref");
     let t0 = Instant::now();
@@ -246,7 +248,7 @@ fn sigterm_and_sigkill_at_random_points_lose_nothing_and_resume_exactly() {
         for i in 0..10 {
             let out = dir.join(format!("{name}{i}"));
             let o = out.display().to_string();
-            let delay = t_ref.mul_f64(0.05 + 0.9 * rng.uniform());
+            let delay = t_ref.mul_f64(0.05 + 0.55 * rng.uniform());
             let child = Command::new(env!("CARGO_BIN_EXE_dem"))
                 .args(["run", &s, "--out", &o, "--quiet", "--threads", "1"])
                 .stdout(Stdio::null())
