@@ -178,8 +178,9 @@ fn sigterm_and_sigkill_never_break_a_file_and_continuing_gives_the_same_flow_fun
     let mut rng = Rng(0x5eed_2026);
     let mut interrupted = 0;
     for (k, term) in (0..2 * KILLS).map(|k| (k, k < KILLS)) {
-        // kill points spread over the whole sweep (and a little past it)
-        let delay = Duration::from_secs_f64(1.1 * span * rng.next());
+        // kill points spread over the first 80 % of the sweep's duration, so that start-up
+        // jitter cannot push most of them past its end
+        let delay = Duration::from_secs_f64(0.8 * span * rng.next());
         let out = root.join(format!("kill{k}"));
         let what = format!("{} #{k} at {:.3} s", if term { "SIGTERM" } else { "SIGKILL" }, delay.as_secs_f64());
         let (status, stderr) = run_killed(&material, &out, delay, term);
