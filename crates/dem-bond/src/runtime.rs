@@ -439,7 +439,7 @@ impl<M: BondModel> BondSet<M> {
                     b: end(j),
                     dt,
                 };
-                *f = model.forces(&s, r);
+                *f = model.forces(&s, r, &mut Default::default());
             });
         let p = &mut *ctx.particles;
         for k in 0..self.len() {

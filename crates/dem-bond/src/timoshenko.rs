@@ -255,6 +255,8 @@ impl TimoshenkoBond {
 }
 
 impl BondModel for TimoshenkoBond {
+    type History = ();
+
     fn name(&self) -> &str {
         "timoshenko"
     }
@@ -271,7 +273,7 @@ impl BondModel for TimoshenkoBond {
     }
 
     #[inline]
-    fn forces(&self, s: &BondState, r: &BondReference) -> BondForces {
+    fn forces(&self, s: &BondState, r: &BondReference, _history: &mut ()) -> BondForces {
         let sec = Section::circle(r.radius);
         let k = self.coefficients(r);
         let (ta, tb, qc, l) = Self::local_rotations(s, r);

@@ -147,7 +147,7 @@ fn small_rotations_are_accurate_relative_to_their_size() {
             let (ra, rb, _, _) = reference(&s, &r);
             let scale = ra.norm().max(rb.norm());
             worst = worst.max((ta - ra).norm() / scale).max((tb - rb).norm() / scale);
-            let f = model.forces(&s, &r);
+            let f = model.forces(&s, &r, &mut ());
             assert!(f.force_b.iter().chain(f.torque_b.iter()).all(|x| x.is_finite()));
         }
         println!("unrotated bond, rotations {eps:e} rad: relative deviation ≤ {worst:.2e}");
@@ -182,7 +182,7 @@ fn timing_of_the_local_rotations() {
         let cases: Vec<_> = (0..2_000).map(|_| random_case(&mut g, eps)).collect();
         let t_ref = time_per_call(&cases, 9, reference);
         let t_new = time_per_call(&cases, 9, TimoshenkoBond::local_rotations);
-        let t_forces = time_per_call(&cases, 9, |s, r| model.forces(s, r));
+        let t_forces = time_per_call(&cases, 9, |s, r| model.forces(s, r, &mut ()));
         println!(
             "rotations up to {eps} rad: local_rotations {t_new:.1} ns/call, literal §2.1 form {t_ref:.1} ns/call, forces {t_forces:.1} ns/call"
         );

@@ -146,7 +146,7 @@ fn model_linearises_to_the_stiffness_matrix() {
         b: end(qb),
         dt: 1e-6,
     };
-    let f = model.forces(&s, &r);
+    let f = model.forces(&s, &r, &mut ());
     let mut dl = d;
     for i in [0, 1, 2, 6, 7, 8] {
         dl[i] *= L;
@@ -186,7 +186,7 @@ fn angular_momentum_is_balanced_for_large_states() {
     s.b.vel = Vec3::new(-0.3, 0.1, 0.2);
     s.a.omega = Vec3::new(5.0, -3.0, 2.0);
     s.b.omega = Vec3::new(-1.0, 4.0, 6.0);
-    let f = model.forces(&s, &r);
+    let f = model.forces(&s, &r, &mut ());
     let fs = f.force_b.norm();
     assert!((f.force_a + f.force_b).norm() < 1e-14 * fs);
     let res = f.torque_a + f.torque_b + s.d.cross(&f.force_b);
@@ -214,7 +214,7 @@ fn damping_is_objective_and_dissipative() {
     s.b.vel = s.a.vel + w.cross(&s.d);
     s.a.omega = w;
     s.b.omega = w;
-    let f = model.forces(&s, &r);
+    let f = model.forces(&s, &r, &mut ());
     assert!(
         f.force_b.norm() < 1e-12 && f.torque_a.norm() < 1e-15 && f.torque_b.norm() < 1e-15,
         "rigid motion is damped: {f:?}"
@@ -222,7 +222,7 @@ fn damping_is_objective_and_dissipative() {
     // a deforming motion: the damping power is negative
     s.b.vel = s.a.vel + Vec3::new(0.01, 0.02, -0.03);
     s.b.omega = Vec3::new(-2.0, 5.0, 1.0);
-    let f = model.forces(&s, &r);
+    let f = model.forces(&s, &r, &mut ());
     let power = f.force_a.dot(&s.a.vel) + f.force_b.dot(&s.b.vel) + f.torque_a.dot(&s.a.omega) + f.torque_b.dot(&s.b.omega);
     assert!(power < 0.0, "damping power {power} W");
 }

@@ -12,12 +12,22 @@
 //!   `type = "..."`); it validates itself and attaches the bonds and their runtime to a
 //!   [`SimulationBuilder`](crate::SimulationBuilder).
 //!
+//! Two more pieces are open to plugins without changing any core type:
+//!
+//! * per-bond **history**: a model declares its own `bytemuck::Pod` type
+//!   ([`BondModel::History`]); the runtime stores one value per bond in its arrays, passes it
+//!   `&mut` to [`BondModel::forces`] every step and writes it into checkpoints. Its layout is
+//!   checked at compile time ([`HistoryLayout`]);
+//! * the **failure rule** ([`FailureRule`]): draws each bond's strengths at creation and
+//!   decides after every force pass whether an intact bond breaks, and how.
+//!
 //! Conventions: particle `a` has the smaller stable id. `d = x_b − x_a` (minimum image). Forces
 //! and torques are those *on the particles* (N, N·m), torques about the particle centres, so
 //! `torque_a + torque_b + d × force_b = 0` for a model that conserves angular momentum.
 
 use crate::Vec3;
 use nalgebra::UnitQuaternion;
+use std::marker::PhantomData;
 
 /// State of one end of a bond, read from the particle arrays.
 #[derive(Clone, Copy, Debug)]
@@ -108,8 +118,14 @@ pub trait BondModel: Send + Sync + 'static {
     /// The reference state of a new bond between particles of radii `ra`, `rb` (m) and
     /// orientations `qa`, `qb`, separated by `d = x_b − x_a` (m).
     fn reference(&self, d: Vec3, ra: f64, rb: f64, qa: &UnitQuaternion<f64>, qb: &UnitQuaternion<f64>) -> BondReference;
-    /// Forces and torques of one intact bond.
-    fn forces(&self, state: &BondState, reference: &BondReference) -> BondForces;
+    /// Per-bond history (damage, plastic rotation, slip, ...): a plain `#[repr(C)]` struct of
+    /// `f64`s (size a multiple of 8 bytes, alignment ≤ 8: checked at compile time by
+    /// [`HistoryLayout`]); `Default` is the state of a new bond. Models without history use
+    /// `()`.
+    type History: bytemuck::Pod + Default + Send + Sync;
+    /// Forces and torques of one intact bond; `history` is this bond's history, updated in
+    /// place (it is the value the previous step left, or `Default` for a new bond).
+    fn forces(&self, state: &BondState, reference: &BondReference, history: &mut Self::History) -> BondForces;
     /// Stiffness sums of one bond for the time-step bound.
     fn stiffness(&self, reference: &BondReference) -> BondStiffness;
     /// Damping ratio ξ of the bond's viscous damping (0 when undamped); it lowers the stable
@@ -117,6 +133,73 @@ pub trait BondModel: Send + Sync + 'static {
     fn damping_ratio(&self) -> f64 {
         0.0
     }
+}
+
+/// Compile-time layout check of a bond history type `H` (see [`BondModel::History`]): reading
+/// [`WORDS`](Self::WORDS) fails to compile unless `size_of::<H>()` is a multiple of 8 and
+/// `align_of::<H>() ≤ 8`, so that a history is a whole number of `f64` checkpoint words.
+pub struct HistoryLayout<H>(PhantomData<H>);
+
+impl<H: bytemuck::Pod> HistoryLayout<H> {
+    /// Number of `f64` words of one history value (0 for `()`).
+    pub const WORDS: usize = {
+        assert!(
+            std::mem::size_of::<H>() % 8 == 0,
+            "a bond history must be a whole number of f64 words (size a multiple of 8 bytes)"
+        );
+        assert!(std::mem::align_of::<H>() <= 8, "a bond history must have an alignment of at most 8 bytes");
+        std::mem::size_of::<H>() / 8
+    };
+}
+
+/// How a bond failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum FailureMode {
+    /// Tension (the default rule: extreme-fibre tension N/A + M r_b/I reached σ_t).
+    Tensile = 0,
+    /// Compression (the default rule: extreme-fibre compression −N/A + M r_b/I reached σ_c).
+    Compressive = 1,
+    /// Shear (the default rule: c_V V/A + T r_b/J reached τ).
+    Shear = 2,
+}
+
+impl FailureMode {
+    /// The three modes, in the order of their index.
+    pub const ALL: [FailureMode; 3] = [FailureMode::Tensile, FailureMode::Compressive, FailureMode::Shear];
+
+    /// Lower-case name, as written to `events.csv`: `tensile`, `compressive` or `shear`.
+    pub fn name(self) -> &'static str {
+        match self {
+            FailureMode::Tensile => "tensile",
+            FailureMode::Compressive => "compressive",
+            FailureMode::Shear => "shear",
+        }
+    }
+}
+
+/// A failure found by a [`FailureRule`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Failure {
+    /// How the bond failed.
+    pub mode: FailureMode,
+    /// End where the criterion was met: 0 = a (smaller id), 1 = b.
+    pub end: u8,
+    /// The stress that reached the strength (Pa, positive; for the default rule the tensile,
+    /// compressive or shear stress of [`BondStress`] at that end).
+    pub stress: f64,
+}
+
+/// When an intact bond breaks. The rule draws three strengths per bond when the bond is
+/// created (stored with the bond and in checkpoints) and is asked after every force pass,
+/// serially in bond order. Implementations must be pure functions of their inputs, so that
+/// results do not depend on the number of threads or on the order of creation.
+pub trait FailureRule<M: BondModel>: Send + Sync + 'static {
+    /// The strengths of a new bond between the particles of stable ids `a < b` (Pa; their
+    /// meaning is the rule's, the default rule uses (σ_t, σ_c, τ); ∞ never breaks).
+    fn draw(&self, a: u64, b: u64) -> [f64; 3];
+    /// The failure of an intact bond with forces `forces` (stresses included), strengths
+    /// `strength` and history `history` (after this step's update), or `None` if it holds.
+    fn check(&self, forces: &BondForces, strength: &[f64; 3], history: &M::History) -> Option<Failure>;
 }
 
 /// Scenario-side configuration of a bond model, deserialised through `typetag` with the tag

@@ -100,6 +100,36 @@ impl<T: Wall + 'static> Drop for WallMut<'_, T> {
     }
 }
 
+/// Mutable access to a wall of any type, for code that knows it only by name or index
+/// (stage actions). On drop the wall is re-prepared and a neighbour rebuild is scheduled, as
+/// for [`WallMut`].
+pub struct DynWallMut<'a> {
+    pub(crate) wall: &'a mut (dyn Wall + 'static),
+    pub(crate) skin: f64,
+    pub(crate) dt: f64,
+    pub(crate) force_rebuild: &'a mut bool,
+}
+
+impl Deref for DynWallMut<'_> {
+    type Target = dyn Wall;
+    fn deref(&self) -> &(dyn Wall + 'static) {
+        &*self.wall
+    }
+}
+
+impl DerefMut for DynWallMut<'_> {
+    fn deref_mut(&mut self) -> &mut (dyn Wall + 'static) {
+        &mut *self.wall
+    }
+}
+
+impl Drop for DynWallMut<'_> {
+    fn drop(&mut self) {
+        self.wall.prepare(self.skin, self.dt);
+        *self.force_rebuild = true;
+    }
+}
+
 /// The concrete wall behind `w`, if it is a `T` (walls opt in through
 /// [`Wall::as_any`]/[`Wall::as_any_mut`]).
 pub(crate) fn downcast_ref<T: 'static>(w: &dyn Wall) -> Option<&T> {

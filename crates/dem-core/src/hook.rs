@@ -22,6 +22,26 @@ pub struct HookContext<'a> {
     pub request_rebuild: &'a mut bool,
 }
 
+/// Something a hook reports to the run's output (a bond breaking), one row of `events.csv`.
+/// Positions are in the simulation's frame; every quantity is in SI units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HookEvent {
+    /// Simulated time of the event (s): the end of the step in which it happened.
+    pub time: f64,
+    /// Name of the hook that reports it ([`ForceHook::name`], e.g. `timoshenko bonds`).
+    pub hook: String,
+    /// What happened, one lower-case word without commas (a bond break: `tensile`,
+    /// `compressive` or `shear`).
+    pub kind: String,
+    /// Stable ids of the particles concerned, smaller first (a single particle: the id twice).
+    pub ids: [u64; 2],
+    /// Where it happened (m); a bond break: the bond's mid-point.
+    pub position: [f64; 3],
+    /// The quantity that triggered it, in SI units; a bond break: the stress that reached the
+    /// strength (Pa, positive).
+    pub value: f64,
+}
+
 /// A plugin that adds forces once per step after the contact forces (bonds, body forces).
 /// Implementations must be deterministic and independent of the number of threads.
 pub trait ForceHook: Send + Sync {
@@ -50,4 +70,8 @@ pub trait ForceHook: Send + Sync {
     fn set_state(&mut self, _s: &[f64]) -> anyhow::Result<()> {
         Ok(())
     }
+    /// Moves the events that happened since the last call to `out`, in the order they
+    /// happened; each event is reported once. The runner calls it after every step and
+    /// writes the events to `events.csv`. Default: no events.
+    fn drain_events(&mut self, _out: &mut Vec<HookEvent>) {}
 }

@@ -31,10 +31,11 @@ pub mod timers;
 pub mod timestep;
 pub mod wall;
 
+pub use bond::{BondConfig, BondModel, FailureRule};
 pub use domain::Domain;
 pub use guard::{BadInput, BlowUp, BlowUpKind, MemoryLimit};
-pub use handle::{HookId, WallId, WallMut};
-pub use hook::{ForceHook, HookContext};
+pub use handle::{DynWallMut, HookId, WallId, WallMut};
+pub use hook::{ForceHook, HookContext, HookEvent};
 pub use law::{Contact, ContactForce, ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
 pub use material::Material;
 pub use nalgebra::{UnitQuaternion, Vector3};

@@ -56,6 +56,8 @@ pub struct Simulation {
     law_of: Vec<Option<u16>>,
     /// Walls.
     pub walls: Vec<Box<dyn Wall>>,
+    /// Name of each wall ("" when unnamed), aligned with `walls`.
+    wall_names: Vec<String>,
     /// Total force and torque on each wall in the last force pass.
     pub wall_loads: Vec<WallLoad>,
     /// Gravitational acceleration (m/s²).

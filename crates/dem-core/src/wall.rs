@@ -51,6 +51,23 @@ pub trait Wall: Send + Sync {
     fn active(&self) -> bool {
         true
     }
+    /// Takes the wall out of contact (`false`) or back in (`true`): a removed die. Stage
+    /// programs use it through [`Simulation::wall_dyn_mut`](crate::Simulation::wall_dyn_mut).
+    /// The default refuses, naming the wall type.
+    fn set_active(&mut self, _active: bool) -> anyhow::Result<()> {
+        anyhow::bail!("a `{}` wall cannot be removed or restored", self.type_name())
+    }
+    /// Unit normal of a flat wall, pointing from the wall towards the particles it holds,
+    /// in its current pose; `None` for curved walls. Stage conditions and records measure the
+    /// compressive normal force `−F·n` (N) and stress `−F·n / area` (Pa) with it.
+    fn normal(&self) -> Option<Vec3> {
+        None
+    }
+    /// Area of a finite flat wall (m²), over which its normal stress is measured; `None` for
+    /// unbounded or curved walls (a stage condition then needs an explicit `area`).
+    fn area(&self) -> Option<f64> {
+        None
+    }
     /// Dynamic state (position, controller integrals) for checkpoints.
     fn state(&self) -> Vec<f64> {
         Vec::new()

@@ -278,7 +278,8 @@ fn interp(times: &[f64], values: &[[f64; 3]], t: f64) -> Vec3 {
 }
 
 /// The `Wall` methods that every wall type with a `kin: Kinematics` field delegates to it:
-/// `as_any`, `as_any_mut`, `advance`, `prepare`, `active`, `state` and `set_state`.
+/// `as_any`, `as_any_mut`, `advance`, `prepare`, `active`, `set_active`, `state` and
+/// `set_state`.
 macro_rules! delegate_kinematics {
     () => {
         fn as_any(&self) -> Option<&dyn std::any::Any> {
@@ -295,6 +296,10 @@ macro_rules! delegate_kinematics {
         }
         fn active(&self) -> bool {
             self.kin.active
+        }
+        fn set_active(&mut self, active: bool) -> anyhow::Result<()> {
+            self.kin.set_active(active);
+            Ok(())
         }
         fn state(&self) -> Vec<f64> {
             self.kin.state()
@@ -366,6 +371,17 @@ impl Kinematics {
             active: true,
             extent,
             skin_speed: f64::INFINITY,
+        }
+    }
+
+    /// Takes the wall out of contact (`false`: it stops and no longer touches particles) or
+    /// back in (`true`), as of now.
+    pub fn set_active(&mut self, active: bool) {
+        self.active = active;
+        if !active {
+            self.velocity = Vec3::zeros();
+            self.omega = Vec3::zeros();
+            self.motion = Motion::Fixed;
         }
     }
 

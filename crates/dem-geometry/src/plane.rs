@@ -167,6 +167,9 @@ impl Wall for PlaneWall {
     fn type_name(&self) -> &str {
         "plane"
     }
+    fn normal(&self) -> Option<Vec3> {
+        Some(self.normal)
+    }
     fn material(&self) -> u16 {
         self.material
     }

@@ -362,6 +362,12 @@ impl PlatenWall {
 
 impl Wall for PlatenWall {
     crate::motion::delegate_kinematics!();
+    fn normal(&self) -> Option<Vec3> {
+        Some(self.current_normal())
+    }
+    fn area(&self) -> Option<f64> {
+        Some(PlatenWall::area(self))
+    }
     fn type_name(&self) -> &str {
         match self.shape {
             PlatenShape::Disc { .. } => "disc",

@@ -1,7 +1,7 @@
 //! Typed access to walls and hooks, and setters that keep the simulation's invariants.
 
 use super::Simulation;
-use crate::handle::{self, HookId, WallId, WallMut};
+use crate::handle::{self, DynWallMut, HookId, WallId, WallMut};
 use crate::hook::ForceHook;
 use crate::wall::Wall;
 use anyhow::{bail, Context};
@@ -38,6 +38,45 @@ impl Simulation {
             force_rebuild: &mut self.force_rebuild,
             _type: PhantomData,
         })
+    }
+
+    /// Mutable access to wall `index` whatever its type (see [`DynWallMut`]).
+    pub fn wall_dyn_mut(&mut self, index: usize) -> anyhow::Result<DynWallMut<'_>> {
+        let n = self.walls.len();
+        let w = self
+            .walls
+            .get_mut(index)
+            .with_context(|| format!("no wall {index} (the simulation has {n})"))?;
+        Ok(DynWallMut {
+            wall: w.as_mut(),
+            skin: self.skin,
+            dt: self.dt,
+            force_rebuild: &mut self.force_rebuild,
+        })
+    }
+
+    /// Index of the wall named `name` (names are given with
+    /// [`SimulationBuilder::name_wall`](crate::SimulationBuilder::name_wall), in a scenario by
+    /// the wall's `name` key).
+    pub fn wall_index(&self, name: &str) -> Option<usize> {
+        self.wall_names.iter().position(|n| n == name)
+    }
+
+    /// Index of the wall named `name`, or an error listing the named walls.
+    pub fn wall_named(&self, name: &str) -> anyhow::Result<usize> {
+        self.wall_index(name).with_context(|| {
+            let known: Vec<String> = self.wall_names.iter().filter(|n| !n.is_empty()).map(|n| format!("`{n}`")).collect();
+            if known.is_empty() {
+                format!("no wall is named `{name}` (no wall has a `name`)")
+            } else {
+                format!("no wall is named `{name}`; named walls: {}", known.join(", "))
+            }
+        })
+    }
+
+    /// Name of wall `index` (empty when it has none).
+    pub fn wall_name(&self, index: usize) -> &str {
+        self.wall_names.get(index).map(String::as_str).unwrap_or("")
     }
 
     /// The total force and torque on wall `id` in the last force pass.

@@ -16,6 +16,7 @@ pub struct SimulationBuilder {
     materials: Vec<Material>,
     interactions: Vec<(String, String, Box<dyn crate::ContactLawConfig>)>,
     walls: Vec<Box<dyn Wall>>,
+    wall_names: Vec<(usize, String)>,
     particles: Particles,
     gravity: Vec3,
     dt: Option<f64>,
@@ -35,6 +36,7 @@ impl SimulationBuilder {
             materials: Vec::new(),
             interactions: Vec::new(),
             walls: Vec::new(),
+            wall_names: Vec::new(),
             particles: Particles::default(),
             gravity: Vec3::zeros(),
             dt: None,
@@ -79,6 +81,14 @@ impl SimulationBuilder {
     /// Adds a wall.
     pub fn wall(&mut self, w: Box<dyn Wall>) -> &mut Self {
         self.walls.push(w);
+        self
+    }
+
+    /// Names wall `index` (the order of [`wall`](Self::wall) calls), so stage programs can
+    /// find it ([`Simulation::wall_index`]). Names must be unique and non-empty; checked by
+    /// [`build`](Self::build).
+    pub fn name_wall(&mut self, index: usize, name: &str) -> &mut Self {
+        self.wall_names.push((index, name.to_string()));
         self
     }
 
@@ -227,6 +237,19 @@ impl SimulationBuilder {
         }
         let max_range = laws.iter().map(|l: &LawSlot| l.model.range()).fold(0.0, f64::max);
         let n_walls = self.walls.len();
+        let mut wall_names = vec![String::new(); n_walls];
+        for (k, name) in self.wall_names {
+            if k >= n_walls {
+                bail!("wall name `{name}` given to wall {k}, but there are {n_walls} walls");
+            }
+            if name.is_empty() {
+                bail!("wall {k}: an empty name; allowed: a non-empty name");
+            }
+            if let Some(j) = wall_names.iter().position(|n| *n == name) {
+                bail!("walls {j} and {k} are both named `{name}`; names must be unique");
+            }
+            wall_names[k] = name;
+        }
         let mut sim = Simulation {
             particles: self.particles,
             domain: self.domain,
@@ -234,6 +257,7 @@ impl SimulationBuilder {
             laws,
             law_of,
             walls: self.walls,
+            wall_names,
             wall_loads: vec![WallLoad::default(); n_walls],
             gravity: self.gravity,
             dt: 0.0,
