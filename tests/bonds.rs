@@ -6,7 +6,6 @@
 #[path = "../crates/dem-bond/tests/common/mod.rs"]
 mod common;
 use common::*;
-use dem::bond::lock;
 use dem::core::{Domain, Material, SimulationBuilder, Vec3};
 
 /// §4.3: step tip load P = 0.1 N on S1, no damping, Δt = 0.4 µs, 42 000 steps; the period from
@@ -58,7 +57,9 @@ fn elastica_alpha_2() {
     let l = 2.0 * R * (n - 1) as f64;
     let ei = E * dem::bond::Section::circle(0.5 * R).inertia;
     let p = 2.0 * ei / (l * l);
-    let (mut b, bonds) = chain(n, &bond(0.5), true);
+    let (mut b, hook) = chain_hook(n, &bond(0.5), true, Vec3::x());
+    let limit = hook.bonds().time_step_limit(b.particles_mut());
+    b.add_hook(hook);
     let tip = (n - 1) as u64;
     b.hook(Box::new(PointLoad {
         id: tip,
@@ -66,7 +67,6 @@ fn elastica_alpha_2() {
         torque: Vec3::zeros(),
     }));
     damping(&mut b);
-    let limit = lock(&bonds).time_step_limit(b.particles_mut());
     b.dt(0.5 * limit);
     let mut sim = b.build().unwrap();
     let x0 = Vec3::new(l, 0.0, 0.0);
@@ -113,22 +113,24 @@ fn cubic_lattice_between_platens() {
     b.interaction("concrete", "steel", hm());
     let v = 0.02;
     let lx = s * (nx - 1) as f64;
-    b.wall(Box::new(
-        dem::geometry::PlaneWall::new(Vec3::new(-R, 0.0, 0.0), Vec3::x(), Vec3::new(v / 2.0, 0.0, 0.0), steel).unwrap(),
-    ));
-    b.wall(Box::new(
-        dem::geometry::PlaneWall::new(Vec3::new(lx + R, 0.0, 0.0), -Vec3::x(), Vec3::new(-v / 2.0, 0.0, 0.0), steel).unwrap(),
-    ));
+    let low = b.add_wall(dem::geometry::PlaneWall::new(Vec3::new(-R, 0.0, 0.0), Vec3::x(), Vec3::new(v / 2.0, 0.0, 0.0), steel).unwrap());
+    let high =
+        b.add_wall(dem::geometry::PlaneWall::new(Vec3::new(lx + R, 0.0, 0.0), -Vec3::x(), Vec3::new(-v / 2.0, 0.0, 0.0), steel).unwrap());
     let mut cfg = bond(lambda);
     cfg.gap = Some(1e-9);
     cfg.materials = vec!["concrete".into()];
     cfg.damping = 0.1;
-    let bonds = cfg.attach_to(&mut b).unwrap();
+    let hook = cfg.hook(&mut b).unwrap();
+    let limit = hook.bonds().time_step_limit(b.particles_mut());
+    let bonds = b.add_hook(hook);
     b.hook(Box::new(dem::bond::LocalDamping::new(0.1).unwrap()));
-    let limit = lock(&bonds).time_step_limit(b.particles_mut());
     b.dt(0.4 * limit);
     let mut sim = b.build().unwrap();
-    assert_eq!(lock(&bonds).len(), 3 * nx * ny * ny - nx * ny * 2 - ny * ny, "lattice bonds");
+    assert_eq!(
+        bond_set(&sim, bonds).len(),
+        3 * nx * ny * ny - nx * ny * 2 - ny * ny,
+        "lattice bonds"
+    );
     let layer_mean = |sim: &dem::core::Simulation, pick: &dyn Fn(u64) -> bool, axis: usize| {
         let p = &sim.particles;
         let v: Vec<f64> = (0..p.len()).filter(|&k| pick(p.id[k])).map(|k| p.pos[k][axis]).collect();
@@ -150,7 +152,7 @@ fn cubic_lattice_between_platens() {
             let yhi = layer_mean(&sim, &|id| (id % per_layer) / ny as u64 == (ny - 1) as u64, 1);
             let eps_lat = (yhi - ylo) / w0 - 1.0;
             let area = (ny as f64 * s).powi(2);
-            let f = 0.5 * (sim.wall_loads[0].force.x.abs() + sim.wall_loads[1].force.x.abs());
+            let f = 0.5 * (sim.wall_load(low).force.x.abs() + sim.wall_load(high).force.x.abs());
             samples.push((eps, eps_lat, f / area));
         }
     }
@@ -168,5 +170,5 @@ fn cubic_lattice_between_platens() {
     );
     assert!((e_meas / expected - 1.0).abs() < 0.02, "E = {e_meas:e}");
     assert!(nu.abs() < 0.01, "ν = {nu}");
-    assert_eq!(lock(&bonds).n_broken(), 0);
+    assert_eq!(bond_set(&sim, bonds).n_broken(), 0);
 }

@@ -147,6 +147,7 @@ fn ascii_stl_and_convex_ridge_are_continuous() {
     std::fs::write(&path, s).unwrap();
     let cfg = MeshConfig {
         material: "steel".into(),
+        name: None,
         file: path.to_str().unwrap().into(),
         scale: 1.0,
         translate: [0.0; 3],

@@ -14,12 +14,14 @@
 //! Input is a [`Snapshot`], taken from a live [`dem_core::Simulation`] or read back from CSV
 //! dumps, so fields can be computed during a run or afterwards from files with identical
 //! results ([`files::cg_from_files`], the library side of `dem cg`). Output: VTK ImageData
-//! and the contact network as VTK lines ([`vtk`]), CSV tables and PNG profiles ([`output`]).
+//! and the contact network as VTK lines ([`vtk`]), CSV tables and PNG profiles ([`output`]), drawn
+//! with the font embedded in the library ([`plot`], shared with dem-lab's plots).
 
 pub mod fields;
 pub mod files;
 pub mod kernel;
 pub mod output;
+pub mod plot;
 pub mod snapshot;
 pub mod validate;
 pub mod vtk;
@@ -27,7 +29,7 @@ pub mod vtk;
 pub use fields::{compute_fields, fields_from_simulation, time_averaged_fields, CgConfig, Fields, Grid, Tensor, TimeAverage};
 pub use files::{cg_from_config_file, cg_from_files, load_config, CgFilesConfig, CgOutput, SnapshotFiles};
 pub use kernel::Kernel;
-pub use output::{write_fields_csv, write_fields_profile_png, write_profile_png};
+pub use output::{profile_canvas, write_fields_csv, write_fields_profile_png, write_profile_png, ProfileCurve};
 pub use snapshot::{PairRecord, ParticleRecord, Snapshot, WallRecord};
 pub use validate::{check_fields_finite, validate_config, CgInputError};
 pub use vtk::{write_contact_network, write_contact_network_vtu, write_fields_vti, VtkFormat};

@@ -1,13 +1,11 @@
 //! CSV tables of fields and PNG plots of 1-D profiles.
 //!
-//! The PNG plots use `plotters` with its bitmap backend only and **no font backend**: the
-//! `ttf` feature needs system fonts and `ab_glyph` needs a font file, neither of which a build
-//! may rely on, and plotters' fallback font panics when asked to draw text. So nothing is drawn
-//! through plotters' text path; tick values are drawn with a small built-in digit glyph table
-//! (0-9, `.`, `-`, `e`), and the names and units of the curves go into the CSV written beside
-//! the plot.
+//! The PNG plots are drawn with [`crate::plot`]: text (tick values, axis titles, the legend with
+//! the quantities and their units) in the font embedded in the library, so a plot carries its
+//! labels, and the same pixels, on any machine; no system font is looked up.
 
 use crate::fields::Fields;
+use crate::plot::{draw_legend_row, font, plot_err, tick_label, Canvas, LegendEntry, LineStyle};
 use anyhow::{bail, Context};
 use plotters::prelude::*;
 use std::fmt::Write as _;
@@ -98,164 +96,161 @@ pub fn write_fields_csv(f: &Fields, path: &Path) -> anyhow::Result<()> {
     std::fs::write(path, s).with_context(|| format!("{}: cannot write the fields CSV", path.display()))
 }
 
-/// 3×5 glyphs, rows top to bottom, 3 bits each (bit 2 = left column).
-fn glyph(ch: char) -> Option<[u8; 5]> {
-    Some(match ch {
-        '0' => [7, 5, 5, 5, 7],
-        '1' => [2, 6, 2, 2, 7],
-        '2' => [7, 1, 7, 4, 7],
-        '3' => [7, 1, 7, 1, 7],
-        '4' => [5, 5, 7, 1, 1],
-        '5' => [7, 4, 7, 1, 7],
-        '6' => [7, 4, 7, 5, 7],
-        '7' => [7, 1, 1, 1, 1],
-        '8' => [7, 5, 7, 5, 7],
-        '9' => [7, 5, 7, 1, 7],
-        '.' => [0, 0, 0, 0, 2],
-        '-' => [0, 0, 7, 0, 0],
-        'e' => [0, 7, 7, 4, 7],
-        _ => return None,
-    })
+/// Pixel size of the tick values of a profile plot.
+pub const TICK_PX: u32 = 16;
+/// Pixel size of the axis titles of a profile plot.
+pub const TITLE_PX: u32 = 18;
+/// Pixel size of the legend text of a profile plot.
+pub const LEGEND_PX: u32 = 16;
+
+/// One curve of a profile plot ([`profile_canvas`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ProfileCurve<'a> {
+    /// Values, one per coordinate; non-finite values leave a gap.
+    pub values: &'a [f64],
+    /// RGB colour of the line.
+    pub colour: [u8; 3],
+    /// Legend entry (name and unit); empty for none. The legend is drawn above the chart, outside
+    /// the data, when any curve has a name.
+    pub name: &'a str,
 }
 
-/// Pixel size of one glyph cell.
-const PX: i32 = 2;
-
-fn text_width(s: &str) -> i32 {
-    s.chars().count() as i32 * 4 * PX
-}
-
-fn draw_text<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, s: &str, x: i32, y: i32) -> anyhow::Result<()> {
-    for (n, ch) in s.chars().enumerate() {
-        let Some(g) = glyph(ch) else { continue };
-        for (r, bits) in g.iter().enumerate() {
-            for col in 0..3 {
-                if bits >> (2 - col) & 1 == 1 {
-                    let x0 = x + (n as i32 * 4 + col) * PX;
-                    let y0 = y + r as i32 * PX;
-                    area.draw(&Rectangle::new([(x0, y0), (x0 + PX, y0 + PX)], BLACK.filled()))
-                        .map_err(|e| anyhow::anyhow!("png: {e}"))?;
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Tick positions: a 1-2-5 step giving about five ticks over [lo, hi].
-fn ticks(lo: f64, hi: f64) -> Vec<f64> {
-    let span = hi - lo;
-    let raw = span / 5.0;
-    let mag = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0]
-        .iter()
-        .map(|m| m * mag)
-        .find(|s| *s >= raw)
-        .unwrap_or(10.0 * mag);
-    let mut v = Vec::new();
-    let mut t = (lo / step).ceil() * step;
-    while t <= hi + 1e-9 * span {
-        v.push(if t.abs() < 1e-12 * step { 0.0 } else { t });
-        t += step;
-    }
-    v
-}
-
-/// Short tick label: plain decimals for 1e-3 ≤ |v| < 1e5, else mantissa `e` exponent.
-fn label(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    let a = v.abs();
-    if (1e-3..1e5).contains(&a) {
-        let s = format!("{:.4}", v);
-        let s = s.trim_end_matches('0').trim_end_matches('.');
-        s.to_string()
-    } else {
-        let e = a.log10().floor() as i32;
-        let m = v / 10f64.powi(e);
-        let ms = format!("{:.2}", m);
-        format!("{}e{}", ms.trim_end_matches('0').trim_end_matches('.'), e)
-    }
-}
-
-/// Plots 1-D profiles as a PNG of `size` pixels: the coordinate (m) on the vertical axis, the
-/// values on the horizontal axis, one polyline per curve in its RGB colour, a frame with ticks
-/// and numeric tick labels (no text otherwise; see the module docs).
-pub fn write_profile_png(path: &Path, coord: &[f64], curves: &[(&[f64], [u8; 3])], size: (u32, u32)) -> anyhow::Result<()> {
+/// Draws 1-D profiles on a [`Canvas`] of `size` pixels (at least 200 × 150): the coordinate on
+/// the vertical axis (titled `coord_label`), the values on the horizontal axis (titled
+/// `value_label`; an empty title is left out), one 2 px polyline per curve in its colour, a
+/// frame, a light grid, tick values in the embedded font ([`TICK_PX`] px; titles [`TITLE_PX`] px),
+/// and a legend row above the chart for the named curves ([`LEGEND_PX`] px).
+pub fn profile_canvas(
+    coord: &[f64],
+    curves: &[ProfileCurve<'_>],
+    value_label: &str,
+    coord_label: &str,
+    size: (u32, u32),
+) -> anyhow::Result<Canvas> {
     if coord.len() < 2 {
         bail!("png profile: need at least two points, got {}", coord.len());
     }
-    if curves.is_empty() || curves.iter().any(|(v, _)| v.len() != coord.len()) {
+    if curves.is_empty() || curves.iter().any(|c| c.values.len() != coord.len()) {
         bail!("png profile: every curve needs one value per coordinate ({})", coord.len());
     }
-    let (w, h) = (size.0 as i32, size.1 as i32);
-    if w < 200 || h < 150 {
+    if size.0 < 200 || size.1 < 150 {
         bail!("png profile: size {size:?} too small; allowed: at least 200 × 150 pixels");
     }
-    let (y0, y1) = coord
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| (a.0.min(x), a.1.max(x)));
-    let (mut x0, mut x1) = curves
-        .iter()
-        .flat_map(|(v, _)| v.iter())
-        .filter(|x| x.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| (a.0.min(x), a.1.max(x)));
-    if !x0.is_finite() {
+    let range = |it: &mut dyn Iterator<Item = f64>| {
+        it.filter(|x| x.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |a, x| (a.0.min(x), a.1.max(x)))
+    };
+    let widen = |(lo, hi): (f64, f64)| {
+        if hi - lo <= 1e-300 + 1e-12 * hi.abs() {
+            (lo - 0.5 * lo.abs().max(1.0), hi + 0.5 * hi.abs().max(1.0))
+        } else {
+            (lo, hi)
+        }
+    };
+    let (y0, y1) = range(&mut coord.iter().copied());
+    let (x0, x1) = range(&mut curves.iter().flat_map(|c| c.values.iter().copied()));
+    if !x0.is_finite() || !y0.is_finite() {
         bail!("png profile: no finite values");
     }
-    if x1 - x0 <= 1e-300 + 1e-12 * x1.abs() {
-        x0 -= 0.5 * x0.abs().max(1.0);
-        x1 += 0.5 * x1.abs().max(1.0);
-    }
+    let (y0, y1) = widen((y0, y1));
+    let (x0, x1) = widen((x0, x1));
     let pad = 0.03 * (x1 - x0);
     let (x0, x1) = (x0 - pad, x1 + pad);
-    let (left, right, top, bottom) = (80, w - 20, 20, h - 40);
-    let px = |x: f64| left + ((x - x0) / (x1 - x0) * (right - left) as f64).round() as i32;
-    let py = |y: f64| bottom - ((y - y0) / (y1 - y0) * (bottom - top) as f64).round() as i32;
-    let root = BitMapBackend::new(path, size).into_drawing_area();
-    let err = |e: DrawingAreaErrorKind<_>| anyhow::anyhow!("png {}: {e}", path.display());
-    root.fill(&WHITE).map_err(err)?;
-    root.draw(&Rectangle::new([(left, top), (right, bottom)], BLACK.stroke_width(1)))
-        .map_err(err)?;
-    let grey = RGBColor(220, 220, 220);
-    for t in ticks(x0, x1) {
-        let x = px(t);
-        root.draw(&PathElement::new(vec![(x, top), (x, bottom)], grey.stroke_width(1)))
-            .map_err(err)?;
-        root.draw(&PathElement::new(vec![(x, bottom), (x, bottom + 5)], BLACK.stroke_width(1)))
-            .map_err(err)?;
-        let s = label(t);
-        draw_text(&root, &s, x - text_width(&s) / 2, bottom + 9)?;
-    }
-    for t in ticks(y0, y1) {
-        let y = py(t);
-        root.draw(&PathElement::new(vec![(left, y), (right, y)], grey.stroke_width(1)))
-            .map_err(err)?;
-        root.draw(&PathElement::new(vec![(left - 5, y), (left, y)], BLACK.stroke_width(1)))
-            .map_err(err)?;
-        let s = label(t);
-        draw_text(&root, &s, left - 9 - text_width(&s), y - 5)?;
-    }
-    for (v, c) in curves {
-        let pts: Vec<(i32, i32)> = coord
+
+    let mut canvas = Canvas::new(size)?;
+    {
+        let root = canvas.area();
+        let legend: Vec<LegendEntry> = curves
             .iter()
-            .zip(v.iter())
-            .filter(|(_, x)| x.is_finite())
-            .map(|(&y, &x)| (px(x), py(y)))
+            .filter(|c| !c.name.is_empty())
+            .map(|c| LegendEntry::line(c.name, LineStyle::solid(rgb(c.colour), 2)))
             .collect();
-        root.draw(&PathElement::new(pts, RGBColor(c[0], c[1], c[2]).stroke_width(2)))
-            .map_err(err)?;
+        let top = if legend.is_empty() {
+            12
+        } else {
+            let (_, h) = draw_legend_row(&root, (12, 8), &legend, LEGEND_PX)?;
+            h + 16
+        };
+        let mut chart = ChartBuilder::on(&root)
+            .margin_top(top)
+            .margin_left(12)
+            .margin_right(20)
+            .margin_bottom(8)
+            .x_label_area_size(if value_label.is_empty() { 36 } else { 62 })
+            .y_label_area_size(if coord_label.is_empty() { 76 } else { 100 })
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(plot_err)?;
+        let fmt = |v: &f64| tick_label(*v);
+        let mut mesh = chart.configure_mesh();
+        mesh.x_labels(6)
+            .y_labels(8)
+            .x_label_formatter(&fmt)
+            .y_label_formatter(&fmt)
+            .label_style(font(TICK_PX))
+            .axis_desc_style(font(TITLE_PX))
+            .bold_line_style(RGBColor(215, 215, 215))
+            .light_line_style(RGBColor(242, 242, 242));
+        if !value_label.is_empty() {
+            mesh.x_desc(value_label);
+        }
+        if !coord_label.is_empty() {
+            mesh.y_desc(coord_label);
+        }
+        mesh.draw().map_err(plot_err)?;
+        let area = chart.plotting_area();
+        for c in curves {
+            let style = LineStyle::solid(rgb(c.colour), 2);
+            // split the polyline at non-finite values
+            let mut run: Vec<(f64, f64)> = Vec::new();
+            for (&y, &x) in coord.iter().zip(c.values) {
+                if x.is_finite() && y.is_finite() {
+                    run.push((x, y));
+                } else if !run.is_empty() {
+                    style.draw(area, &run)?;
+                    run.clear();
+                }
+            }
+            style.draw(area, &run)?;
+        }
+        area.draw(&Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(1)))
+            .map_err(plot_err)?;
+        root.present().map_err(plot_err)?;
     }
-    root.present().map_err(err)?;
-    Ok(())
+    Ok(canvas)
 }
 
-/// Plots the profile of quantities (names of [`columns`]) along `axis` of 1-D fields as a PNG,
-/// in the colours blue, red, green, black, orange (then repeating).
+fn rgb(c: [u8; 3]) -> RGBColor {
+    RGBColor(c[0], c[1], c[2])
+}
+
+/// Writes 1-D profiles as a PNG of `size` pixels (at least 200 × 150): the coordinate (m) on the
+/// vertical axis, the values on the horizontal axis, one polyline per curve in its RGB colour,
+/// with tick values (see [`profile_canvas`], which also takes curve names and axis titles).
+pub fn write_profile_png(path: &Path, coord: &[f64], curves: &[(&[f64], [u8; 3])], size: (u32, u32)) -> anyhow::Result<()> {
+    let curves: Vec<ProfileCurve<'_>> = curves
+        .iter()
+        .map(|&(values, colour)| ProfileCurve { values, colour, name: "" })
+        .collect();
+    profile_canvas(coord, &curves, "", "coordinate (m)", size)?.save(path)
+}
+
+/// The unit of quantity `name` (one of [`columns`]).
+pub fn column_unit(name: &str) -> &'static str {
+    match name {
+        "density" => "kg/m³",
+        "volume_fraction" => "−",
+        "vx" | "vy" | "vz" => "m/s",
+        "tx" | "ty" | "tz" => "N/m³",
+        _ => "Pa",
+    }
+}
+
+/// Plots the profile of quantities (names of [`columns`]) along `axis` of 1-D fields as a
+/// 640 × 480 PNG, in the colours blue, red, green, black, orange (then repeating), with a legend
+/// of the names and units and the axis titled by its coordinate (m, frame coordinates).
 pub fn write_fields_profile_png(f: &Fields, axis: usize, names: &[String], path: &Path) -> anyhow::Result<()> {
     const COLOURS: [[u8; 3]; 5] = [[31, 119, 180], [214, 39, 40], [44, 160, 44], [0, 0, 0], [255, 127, 14]];
-    let mut curves = Vec::new();
+    let mut values = Vec::new();
     let mut coord = Vec::new();
     for n in names {
         if column_value(f, n, 0).is_none() {
@@ -263,8 +258,97 @@ pub fn write_fields_profile_png(f: &Fields, axis: usize, names: &[String], path:
         }
         let (z, v) = f.profile(axis, |f, c| column_value(f, n, c).unwrap_or(f64::NAN))?;
         coord = z;
-        curves.push(v);
+        values.push(v);
     }
-    let refs: Vec<(&[f64], [u8; 3])> = curves.iter().enumerate().map(|(k, v)| (v.as_slice(), COLOURS[k % 5])).collect();
-    write_profile_png(path, &coord, &refs, (640, 480))
+    let labels: Vec<String> = names.iter().map(|n| format!("{n} ({})", column_unit(n))).collect();
+    let curves: Vec<ProfileCurve<'_>> = values
+        .iter()
+        .zip(&labels)
+        .enumerate()
+        .map(|(k, (v, l))| ProfileCurve {
+            values: v,
+            colour: COLOURS[k % 5],
+            name: l,
+        })
+        .collect();
+    let units: Vec<&str> = names.iter().map(|n| column_unit(n)).collect();
+    let value_label = if units.windows(2).all(|w| w[0] == w[1]) {
+        format!("value ({})", units.first().copied().unwrap_or("−"))
+    } else {
+        "value (units in the legend)".to_string()
+    };
+    let axis_name = ["x", "y", "z"].get(axis).copied().unwrap_or("coordinate");
+    profile_canvas(&coord, &curves, &value_label, &format!("{axis_name} (m)"), (640, 480))?.save(path)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// Dark pixels (every channel below 100) of `c` in the rectangle [x0, x1) × [y0, y1).
+    fn dark(c: &Canvas, (x0, x1): (u32, u32), (y0, y1): (u32, u32)) -> usize {
+        c.dark_pixels(x0..x1, y0..y1)
+    }
+
+    /// The axis titles and the legend text of a profile plot are drawn with the embedded font:
+    /// the same plot with blank titles and names (same layout) has no dark pixels where they go,
+    /// the labelled one has many, and both carry tick values. No system font is involved (the
+    /// only font plotters knows is the embedded one; see `plot::tests`).
+    #[test]
+    fn profile_plot_carries_its_text() {
+        let z: Vec<f64> = (0..20).map(|k| 0.001 * k as f64).collect();
+        let s: Vec<f64> = z.iter().map(|z| 1e3 * (0.02 - z)).collect();
+        let v: Vec<f64> = z.iter().map(|z| 5e2 * (0.02 - z) * (0.02 - z) / 0.02).collect();
+        let render = |names: [&str; 2], titles: (&str, &str)| {
+            let curves = [
+                ProfileCurve {
+                    values: &s,
+                    colour: [31, 119, 180],
+                    name: names[0],
+                },
+                ProfileCurve {
+                    values: &v,
+                    colour: [214, 39, 40],
+                    name: names[1],
+                },
+            ];
+            profile_canvas(&z, &curves, titles.0, titles.1, (640, 480)).unwrap()
+        };
+        let labelled = render(["sc_zz (Pa)", "s_xx (Pa)"], ("value (Pa)", "z (m)"));
+        let blank = render([" ", " "], (" ", " "));
+        let (w, h) = (640, 480);
+        // x-axis title strip at the bottom, y-axis title strip at the left, legend strip at the top
+        let regions = [((150, 600), (h - 30, h)), ((0, 34), (60, h - 60)), ((50, w), (0, 30))];
+        for (xs, ys) in regions {
+            let (a, b) = (dark(&labelled, xs, ys), dark(&blank, xs, ys));
+            assert!(a > 40 && b == 0, "region {xs:?} × {ys:?}: {a} dark pixels labelled, {b} blank");
+        }
+        // tick values left of the plot area in both
+        assert!(dark(&blank, (34, 100), (30, h - 60)) > 100);
+        assert_eq!(
+            labelled.png().unwrap(),
+            render(["sc_zz (Pa)", "s_xx (Pa)"], ("value (Pa)", "z (m)")).png().unwrap()
+        );
+    }
+
+    /// Bad input is refused with the reason.
+    #[test]
+    fn profile_plot_errors() {
+        let z = [0.0, 1.0];
+        let v = [1.0, 2.0];
+        let c = |values: &'static [f64]| ProfileCurve {
+            values,
+            colour: [0, 0, 0],
+            name: "",
+        };
+        assert!(profile_canvas(&z[..1], &[c(&[1.0])], "", "", (640, 480)).is_err());
+        assert!(profile_canvas(&z, &[c(&[1.0])], "", "", (640, 480)).is_err());
+        assert!(profile_canvas(&z, &[c(&[f64::NAN, f64::NAN])], "", "", (640, 480)).is_err());
+        let e = profile_canvas(&z, &[], "", "", (640, 480)).err().unwrap().to_string();
+        assert!(e.contains("every curve"), "{e}");
+        let _ = v;
+        assert!(profile_canvas(&z, &[c(&[1.0, 2.0])], "", "", (100, 100)).is_err());
+        assert!(profile_canvas(&z, &[c(&[1.0, f64::NAN])], "", "", (300, 200)).is_ok());
+    }
 }

@@ -1,7 +1,7 @@
 //! Scenario configuration of the Timoshenko-beam bond (`type = "timoshenko"`) and its
 //! descriptor for `dem models`.
 
-use crate::runtime::{attach, Bonds, Criterion, Strengths};
+use crate::runtime::{bond_hook, BondHook, Criterion, Strengths};
 use crate::strength::Strength;
 use crate::timoshenko::TimoshenkoBond;
 use dem_core::bond::BondConfig;
@@ -256,11 +256,13 @@ impl TimoshenkoBondConfig {
         }
     }
 
-    /// Validates, creates the bonds due at build, adds the hook and excluded pairs to
-    /// `builder`, and returns the shared handle to the bonds.
-    pub fn attach_to(&self, builder: &mut SimulationBuilder) -> anyhow::Result<Bonds<TimoshenkoBond>> {
+    /// Validates and creates the bonds due at build (excluding their pairs from the contact
+    /// laws), and returns their hook without adding it to `builder`, for a caller that reads
+    /// the bonds before the build (e.g. [`time_step_limit`](crate::BondSet::time_step_limit));
+    /// add it with [`SimulationBuilder::add_hook`].
+    pub fn hook(&self, builder: &mut SimulationBuilder) -> anyhow::Result<BondHook<TimoshenkoBond>> {
         self.check()?;
-        attach(
+        bond_hook(
             builder,
             self.model(),
             self.time,
@@ -268,6 +270,13 @@ impl TimoshenkoBondConfig {
             self.criterion(),
             self.strengths(),
         )
+    }
+
+    /// Validates, creates the bonds due at build, adds the hook and excluded pairs to
+    /// `builder`, and returns the hook's typed handle: `sim.hook(id)?.bonds()`.
+    pub fn attach_to(&self, builder: &mut SimulationBuilder) -> anyhow::Result<crate::TimoshenkoBonds> {
+        let hook = self.hook(builder)?;
+        Ok(builder.add_hook(hook))
     }
 }
 

@@ -5,8 +5,11 @@
 //! total co-rotational form.
 //!
 //! * [`timoshenko`]: section, the 12×12 local stiffness ([`stiffness_matrix`]) and the model;
-//! * [`runtime`]: bonds as arrays, creation, failure and the force hook ([`attach`]);
-//! * [`strength`]: per-bond strength distributions, reproducible for any thread count;
+//! * [`runtime`]: bonds as arrays (with per-bond history), creation, failure (a pluggable
+//!   [`FailureRule`](dem_core::FailureRule)), checkpoints, break events and the force hook
+//!   ([`attach`]);
+//! * [`strength`]: per-bond strength distributions, reproducible for any thread count, and the
+//!   default failure rule ([`Strengths`]);
 //! * [`config`]: the scenario configuration and its descriptor;
 //! * [`damping`]: Cundall local damping for quasi-static runs;
 //! * [`vtu`]: the bonds, intact and broken, as VTK line cells (crack maps) and PVD series.
@@ -20,10 +23,14 @@ pub mod vtu;
 
 pub use config::TimoshenkoBondConfig;
 pub use damping::LocalDamping;
-pub use runtime::{attach, lock, BondHook, BondSet, Bonds, BreakEvent, Creation, Criterion, FailureMode, Strengths};
+pub use runtime::{attach, bond_hook, BondHook, BondSet, BreakEvent, Creation, Criterion, FailureMode, Strengths};
 pub use strength::Strength;
 pub use timoshenko::{stiffness_matrix, Coefficients, Section, TimoshenkoBond};
 pub use vtu::{bonds_vtu, write_bonds_vtu, VtuEncoding};
+
+/// Handle of the Timoshenko bond hook in a simulation, as returned by
+/// [`TimoshenkoBondConfig::attach_to`]: `sim.hook(id)?.bonds()`.
+pub type TimoshenkoBonds = dem_core::HookId<BondHook<TimoshenkoBond>>;
 
 /// Call once from a binary so the linker keeps this crate's bond-model registrations.
 #[inline(never)]

@@ -1,23 +1,29 @@
 //! The bond runtime: every bond of one model stored as arrays (ids, reference state, strengths,
-//! broken flags), applied as a [`ForceHook`] after the contact forces.
+//! broken flags, per-bond history), applied as a [`ForceHook`] after the contact forces.
 //!
-//! Determinism: per-bond forces are computed in parallel into an array aligned with the bonds,
-//! then checked for failure and added to the particles serially in bond order (bonds are kept
-//! sorted by their id pair), so results do not depend on the number of threads.
+//! Determinism: per-bond forces (and history updates) are computed in parallel into arrays
+//! aligned with the bonds, then checked for failure by the [`FailureRule`] and added to the
+//! particles serially in bond order (bonds are kept sorted by their id pair), so results do not
+//! depend on the number of threads.
 //!
-//! The hook is shared: [`attach`] returns a [`Bonds`] handle (`Arc<Mutex<BondSet>>`) through
-//! which a caller reads counts, break events and per-bond forces while the simulation owns the
-//! hook. The lock is taken once per step.
+//! The simulation owns the hook: [`attach`] adds a [`BondHook`] through
+//! [`SimulationBuilder::add_hook`] and returns its typed [`HookId`], through which a caller reads
+//! counts, break events and per-bond forces between steps (`sim.hook(id)?.bonds()`) or changes
+//! the set (`sim.hook_mut(id)?.bonds_mut()`). Every break is also reported once as a
+//! [`HookEvent`] by [`ForceHook::drain_events`].
 
-use crate::strength::{SplitMix64, Strength};
-use dem_core::bond::{BondEnd, BondForces, BondModel, BondReference, BondState};
-use dem_core::hook::{ForceHook, HookContext};
+mod state;
+
+use dem_core::bond::{BondEnd, BondForces, BondModel, BondReference, BondState, FailureRule};
+use dem_core::hook::{ForceHook, HookContext, HookEvent};
 use dem_core::neighbour::CellGrid;
 use dem_core::store::Key;
-use dem_core::{Domain, Particles, SimulationBuilder, Vec3};
+use dem_core::{Domain, HookId, Particles, SimulationBuilder, Vec3};
 use rayon::prelude::*;
 use std::collections::{BTreeSet, HashMap};
-use std::sync::{Arc, Mutex, MutexGuard};
+
+pub use crate::strength::Strengths;
+pub use dem_core::bond::FailureMode;
 
 /// Which pairs are bonded at creation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -57,44 +63,6 @@ pub struct Creation {
     pub criterion: Criterion,
 }
 
-/// How the three strengths of each bond are drawn.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Strengths {
-    /// Tensile strength σ_t.
-    pub tensile: Strength,
-    /// Compressive strength σ_c.
-    pub compressive: Strength,
-    /// Shear strength τ.
-    pub shear: Strength,
-    /// Draw the three from one random number (fully correlated) instead of independently.
-    pub correlated: bool,
-    /// Seed of the per-bond generators.
-    pub seed: u64,
-}
-
-impl Strengths {
-    /// The strengths (σ_t, σ_c, τ) of the bond between ids `a` and `b` (Pa).
-    pub fn draw(&self, a: u64, b: u64) -> [f64; 3] {
-        let mut out = [0.0; 3];
-        for (ch, (s, o)) in [self.tensile, self.compressive, self.shear].iter().zip(out.iter_mut()).enumerate() {
-            let channel = if self.correlated { 0 } else { ch as u64 };
-            *o = s.sample(&mut SplitMix64::for_bond(self.seed, a, b, channel));
-        }
-        out
-    }
-}
-
-/// How a bond failed (§1.8).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum FailureMode {
-    /// Extreme-fibre tension N/A + M r_b/I reached σ_t.
-    Tensile = 0,
-    /// Extreme-fibre compression −N/A + M r_b/I reached σ_c.
-    Compressive = 1,
-    /// Shear c_V V/A + T r_b/J reached τ.
-    Shear = 2,
-}
-
 /// Record of one broken bond.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BreakEvent {
@@ -106,20 +74,39 @@ pub struct BreakEvent {
     pub mode: FailureMode,
     /// End where the criterion was met first: 0 = a (smaller id), 1 = b.
     pub end: u8,
+    /// The stress that reached the strength (Pa, positive; see [`Failure`](dem_core::bond::Failure)).
+    pub stress: f64,
     /// Bond mid-point at failure (m).
     pub position: Vec3,
     /// Bond axis at failure (unit, from a to b).
     pub axis: Vec3,
 }
 
-/// Every bond of one model, as arrays aligned by bond index, sorted by id pair.
-pub struct BondSet<M: BondModel> {
+impl BreakEvent {
+    /// This break as a [`HookEvent`] of the hook named `hook`: kind = the mode's name, ids
+    /// smaller first, position = the bond mid-point (m), value = [`stress`](Self::stress) (Pa).
+    pub fn hook_event(&self, hook: &str) -> HookEvent {
+        HookEvent {
+            time: self.time,
+            hook: hook.to_string(),
+            kind: self.mode.name().to_string(),
+            ids: [self.ids.0, self.ids.1],
+            position: self.position.into(),
+            value: self.stress,
+        }
+    }
+}
+
+/// Every bond of one model, as arrays aligned by bond index, sorted by id pair; `R` decides
+/// when a bond breaks (default: the strength criterion of [`Strengths`]).
+pub struct BondSet<M: BondModel, R: FailureRule<M> = Strengths> {
     /// The bond model.
     pub model: M,
     /// Creation rule.
     pub creation: Creation,
-    /// Strength rule.
-    pub strengths: Strengths,
+    /// Failure rule: draws the strengths of new bonds and checks intact bonds after every
+    /// force pass.
+    pub rule: R,
     /// Whether the bonds have been created.
     pub created: bool,
     /// Periodic-image pairs still to be looked for with the real domain (bonds created at build
@@ -133,22 +120,19 @@ pub struct BondSet<M: BondModel> {
     index: Vec<[u32; 2]>,
     /// Reference state of each bond.
     pub reference: Vec<BondReference>,
-    /// Strengths (σ_t, σ_c, τ) of each bond (Pa).
+    /// Strengths of each bond as drawn by the rule (Pa; the default rule: σ_t, σ_c, τ).
     pub strength: Vec<[f64; 3]>,
     /// Broken flag of each bond (permanent).
     pub broken: Vec<bool>,
+    /// History of each bond ([`BondModel::History`]): `Default` at creation, updated by every
+    /// force pass while the bond is intact, kept (frozen) once it breaks.
+    pub history: Vec<M::History>,
     /// Forces of each bond in the last step (zero for broken bonds).
     pub forces: Vec<BondForces>,
-    /// Every failure, in order.
+    /// Every failure since the bonds were created (or restored from a checkpoint), in order.
     pub events: Vec<BreakEvent>,
-}
-
-/// Shared handle to a [`BondSet`] whose hook is in a simulation.
-pub type Bonds<M> = Arc<Mutex<BondSet<M>>>;
-
-/// Locks a [`Bonds`] handle (a poisoned lock is recovered: the state is plain data).
-pub fn lock<M: BondModel>(b: &Bonds<M>) -> MutexGuard<'_, BondSet<M>> {
-    b.lock().unwrap_or_else(|e| e.into_inner())
+    /// Number of `events` already reported by [`drain_events`](Self::drain_events).
+    reported: usize,
 }
 
 /// A non-periodic box around every particle, for pair searches before the domain is known.
@@ -163,13 +147,13 @@ fn bounding_domain(p: &Particles, reach: f64) -> Domain {
     Domain::new(lo - Vec3::repeat(pad), hi + Vec3::repeat(pad), [false; 3])
 }
 
-impl<M: BondModel> BondSet<M> {
+impl<M: BondModel, R: FailureRule<M>> BondSet<M, R> {
     /// An empty set; bonds are created by [`create`](Self::create) (or by [`attach`]).
-    pub fn new(model: M, creation: Creation, strengths: Strengths) -> Self {
+    pub fn new(model: M, creation: Creation, rule: R) -> Self {
         Self {
             model,
             creation,
-            strengths,
+            rule,
             created: false,
             periodic_pending: false,
             id_a: Vec::new(),
@@ -178,8 +162,10 @@ impl<M: BondModel> BondSet<M> {
             reference: Vec::new(),
             strength: Vec::new(),
             broken: Vec::new(),
+            history: Vec::new(),
             forces: Vec::new(),
             events: Vec::new(),
+            reported: 0,
         }
     }
 
@@ -203,7 +189,8 @@ impl<M: BondModel> BondSet<M> {
         self.len() - self.n_broken()
     }
 
-    /// Broken bonds by mode: [tensile, compressive, shear].
+    /// Broken bonds by mode, from the recorded [`events`](Self::events): [tensile,
+    /// compressive, shear].
     pub fn broken_by_mode(&self) -> [usize; 3] {
         let mut c = [0; 3];
         for e in &self.events {
@@ -286,22 +273,35 @@ impl<M: BondModel> BondSet<M> {
             let r = self
                 .model
                 .reference(d, p.radius[i], p.radius[j], &p.orientation[i], &p.orientation[j]);
-            rows.push((key, r, self.strengths.draw(key.0, key.1)));
+            rows.push((key, r, self.rule.draw(key.0, key.1)));
             new_keys.push(key);
         }
         if !rows.is_empty() {
-            // merge with the existing bonds, keeping id order
-            let old: Vec<(Key, BondReference, [f64; 3], bool)> = (0..self.len())
-                .map(|k| ((self.id_a[k], self.id_b[k]), self.reference[k], self.strength[k], self.broken[k]))
+            // merge with the existing bonds, keeping id order; new bonds start with a default
+            // history, existing ones keep theirs
+            let mut all: Vec<Row<M::History>> = (0..self.len())
+                .map(|k| Row {
+                    key: (self.id_a[k], self.id_b[k]),
+                    reference: self.reference[k],
+                    strength: self.strength[k],
+                    broken: self.broken[k],
+                    history: self.history[k],
+                })
                 .collect();
-            let mut all: Vec<(Key, BondReference, [f64; 3], bool)> = old;
-            all.extend(rows.into_iter().map(|(k, r, s)| (k, r, s, false)));
-            all.sort_by_key(|x| x.0);
-            self.id_a = all.iter().map(|x| x.0 .0).collect();
-            self.id_b = all.iter().map(|x| x.0 .1).collect();
-            self.reference = all.iter().map(|x| x.1).collect();
-            self.strength = all.iter().map(|x| x.2).collect();
-            self.broken = all.iter().map(|x| x.3).collect();
+            all.extend(rows.into_iter().map(|(key, reference, strength)| Row {
+                key,
+                reference,
+                strength,
+                broken: false,
+                history: M::History::default(),
+            }));
+            all.sort_by_key(|x| x.key);
+            self.id_a = all.iter().map(|x| x.key.0).collect();
+            self.id_b = all.iter().map(|x| x.key.1).collect();
+            self.reference = all.iter().map(|x| x.reference).collect();
+            self.strength = all.iter().map(|x| x.strength).collect();
+            self.broken = all.iter().map(|x| x.broken).collect();
+            self.history = all.iter().map(|x| x.history).collect();
             self.forces = vec![BondForces::default(); self.len()];
             self.index.clear();
         }
@@ -376,8 +376,10 @@ impl<M: BondModel> BondSet<M> {
         2.0 / w2.sqrt() * ((1.0 + xi * xi).sqrt() - xi)
     }
 
-    /// One force pass: creates pending bonds, computes every intact bond's forces (in
-    /// parallel), then checks failure and adds the forces in bond order.
+    /// One force pass: creates pending bonds, computes every intact bond's forces and updates
+    /// its history (in parallel), then asks the failure rule about every intact bond and adds
+    /// the forces of those that hold, in bond order. A broken bond is recorded in
+    /// [`events`](Self::events), its pair goes back to the contact laws.
     pub fn apply(&mut self, ctx: &mut HookContext<'_>) -> anyhow::Result<()> {
         if !self.created && ctx.time >= self.creation.time {
             let keys = self.create(ctx.particles, ctx.domain)?;
@@ -406,6 +408,14 @@ impl<M: BondModel> BondSet<M> {
         if self.is_empty() {
             return Ok(());
         }
+        if self.history.len() != self.len() {
+            anyhow::bail!(
+                "bonds ({}): {} history values for {} bonds; the history array must stay aligned with the bonds",
+                self.model.name(),
+                self.history.len(),
+                self.len()
+            );
+        }
         self.resolve(ctx.particles)?;
         let p = &*ctx.particles;
         let domain = ctx.domain;
@@ -423,11 +433,12 @@ impl<M: BondModel> BondSet<M> {
         };
         self.forces
             .par_iter_mut()
+            .zip(self.history.par_iter_mut())
             .zip(self.index.par_iter())
             .zip(self.reference.par_iter())
             .zip(self.broken.par_iter())
             .with_min_len(256)
-            .for_each(|(((f, ix), r), broken)| {
+            .for_each(|((((f, h), ix), r), broken)| {
                 if *broken {
                     *f = BondForces::default();
                     return;
@@ -439,7 +450,7 @@ impl<M: BondModel> BondSet<M> {
                     b: end(j),
                     dt,
                 };
-                *f = model.forces(&s, r, &mut Default::default());
+                *f = model.forces(&s, r, h);
             });
         let p = &mut *ctx.particles;
         for k in 0..self.len() {
@@ -447,31 +458,18 @@ impl<M: BondModel> BondSet<M> {
                 continue;
             }
             let f = self.forces[k];
-            let st = &self.strength[k];
-            let mut fail: Option<(f64, FailureMode, u8)> = None;
-            for (mode, stress, strength) in [
-                (FailureMode::Tensile, f.stress.tensile, st[0]),
-                (FailureMode::Compressive, f.stress.compressive, st[1]),
-                (FailureMode::Shear, f.stress.shear, st[2]),
-            ] {
-                for (e, s) in stress.iter().enumerate() {
-                    let ratio = s / strength;
-                    if ratio >= 1.0 && !matches!(fail, Some(x) if x.0 >= ratio) {
-                        fail = Some((ratio, mode, e as u8));
-                    }
-                }
-            }
             let [i, j] = self.index[k];
             let (i, j) = (i as usize, j as usize);
-            if let Some((_, mode, end)) = fail {
+            if let Some(fail) = self.rule.check(&f, &self.strength[k], &self.history[k]) {
                 self.broken[k] = true;
                 self.forces[k] = BondForces::default();
                 let d = domain.min_image(p.pos[j] - p.pos[i], &len, &inv_len);
                 self.events.push(BreakEvent {
                     time: ctx.time,
                     ids: (self.id_a[k], self.id_b[k]),
-                    mode,
-                    end,
+                    mode: fail.mode,
+                    end: fail.end,
+                    stress: fail.stress,
                     position: p.pos[i] + d * 0.5,
                     axis: d.normalize(),
                 });
@@ -487,101 +485,98 @@ impl<M: BondModel> BondSet<M> {
         Ok(())
     }
 
-    /// Dynamic state for checkpoints: creation flag, then per bond the ids, reference, strengths
-    /// and broken flag.
-    pub fn state(&self) -> Vec<f64> {
-        let mut s = vec![self.created as u8 as f64, self.len() as f64];
-        for k in 0..self.len() {
-            let r = &self.reference[k];
-            s.push(f64::from_bits(self.id_a[k]));
-            s.push(f64::from_bits(self.id_b[k]));
-            s.push(r.length);
-            s.push(r.radius);
-            s.extend(r.frame_a.coords.iter());
-            s.extend(r.frame_b.coords.iter());
-            s.extend(self.strength[k]);
-            s.push(self.broken[k] as u8 as f64);
-        }
-        s
-    }
-
-    /// Restores what [`state`](Self::state) returned.
-    pub fn set_state(&mut self, s: &[f64]) -> anyhow::Result<()> {
-        const ROW: usize = 2 + 2 + 8 + 3 + 1;
-        let n = s.get(1).copied().unwrap_or(-1.0);
-        if s.len() < 2 || n < 0.0 || s.len() != 2 + ROW * n as usize {
-            anyhow::bail!("bond checkpoint: {} values do not match the bond layout ({ROW} per bond)", s.len());
-        }
-        let n = n as usize;
-        let q = |c: &[f64]| nalgebra::UnitQuaternion::new_normalize(nalgebra::Quaternion::new(c[3], c[0], c[1], c[2]));
-        self.created = s[0] != 0.0;
-        self.periodic_pending = false;
-        self.id_a.clear();
-        self.id_b.clear();
-        self.reference.clear();
-        self.strength.clear();
-        self.broken.clear();
-        for row in s[2..].chunks_exact(ROW) {
-            self.id_a.push(row[0].to_bits());
-            self.id_b.push(row[1].to_bits());
-            self.reference.push(BondReference {
-                length: row[2],
-                radius: row[3],
-                frame_a: q(&row[4..8]),
-                frame_b: q(&row[8..12]),
-            });
-            self.strength.push([row[12], row[13], row[14]]);
-            self.broken.push(row[15] != 0.0);
-        }
-        self.forces = vec![BondForces::default(); n];
-        self.index.clear();
-        Ok(())
+    /// Moves the break events not reported yet to `out` as [`HookEvent`]s of the hook named
+    /// `hook` (see [`BreakEvent::hook_event`]), in the order they happened (step, then bond
+    /// order); each break is reported once. [`events`](Self::events) keeps every break.
+    pub fn drain_events(&mut self, hook: &str, out: &mut Vec<HookEvent>) {
+        let from = self.reported.min(self.events.len());
+        out.extend(self.events[from..].iter().map(|e| e.hook_event(hook)));
+        self.reported = self.events.len();
     }
 }
 
-/// The [`ForceHook`] that applies a shared [`BondSet`].
-pub struct BondHook<M: BondModel> {
+/// One bond while the set is re-sorted.
+struct Row<H> {
+    key: Key,
+    reference: BondReference,
+    strength: [f64; 3],
+    broken: bool,
+    history: H,
+}
+
+/// The [`ForceHook`] that owns and applies a [`BondSet`]; named `"<model> bonds"` (e.g.
+/// `timoshenko bonds`). Reach it in a simulation through the [`HookId`] that [`attach`]
+/// returned: `sim.hook(id)?.bonds()`.
+pub struct BondHook<M: BondModel, R: FailureRule<M> = Strengths> {
     name: String,
-    bonds: Bonds<M>,
+    set: BondSet<M, R>,
 }
 
-impl<M: BondModel> BondHook<M> {
-    /// The hook of the shared set `bonds`.
-    pub fn new(bonds: Bonds<M>) -> Self {
-        let name = format!("{} bonds", lock(&bonds).model.name());
-        Self { name, bonds }
+impl<M: BondModel, R: FailureRule<M>> BondHook<M, R> {
+    /// The hook of the set `set`.
+    pub fn new(set: BondSet<M, R>) -> Self {
+        let name = format!("{} bonds", set.model.name());
+        Self { name, set }
+    }
+
+    /// The bonds.
+    pub fn bonds(&self) -> &BondSet<M, R> {
+        &self.set
+    }
+
+    /// The bonds, mutable (e.g. to break bonds by hand). A change of which bonds are intact
+    /// must be mirrored in the simulation's excluded pairs by the caller.
+    pub fn bonds_mut(&mut self) -> &mut BondSet<M, R> {
+        &mut self.set
+    }
+
+    /// The bonds, taking the hook apart.
+    pub fn into_bonds(self) -> BondSet<M, R> {
+        self.set
     }
 }
 
-impl<M: BondModel> ForceHook for BondHook<M> {
+impl<M: BondModel, R: FailureRule<M>> ForceHook for BondHook<M, R> {
     fn name(&self) -> &str {
         &self.name
     }
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(self)
+    }
     fn apply(&mut self, ctx: &mut HookContext<'_>) -> anyhow::Result<()> {
-        lock(&self.bonds).apply(ctx)
+        self.set.apply(ctx)
     }
     fn max_time_step(&self, particles: &Particles) -> f64 {
-        lock(&self.bonds).time_step_limit(particles)
+        self.set.time_step_limit(particles)
     }
     fn state(&self) -> Vec<f64> {
-        lock(&self.bonds).state()
+        self.set.state()
     }
     fn set_state(&mut self, s: &[f64]) -> anyhow::Result<()> {
-        lock(&self.bonds).set_state(s)
+        self.set.set_state(s)
+    }
+    fn drain_events(&mut self, out: &mut Vec<HookEvent>) {
+        self.set.drain_events(&self.name, out)
     }
 }
 
-/// Creates a bond set for `model` on the builder's particles: bonds due at build are created
-/// now and their pairs excluded from the contact laws; the hook is added to the builder.
-/// `materials` are material names (empty = all). Returns the shared handle.
-pub fn attach<M: BondModel>(
+/// Creates a bond set for `model` with failure rule `rule` on the builder's particles and
+/// returns its hook **without** adding it: bonds due at build (`time` ≤ 0, s) are created now
+/// and their pairs excluded from the contact laws. `materials` are material names (empty =
+/// all). For a caller that reads the set before the simulation is built (e.g. its
+/// [`time_step_limit`](BondSet::time_step_limit) for the builder's `dt`); add the hook with
+/// [`SimulationBuilder::add_hook`] afterwards, or use [`attach`].
+pub fn bond_hook<M: BondModel, R: FailureRule<M>>(
     builder: &mut SimulationBuilder,
     model: M,
     time: f64,
     materials: &[String],
     criterion: Criterion,
-    strengths: Strengths,
-) -> anyhow::Result<Bonds<M>> {
+    rule: R,
+) -> anyhow::Result<BondHook<M, R>> {
     let mut mats = Vec::new();
     for m in materials {
         match builder.material_index(m) {
@@ -596,7 +591,7 @@ pub fn attach<M: BondModel>(
             materials: mats,
             criterion,
         },
-        strengths,
+        rule,
     );
     if time <= 0.0 {
         let p = builder.particles_mut();
@@ -608,13 +603,25 @@ pub fn attach<M: BondModel>(
             builder.exclude_pair(a, b);
         }
     }
-    let bonds = Arc::new(Mutex::new(set));
-    builder.hook(Box::new(BondHook::new(bonds.clone())));
-    Ok(bonds)
+    Ok(BondHook::new(set))
+}
+
+/// As [`bond_hook`], and adds the hook to the builder; returns its typed handle, through which
+/// the simulation gives the bonds back (`sim.hook(id)?.bonds()`).
+pub fn attach<M: BondModel, R: FailureRule<M>>(
+    builder: &mut SimulationBuilder,
+    model: M,
+    time: f64,
+    materials: &[String],
+    criterion: Criterion,
+    rule: R,
+) -> anyhow::Result<HookId<BondHook<M, R>>> {
+    let hook = bond_hook(builder, model, time, materials, criterion, rule)?;
+    Ok(builder.add_hook(hook))
 }
 
 /// The set of keys of the intact bonds (for checks against the simulation's excluded pairs).
-pub fn intact_keys<M: BondModel>(set: &BondSet<M>) -> BTreeSet<Key> {
+pub fn intact_keys<M: BondModel, R: FailureRule<M>>(set: &BondSet<M, R>) -> BTreeSet<Key> {
     (0..set.len())
         .filter(|&k| !set.broken[k])
         .map(|k| (set.id_a[k], set.id_b[k]))

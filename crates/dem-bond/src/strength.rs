@@ -1,9 +1,78 @@
 //! Per-bond strengths drawn once at creation (bond-model.md §1.9), reproducible for any number
 //! of threads: every bond's draws come from a counter-based generator seeded by
 //! `(seed, id_a, id_b, channel)` (SplitMix64), so they do not depend on the order in which
-//! bonds are created.
+//! bonds are created. [`Strengths`] is also the default [`FailureRule`] of the bond runtime
+//! (bond-model.md §1.8): a bond breaks when a stress of [`BondStress`] reaches its strength.
 
+use dem_core::bond::{BondForces, BondModel, BondStress, Failure, FailureMode, FailureRule};
 use serde::{Deserialize, Serialize};
+
+/// How the three strengths (σ_t, σ_c, τ) of each bond are drawn; the default failure rule.
+///
+/// As a [`FailureRule`]: an intact bond fails when, at either end, its extreme-fibre tensile
+/// stress reaches σ_t ([`FailureMode::Tensile`]), its extreme-fibre compressive stress reaches
+/// σ_c ([`FailureMode::Compressive`]) or its shear stress reaches τ ([`FailureMode::Shear`])
+/// (stresses of [`BondStress`], Pa). When several are reached in one step, the one with the
+/// largest stress/strength ratio wins (ties: the first in the order tensile, compressive, shear,
+/// end a before end b). The model's history is not used.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Strengths {
+    /// Tensile strength σ_t.
+    pub tensile: Strength,
+    /// Compressive strength σ_c.
+    pub compressive: Strength,
+    /// Shear strength τ.
+    pub shear: Strength,
+    /// Draw the three from one random number (fully correlated) instead of independently.
+    pub correlated: bool,
+    /// Seed of the per-bond generators.
+    pub seed: u64,
+}
+
+impl Strengths {
+    /// The strengths (σ_t, σ_c, τ) of the bond between ids `a` and `b` (Pa).
+    pub fn draw(&self, a: u64, b: u64) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for (ch, (s, o)) in [self.tensile, self.compressive, self.shear].iter().zip(out.iter_mut()).enumerate() {
+            let channel = if self.correlated { 0 } else { ch as u64 };
+            *o = s.sample(&mut SplitMix64::for_bond(self.seed, a, b, channel));
+        }
+        out
+    }
+
+    /// The failure of a bond with stresses `stress` and strengths `strength` (σ_t, σ_c, τ; Pa),
+    /// or `None` if it holds (see the type's documentation).
+    pub fn failure(stress: &BondStress, strength: &[f64; 3]) -> Option<Failure> {
+        let mut fail: Option<(f64, Failure)> = None;
+        for (mode, stress, strength) in [
+            (FailureMode::Tensile, stress.tensile, strength[0]),
+            (FailureMode::Compressive, stress.compressive, strength[1]),
+            (FailureMode::Shear, stress.shear, strength[2]),
+        ] {
+            for (end, s) in stress.iter().enumerate() {
+                let ratio = s / strength;
+                if ratio >= 1.0 && !matches!(fail, Some(x) if x.0 >= ratio) {
+                    let f = Failure {
+                        mode,
+                        end: end as u8,
+                        stress: *s,
+                    };
+                    fail = Some((ratio, f));
+                }
+            }
+        }
+        fail.map(|x| x.1)
+    }
+}
+
+impl<M: BondModel> FailureRule<M> for Strengths {
+    fn draw(&self, a: u64, b: u64) -> [f64; 3] {
+        Strengths::draw(self, a, b)
+    }
+    fn check(&self, forces: &BondForces, strength: &[f64; 3], _history: &M::History) -> Option<Failure> {
+        Strengths::failure(&forces.stress, strength)
+    }
+}
 
 /// Distribution of one strength (Pa).
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]

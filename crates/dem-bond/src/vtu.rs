@@ -20,7 +20,7 @@
 //! block with UInt64 size headers ([`VtuEncoding::Binary`]).
 
 use crate::runtime::{BondSet, BreakEvent, FailureMode};
-use dem_core::bond::BondModel;
+use dem_core::bond::{BondModel, FailureRule};
 use dem_core::{Domain, Particles, Vec3};
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -198,8 +198,8 @@ fn grid_bytes(points: Array, cells: [Array; 3], point_data: &[Array], cell_data:
 /// between the current centres (m) of its particles in `particles`, at simulated time `time`
 /// (s); `domain` gives the periodic axes (minimum-image lines). See the module documentation
 /// for the arrays and their units. Fails when a bonded particle no longer exists.
-pub fn bonds_vtu<M: BondModel>(
-    set: &BondSet<M>,
+pub fn bonds_vtu<M: BondModel, R: FailureRule<M>>(
+    set: &BondSet<M, R>,
     particles: &Particles,
     domain: &Domain,
     time: f64,
@@ -282,9 +282,9 @@ pub fn bonds_vtu<M: BondModel>(
 }
 
 /// Writes [`bonds_vtu`] to `path` atomically (see [`write_atomic`]).
-pub fn write_bonds_vtu<M: BondModel>(
+pub fn write_bonds_vtu<M: BondModel, R: FailureRule<M>>(
     path: &Path,
-    set: &BondSet<M>,
+    set: &BondSet<M, R>,
     particles: &Particles,
     domain: &Domain,
     time: f64,

@@ -5,7 +5,6 @@
 
 mod common;
 use common::*;
-use dem_bond::lock;
 use dem_core::Vec3;
 
 struct Case {
@@ -155,7 +154,9 @@ fn simply_supported_beam() {
         assert!(rel(u[6 * mid + 1], expected) < 1e-6, "assembled δ_mid = {:e}", u[6 * mid + 1]);
         assert!(rel(u[5], theta_end) < 1e-6, "assembled θ_end = {:e}", u[5]);
 
-        let (mut b, bonds) = chain(n, &bond(lambda), false);
+        let (mut b, hook) = chain_hook(n, &bond(lambda), false, Vec3::x());
+        let limit = hook.bonds().time_step_limit(b.particles_mut());
+        b.add_hook(hook);
         b.hook(Box::new(PointLoad {
             id: mid as u64,
             force: Vec3::new(0.0, 1.0, 0.0),
@@ -168,7 +169,6 @@ fn simply_supported_beam() {
                 ((n - 1) as u64, [false, true, true, false, false, false]),
             ],
         }));
-        let limit = lock(&bonds).time_step_limit(b.particles_mut());
         b.dt(0.5 * limit);
         let mut sim = b.build().unwrap();
         let x0 = Vec3::new(2.0 * R * mid as f64, 0.0, 0.0);

@@ -8,7 +8,7 @@ mod common;
 use common::*;
 use dem_bond::runtime::{BondSet, Creation, Criterion, Strengths};
 use dem_bond::vtu::{bonds_vtu, write_bonds_vtu, write_pvd, VtuEncoding};
-use dem_bond::{lock, Bonds, Strength, TimoshenkoBond};
+use dem_bond::{Strength, TimoshenkoBond, TimoshenkoBonds};
 use dem_core::{Domain, Material, Particles, Simulation, SimulationBuilder, Vec3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -96,7 +96,7 @@ fn parse_vtu(bytes: &[u8]) -> Grid {
 
 /// Ids 7, 3, 12 at x = 0, 2R, 4R, bonded (3–7 and 3–12, λ = 0.5, σ_t = 10 MPa), all three moved
 /// kinematically: 12 at +v, 7 at −v/10, so that bond 3–12 breaks in tension first.
-fn pulled_chain() -> (Simulation, Bonds<TimoshenkoBond>) {
+fn pulled_chain() -> (Simulation, TimoshenkoBonds) {
     let mut b = SimulationBuilder::new(Domain::new(Vec3::repeat(-0.05), Vec3::repeat(0.05), [false; 3]));
     let m = b.material(Material::new("steel", RHO, 200e9, 0.3));
     for (id, k) in [(7u64, 0.0), (3, 1.0), (12, 2.0)] {
@@ -136,8 +136,8 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 /// Checks a parsed grid against the bonds and particles it was written from.
-fn check_grid(g: &Grid, sim: &Simulation, bonds: &Bonds<TimoshenkoBond>) {
-    let set = lock(bonds);
+fn check_grid(g: &Grid, sim: &Simulation, bonds: TimoshenkoBonds) {
+    let set = bond_set(sim, bonds);
     let (n_points, n_cells, a) = g;
     assert_eq!((*n_points, *n_cells), (3, 2), "3 bonded particles, 2 bonds");
     let types: Vec<(&str, &str)> = [
@@ -236,26 +236,23 @@ print(g.GetNumberOfCells(), g.GetNumberOfPoints(), types,
 #[test]
 fn broken_and_intact_bonds_as_lines() {
     let (mut sim, bonds) = pulled_chain();
-    assert_eq!(lock(&bonds).len(), 2);
+    assert_eq!(bond_set(&sim, bonds).len(), 2);
     // bond 3–12 breaks at σ_t L0/(E v) ≈ 11.4 µs; then a few more steps
     let mut steps = 0;
-    while lock(&bonds).n_broken() == 0 {
+    while bond_set(&sim, bonds).n_broken() == 0 {
         sim.step().unwrap();
         steps += 1;
         assert!(steps < 20_000, "the bond did not break");
     }
     sim.run(50).unwrap();
-    assert_eq!(lock(&bonds).n_broken(), 1);
+    assert_eq!(bond_set(&sim, bonds).n_broken(), 1);
     let dir = scratch("chain");
     for enc in [VtuEncoding::Ascii, VtuEncoding::Binary] {
-        let bytes = {
-            let set = lock(&bonds);
-            bonds_vtu(&set, &sim.particles, &sim.domain, sim.time, enc).unwrap()
-        };
+        let bytes = bonds_vtu(bond_set(&sim, bonds), &sim.particles, &sim.domain, sim.time, enc).unwrap();
         let g = parse_vtu(&bytes);
-        check_grid(&g, &sim, &bonds);
+        check_grid(&g, &sim, bonds);
         let path = dir.join(format!("bonds_{:06}_{enc:?}.vtu", sim.step_count));
-        write_bonds_vtu(&path, &lock(&bonds), &sim.particles, &sim.domain, sim.time, enc).unwrap();
+        write_bonds_vtu(&path, bond_set(&sim, bonds), &sim.particles, &sim.domain, sim.time, enc).unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), bytes, "file and bytes agree");
         let mut tmp = path.as_os_str().to_owned();
         tmp.push(".tmp");

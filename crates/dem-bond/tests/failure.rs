@@ -5,8 +5,9 @@ mod common;
 use common::*;
 use dem_bond::runtime::intact_keys;
 use dem_bond::strength::SplitMix64;
-use dem_bond::{lock, FailureMode, Section, Strength, TimoshenkoBondConfig};
+use dem_bond::{FailureMode, Section, Strength, TimoshenkoBondConfig, TimoshenkoBonds};
 use dem_core::bond::BondConfig;
+use dem_core::hook::{ForceHook, HookEvent};
 use dem_core::{Domain, Material, SimulationBuilder, Vec3};
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -15,7 +16,7 @@ fn rel(a: f64, b: f64) -> f64 {
 
 /// A bonded pair (λ = 0.5, L0 = 4 mm) whose particle 1 is driven at `vel` with particle 0 fixed,
 /// and a linear contact law (k_n = 1e6 N/m, e = 1) for the pair after failure.
-fn driven(cfg: TimoshenkoBondConfig, vel: Vec3, dt: f64) -> (dem_core::Simulation, dem_bond::Bonds<dem_bond::TimoshenkoBond>) {
+fn driven(cfg: TimoshenkoBondConfig, vel: Vec3, dt: f64) -> (dem_core::Simulation, TimoshenkoBonds) {
     let (mut b, bonds) = chain(2, &cfg, false);
     b.interaction(
         "steel",
@@ -39,10 +40,10 @@ fn driven(cfg: TimoshenkoBondConfig, vel: Vec3, dt: f64) -> (dem_core::Simulatio
 }
 
 /// Steps until the bond breaks; returns the simulated time of the break.
-fn run_to_break(sim: &mut dem_core::Simulation, bonds: &dem_bond::Bonds<dem_bond::TimoshenkoBond>, max: u64) -> f64 {
+fn run_to_break(sim: &mut dem_core::Simulation, bonds: TimoshenkoBonds, max: u64) -> f64 {
     for _ in 0..max {
         sim.step().unwrap();
-        if lock(bonds).n_broken() > 0 {
+        if bond_set(sim, bonds).n_broken() > 0 {
             return sim.time;
         }
     }
@@ -56,27 +57,31 @@ fn tensile_failure_at_the_strength() {
     let (v, dt) = (0.1, 1e-9);
     let (mut sim, bonds) = driven(cfg, Vec3::new(v, 0.0, 0.0), dt);
     assert!(sim.excluded.contains(&(0, 1)));
-    let t = run_to_break(&mut sim, &bonds, 100_000);
+    let t = run_to_break(&mut sim, bonds, 100_000);
     let expected = 10e6 * 4e-3 / E / v; // N/A = E ΔL/L0 = σ_t
     println!("tensile break at t = {t:.6e} s (expected {expected:.6e} s + ≤ 1 step)");
     assert!(t >= expected && t <= expected + dt * 1.0001, "t = {t:e}");
-    let set = lock(&bonds);
+    let set = bond_set(&sim, bonds);
     let e = set.events[0];
     assert_eq!((e.mode, e.ids), (FailureMode::Tensile, (0, 1)));
+    assert!(
+        e.stress >= 10e6 && e.stress < 10e6 * (1.0 + 1e-3),
+        "stress at failure {:e} Pa",
+        e.stress
+    );
     assert!((e.position - Vec3::new(R + 0.5 * v * t, 0.0, 0.0)).norm() < 1e-12 && (e.axis - Vec3::x()).norm() < 1e-12);
     assert_eq!(set.broken_by_mode(), [1, 0, 0]);
     assert!(
         !sim.excluded.contains(&(0, 1)) && sim.force_rebuild,
         "the pair must go back to the contact law"
     );
-    drop(set);
     sim.step().unwrap();
     assert_eq!(
         sim.particles.force[0].norm(),
         0.0,
         "a broken bond carries no force (gap: no contact)"
     );
-    assert_eq!(lock(&bonds).n_broken(), 1);
+    assert_eq!(bond_set(&sim, bonds).n_broken(), 1);
 }
 
 #[test]
@@ -85,11 +90,11 @@ fn compressive_failure_then_contact() {
     cfg.compressive_strength = Strength::Constant { value: 20e6 };
     let (v, dt) = (0.1, 1e-9);
     let (mut sim, bonds) = driven(cfg, Vec3::new(-v, 0.0, 0.0), dt);
-    let t = run_to_break(&mut sim, &bonds, 100_000);
+    let t = run_to_break(&mut sim, bonds, 100_000);
     let expected = 20e6 * 4e-3 / E / v;
     println!("compressive break at t = {t:.6e} s (expected {expected:.6e} s)");
     assert!(t >= expected && t <= expected + dt * 1.0001, "t = {t:e}");
-    assert_eq!(lock(&bonds).events[0].mode, FailureMode::Compressive);
+    assert_eq!(bond_set(&sim, bonds).events[0].mode, FailureMode::Compressive);
     // next step: the overlapping pair is now a linear contact, F = k_n δ on particle 1 along +x
     sim.step().unwrap();
     let k1 = sim.particles.find(1).unwrap();
@@ -118,20 +123,20 @@ fn shear_and_bending_failure() {
     let mut cfg = bond(0.5);
     cfg.shear_strength = Strength::Constant { value: 5e6 };
     let (mut sim, bonds) = driven(cfg, Vec3::new(0.0, v, 0.0), dt);
-    let t = run_to_break(&mut sim, &bonds, 100_000);
+    let t = run_to_break(&mut sim, bonds, 100_000);
     let expected = 5e6 * s.area / (4.0 / 3.0 * k.ks) / v;
     println!("shear break at t = {t:.6e} s (expected {expected:.6e} s)");
     assert!(rel(t, expected) < 2e-3, "t = {t:e}");
-    assert_eq!(lock(&bonds).events[0].mode, FailureMode::Shear);
+    assert_eq!(bond_set(&sim, bonds).events[0].mode, FailureMode::Shear);
     // tensile from bending at the extreme fibre
     let mut cfg = bond(0.5);
     cfg.tensile_strength = Strength::Constant { value: 5e6 };
     let (mut sim, bonds) = driven(cfg, Vec3::new(0.0, v, 0.0), dt);
-    let t = run_to_break(&mut sim, &bonds, 100_000);
+    let t = run_to_break(&mut sim, bonds, 100_000);
     let expected = 5e6 * s.inertia / s.radius / (k.ks * 4e-3 / 2.0) / v;
     println!("bending (tensile) break at t = {t:.6e} s (expected {expected:.6e} s)");
     assert!(rel(t, expected) < 2e-3, "t = {t:e}");
-    assert_eq!(lock(&bonds).events[0].mode, FailureMode::Tensile);
+    assert_eq!(bond_set(&sim, bonds).events[0].mode, FailureMode::Tensile);
 }
 
 fn stats(x: &[f64]) -> (f64, f64) {
@@ -180,54 +185,60 @@ fn strength_distributions() {
     assert!(rel(cv, 0.229) < 0.03, "CoV(m = 5) = {cv}");
 }
 
-/// A cubic lattice of 6×6×6 bonded spheres with Weibull strengths pulled apart by its two end
-/// layers: the same bonds break, in the same order, at the same times, with 1 and 2 threads.
+/// A cubic lattice of 6×6×6 bonded spheres (ids 7k + 3) with Weibull tensile and shear
+/// strengths, pulled apart by its two end layers (kinematic, ±0.5 m/s along x).
+fn pulled_lattice() -> (dem_core::Simulation, TimoshenkoBonds) {
+    let mut b = SimulationBuilder::new(Domain::new(Vec3::repeat(-0.01), Vec3::repeat(0.04), [false; 3]));
+    let m = b.material(Material::new("c", RHO, 40e9, 0.25));
+    let n = 6;
+    let mut id = 0u64;
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                b.particles_mut()
+                    .push_sphere(id * 7 + 3, Vec3::new(i as f64, j as f64, k as f64) * (2.0 * R), R, RHO, m);
+                id += 1;
+            }
+        }
+    }
+    let p = b.particles_mut();
+    for k in 0..p.len() {
+        let x = p.pos[k].x;
+        if x < R || x > 2.0 * R * (n - 1) as f64 - R {
+            p.inv_mass[k] = 0.0;
+            p.inv_inertia[k] = 0.0;
+            p.vel[k] = Vec3::new(if x < R { -0.5 } else { 0.5 }, 0.0, 0.0);
+        }
+    }
+    b.interaction(
+        "c",
+        "c",
+        Box::new(dem_contact::HertzMindlinConfig {
+            restitution: 0.5,
+            friction: 0.5,
+            rolling: Default::default(),
+            tangential_history: Default::default(),
+        }),
+    );
+    let mut cfg = bond(0.8);
+    cfg.gap = Some(1e-6);
+    cfg.tensile_strength = Strength::Weibull { scale: 20e6, modulus: 3.0 };
+    cfg.shear_strength = Strength::Weibull { scale: 40e6, modulus: 3.0 };
+    cfg.seed = 42;
+    let bonds = cfg.attach_to(&mut b).unwrap();
+    (b.build().unwrap(), bonds)
+}
+
+/// The pulled lattice: the same bonds break, in the same order, at the same times, with 1 and
+/// 2 threads.
 #[test]
 fn breakage_is_independent_of_thread_count() {
     let run = |threads: usize| {
         rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| {
-            let mut b = SimulationBuilder::new(Domain::new(Vec3::repeat(-0.01), Vec3::repeat(0.04), [false; 3]));
-            let m = b.material(Material::new("c", RHO, 40e9, 0.25));
-            let n = 6;
-            let mut id = 0u64;
-            for i in 0..n {
-                for j in 0..n {
-                    for k in 0..n {
-                        b.particles_mut()
-                            .push_sphere(id * 7 + 3, Vec3::new(i as f64, j as f64, k as f64) * (2.0 * R), R, RHO, m);
-                        id += 1;
-                    }
-                }
-            }
-            let p = b.particles_mut();
-            for k in 0..p.len() {
-                let x = p.pos[k].x;
-                if x < R || x > 2.0 * R * (n - 1) as f64 - R {
-                    p.inv_mass[k] = 0.0;
-                    p.inv_inertia[k] = 0.0;
-                    p.vel[k] = Vec3::new(if x < R { -0.5 } else { 0.5 }, 0.0, 0.0);
-                }
-            }
-            b.interaction(
-                "c",
-                "c",
-                Box::new(dem_contact::HertzMindlinConfig {
-                    restitution: 0.5,
-                    friction: 0.5,
-                    rolling: Default::default(),
-                    tangential_history: Default::default(),
-                }),
-            );
-            let mut cfg = bond(0.8);
-            cfg.gap = Some(1e-6);
-            cfg.tensile_strength = Strength::Weibull { scale: 20e6, modulus: 3.0 };
-            cfg.shear_strength = Strength::Weibull { scale: 40e6, modulus: 3.0 };
-            cfg.seed = 42;
-            let bonds = cfg.attach_to(&mut b).unwrap();
-            let mut sim = b.build().unwrap();
+            let (mut sim, bonds) = pulled_lattice();
             sim.run(3000).unwrap();
-            let set = lock(&bonds);
-            (sim.state_hash(), set.events.clone(), set.len(), intact_keys(&set) == sim.excluded)
+            let set = bond_set(&sim, bonds);
+            (sim.state_hash(), set.events.clone(), set.len(), intact_keys(set) == sim.excluded)
         })
     };
     let (h1, e1, n1, ok1) = run(1);
@@ -238,6 +249,65 @@ fn breakage_is_independent_of_thread_count() {
     assert_eq!(h1, h2, "state differs between 1 and 2 threads");
     assert_eq!(e1, e2, "break events differ between 1 and 2 threads");
     assert!(ok1 && ok2, "excluded pairs must be exactly the intact bonds");
+}
+
+/// Every break of the pulled lattice is reported once by `drain_events`, at the end of the
+/// step in which it happened, in bond order, with its mode, ids, mid-point and stress; a second
+/// drain returns nothing.
+#[test]
+fn break_events_are_drained_once() {
+    let (mut sim, bonds) = pulled_lattice();
+    let mut drained: Vec<HookEvent> = Vec::new();
+    for _ in 0..3000 {
+        sim.step().unwrap();
+        let mut out = Vec::new();
+        sim.hook_mut(bonds).unwrap().drain_events(&mut out);
+        for e in &out {
+            assert_eq!(e.time, sim.time, "event time = end of the step");
+        }
+        for w in out.windows(2) {
+            assert!(
+                w[0].ids < w[1].ids,
+                "events of one step in bond order: {:?} then {:?}",
+                w[0].ids,
+                w[1].ids
+            );
+        }
+        drained.extend(out);
+    }
+    let mut again = Vec::new();
+    sim.hook_mut(bonds).unwrap().drain_events(&mut again);
+    assert!(again.is_empty(), "a second drain returned {} events", again.len());
+    let set = bond_set(&sim, bonds);
+    let broken: Vec<(u64, u64)> = (0..set.len())
+        .filter(|&k| set.broken[k])
+        .map(|k| (set.id_a[k], set.id_b[k]))
+        .collect();
+    let mut ids: Vec<(u64, u64)> = drained.iter().map(|e| (e.ids[0], e.ids[1])).collect();
+    println!(
+        "drained {} break events ({} broken bonds, by mode {:?})",
+        drained.len(),
+        broken.len(),
+        set.broken_by_mode()
+    );
+    assert!(drained.len() > 10, "{} bonds broke", drained.len());
+    assert_eq!(drained.len(), set.events.len());
+    let modes: Vec<&str> = drained.iter().map(|e| e.kind.as_str()).collect();
+    let expected: Vec<&str> = set.events.iter().map(|e| e.mode.name()).collect();
+    assert_eq!(modes, expected, "modes");
+    assert!(modes.contains(&"tensile") && modes.contains(&"shear"), "{modes:?}");
+    for (e, b) in drained.iter().zip(&set.events) {
+        assert_eq!(e.hook, "timoshenko bonds");
+        assert!(e.ids[0] < e.ids[1], "smaller id first");
+        assert_eq!((e.ids[0], e.ids[1]), b.ids);
+        assert_eq!((e.time, e.position, e.value), (b.time, <[f64; 3]>::from(b.position), b.stress));
+        // the stress reached the bond's strength in that mode
+        let k = set.find(b.ids.0, b.ids.1).unwrap();
+        assert!(e.value >= set.strength[k][b.mode as usize], "{e:?}");
+    }
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids, broken, "one event per broken bond");
 }
 
 #[test]
@@ -258,12 +328,14 @@ fn creation_later_by_material_and_periodic() {
     b.dt(1e-9);
     let mut sim = b.build().unwrap();
     sim.run(3).unwrap();
-    assert!(lock(&bonds).is_empty() && sim.excluded.is_empty(), "bonds before their time");
+    assert!(
+        bond_set(&sim, bonds).is_empty() && sim.excluded.is_empty(),
+        "bonds before their time"
+    );
     sim.run(3).unwrap();
-    let set = lock(&bonds);
+    let set = bond_set(&sim, bonds);
     assert_eq!((set.len(), set.id_a[0], set.id_b[0]), (1, 0, 1));
     assert!(sim.excluded.contains(&(0, 1)) && sim.excluded.len() == 1);
-    drop(set);
     // unknown material
     let mut b2 = SimulationBuilder::new(Domain::new(Vec3::repeat(-0.02), Vec3::repeat(0.02), [false; 3]));
     b2.material(Material::new("A", RHO, 40e9, 0.25));
@@ -283,7 +355,7 @@ fn creation_later_by_material_and_periodic() {
     b.dt(1e-8);
     let mut sim = b.build().unwrap();
     sim.step().unwrap();
-    let set = lock(&bonds);
+    let set = bond_set(&sim, bonds);
     assert_eq!(set.len(), 1, "periodic pair not bonded");
     assert!(rel(set.reference[0].length, 2e-3) < 1e-9);
     assert!(set.forces[0].force_a.norm() < 1e-9 && sim.excluded.contains(&(0, 1)));
@@ -339,20 +411,28 @@ fn checkpoint_state_round_trip() {
     cfg.tensile_strength = Strength::Weibull { scale: 1e7, modulus: 2.0 };
     let (b, bonds) = chain(5, &cfg, true);
     let sim = b.build().unwrap();
-    let s = sim.hooks[0].state();
-    let (_, other) = chain(1, &bond(0.5), true);
-    let mut o = lock(&other);
-    o.set_state(&s).unwrap();
-    let set = lock(&bonds);
+    let s = sim.hooks[bonds.index()].state();
+    let (_, mut other) = chain_hook(1, &bond(0.5), true, Vec3::x());
+    other.set_state(&s).unwrap();
+    let (o, set) = (other.bonds(), bond_set(&sim, bonds));
     assert_eq!(
-        (&o.id_a, &o.id_b, &o.strength, &o.broken),
-        (&set.id_a, &set.id_b, &set.strength, &set.broken)
+        (&o.id_a, &o.id_b, &o.strength, &o.broken, &o.history),
+        (&set.id_a, &set.id_b, &set.strength, &set.broken, &set.history)
     );
     assert_eq!(o.reference, set.reference);
-    assert!(o
-        .set_state(&s[..s.len() - 1])
-        .err()
-        .unwrap()
-        .to_string()
-        .contains("bond checkpoint"));
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+    assert_eq!(bits(&other.state()), bits(&s), "state → set_state → state is exact");
+    assert_eq!(s[..4], [2.0, 1.0, 4.0, 0.0], "layout version 2, created, 4 bonds, no history words");
+    let err = other.set_state(&s[..s.len() - 1]).err().unwrap().to_string();
+    assert!(err.contains("bond checkpoint") && err.contains("layout"), "{err}");
+    let mut bad = s.clone();
+    bad[0] = 7.0;
+    let err = other.set_state(&bad).err().unwrap().to_string();
+    assert!(err.contains("layout version 7"), "{err}");
+    // a version 1 state of an earlier build (no version word, no history) is still read
+    let mut v1 = vec![s[1], s[2]];
+    v1.extend_from_slice(&s[4..]);
+    let (_, mut old) = chain_hook(1, &bond(0.5), true, Vec3::x());
+    old.set_state(&v1).unwrap();
+    assert_eq!(bits(&old.state()), bits(&s));
 }

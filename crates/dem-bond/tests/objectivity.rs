@@ -145,16 +145,17 @@ fn driven_spin_keeps_the_magnitudes() {
 /// constant through a full revolution, and linear and angular momentum are conserved.
 #[test]
 fn free_spinning_pair_keeps_its_tension() {
-    let (mut b, bonds) = chain(2, &bond(0.5), false);
+    let (mut b, hook) = chain_hook(2, &bond(0.5), false, Vec3::x());
     let dt = 0.4e-6;
     let omega = 2000.0;
     let phi: f64 = omega * dt;
     let m = RHO * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
     let l0 = 2.0 * R;
     let ka = {
-        let set = dem_bond::lock(&bonds);
+        let set = hook.bonds();
         set.model.coefficients(&set.reference[0]).ka
     };
+    let bonds = b.add_hook(hook);
     let acc = (1.0 - phi.cos()) / (dt * dt); // a = 2(1 − cos φ)/dt² · (L/2)
     let l = ka * l0 / (ka - m * acc);
     let p = b.particles_mut();
@@ -171,7 +172,7 @@ fn free_spinning_pair_keeps_its_tension() {
     let mut worst = 0.0f64;
     for _ in 0..rev {
         sim.step().unwrap();
-        let t = dem_bond::lock(&bonds).forces[0].axial;
+        let t = bond_set(&sim, bonds).forces[0].axial;
         worst = worst.max((t - tension0).abs() / tension0);
     }
     let f = sim.particles.force[0].norm();

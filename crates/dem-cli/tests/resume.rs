@@ -197,7 +197,7 @@ fn sigterm_then_resume_equals_an_uninterrupted_run() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("checkpoint format version 7") && err.contains("reads version 1"),
+        err.contains("checkpoint format version 7") && err.contains("reads version 2"),
         "{err}"
     );
     assert!(!dir.join("old").exists(), "nothing written for a refused checkpoint");

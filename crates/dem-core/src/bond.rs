@@ -144,10 +144,13 @@ impl<H: bytemuck::Pod> HistoryLayout<H> {
     /// Number of `f64` words of one history value (0 for `()`).
     pub const WORDS: usize = {
         assert!(
-            std::mem::size_of::<H>() % 8 == 0,
+            std::mem::size_of::<H>() / 8 * 8 == std::mem::size_of::<H>(),
             "a bond history must be a whole number of f64 words (size a multiple of 8 bytes)"
         );
-        assert!(std::mem::align_of::<H>() <= 8, "a bond history must have an alignment of at most 8 bytes");
+        assert!(
+            std::mem::align_of::<H>() <= 8,
+            "a bond history must have an alignment of at most 8 bytes"
+        );
         std::mem::size_of::<H>() / 8
     };
 }

@@ -76,6 +76,7 @@ pub struct WallMut<'a, T: Wall + 'static> {
     pub(crate) skin: f64,
     pub(crate) dt: f64,
     pub(crate) force_rebuild: &'a mut bool,
+    pub(crate) rebuild: bool,
     pub(crate) _type: PhantomData<T>,
 }
 
@@ -93,10 +94,23 @@ impl<T: Wall + 'static> DerefMut for WallMut<'_, T> {
     }
 }
 
+impl<T: Wall + 'static> WallMut<'_, T> {
+    /// For a change that moves nothing (a new motion law, a servo target): the wall is still
+    /// re-prepared on drop, but no neighbour rebuild is scheduled. The skin criterion stays
+    /// valid because the wall reports its own displacement from the next step on. Do not use
+    /// it for a teleport or a removal.
+    pub fn keep_neighbours(mut self) -> Self {
+        self.rebuild = false;
+        self
+    }
+}
+
 impl<T: Wall + 'static> Drop for WallMut<'_, T> {
     fn drop(&mut self) {
         self.wall.prepare(self.skin, self.dt);
-        *self.force_rebuild = true;
+        if self.rebuild {
+            *self.force_rebuild = true;
+        }
     }
 }
 
@@ -108,6 +122,7 @@ pub struct DynWallMut<'a> {
     pub(crate) skin: f64,
     pub(crate) dt: f64,
     pub(crate) force_rebuild: &'a mut bool,
+    pub(crate) rebuild: bool,
 }
 
 impl Deref for DynWallMut<'_> {
@@ -123,10 +138,21 @@ impl DerefMut for DynWallMut<'_> {
     }
 }
 
+impl DynWallMut<'_> {
+    /// As [`WallMut::keep_neighbours`]: re-prepare on drop, no neighbour rebuild (for a new
+    /// motion law; never for a teleport or a removal).
+    pub fn keep_neighbours(mut self) -> Self {
+        self.rebuild = false;
+        self
+    }
+}
+
 impl Drop for DynWallMut<'_> {
     fn drop(&mut self) {
         self.wall.prepare(self.skin, self.dt);
-        *self.force_rebuild = true;
+        if self.rebuild {
+            *self.force_rebuild = true;
+        }
     }
 }
 

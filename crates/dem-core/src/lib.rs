@@ -13,7 +13,9 @@
 //! (one monomorphic loop per law), reduction to particles without atomics, wall forces, gravity,
 //! second half-kick. Results are bit-identical for any number of threads.
 
+pub mod body_force;
 pub mod bond;
+pub mod damping;
 pub mod domain;
 pub mod guard;
 pub mod handle;
@@ -26,6 +28,7 @@ pub mod particles;
 #[allow(unsafe_code)] // the one module with unsafe code: see its safety argument
 pub(crate) mod scatter;
 pub mod simulation;
+pub mod stage;
 pub mod store;
 pub mod timers;
 pub mod timestep;
@@ -42,6 +45,7 @@ pub use nalgebra::{UnitQuaternion, Vector3};
 pub use particles::Particles;
 pub use scatter::{first_pairs, ForceSink, NO_PAIR};
 pub use simulation::{LostParticles, LostPolicy, Simulation, SimulationBuilder};
+pub use stage::{ActionContext, Readings, StageAction, StageClock, StageCondition, StageConditionConfig};
 pub use timers::{Phase, Timers};
 pub use wall::{Wall, WallConfig, WallLoad, WallPoint};
 

@@ -96,6 +96,11 @@ pub trait Wall: Send + Sync {
 pub trait WallConfig: std::fmt::Debug + Send + Sync {
     /// Name of the wall's material.
     fn material(&self) -> &str;
+    /// The wall's `name` key, by which stage conditions and actions refer to it; `None` when
+    /// the wall type has no such key or it was not given.
+    fn name(&self) -> Option<&str> {
+        None
+    }
     /// Builds the wall; `material` is the index of [`material`](Self::material).
     fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>>;
 }

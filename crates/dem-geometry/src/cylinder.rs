@@ -28,6 +28,9 @@ pub enum CylinderSide {
 pub struct CylinderConfig {
     /// Material name.
     pub material: String,
+    /// Name by which stage conditions and actions refer to this wall (optional, unique).
+    #[serde(default)]
+    pub name: Option<String>,
     /// Centre of the base circle (m).
     pub centre: [f64; 3],
     /// Axis direction from the base towards the other end (normalised; non-zero).
@@ -112,6 +115,9 @@ dem_core::register_descriptor!(DESCRIPTOR);
 impl WallConfig for CylinderConfig {
     fn material(&self) -> &str {
         &self.material
+    }
+    fn name(&self) -> Option<&str> {
+        self.name.as_deref()
     }
     fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
         let w = CylinderWall::new(

@@ -17,6 +17,7 @@
 // Parameter checks write `!(x > 0.0)` on purpose: the negation also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod control;
 pub mod cylinder;
 pub mod insertion;
 pub mod load;

@@ -34,6 +34,9 @@ use serde::{Deserialize, Serialize};
 pub struct MeshConfig {
     /// Material name.
     pub material: String,
+    /// Name by which stage conditions and actions refer to this wall (optional, unique).
+    #[serde(default)]
+    pub name: Option<String>,
     /// Path of the STL file (binary or ASCII); in a scenario, relative to the scenario file.
     pub file: String,
     /// Scale factor from file units to m, > 0 (e.g. 0.001 for a file in mm). Default 1.
@@ -109,6 +112,9 @@ dem_core::register_descriptor!(DESCRIPTOR);
 impl WallConfig for MeshConfig {
     fn material(&self) -> &str {
         &self.material
+    }
+    fn name(&self) -> Option<&str> {
+        self.name.as_deref()
     }
     fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
         if !(self.scale > 0.0 && self.scale.is_finite()) {

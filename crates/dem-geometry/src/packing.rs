@@ -26,7 +26,6 @@
 use crate::cylinder::{CylinderSide, CylinderWall};
 use crate::insertion::{place_spheres, sphere_volume, Region, Rng, SizeDistribution};
 use crate::plane::PlaneWall;
-use dem_core::hook::{ForceHook, HookContext};
 use dem_core::material::{effective_youngs, Material};
 use dem_core::{ContactLawConfig, Domain, Particles, Simulation, SimulationBuilder, Vec3};
 use serde::{Deserialize, Serialize};
@@ -298,32 +297,6 @@ pub struct PackingReport {
     pub wall_time: f64,
 }
 
-/// Local (Cundall) damping: each force component is reduced by `α |F_i|` against the sign of
-/// the velocity component.
-#[derive(Clone, Debug)]
-pub struct LocalDamping {
-    /// Coefficient α in [0, 1).
-    pub alpha: f64,
-}
-
-impl ForceHook for LocalDamping {
-    fn name(&self) -> &str {
-        "local_damping"
-    }
-    fn apply(&mut self, ctx: &mut HookContext<'_>) -> anyhow::Result<()> {
-        let p = &mut *ctx.particles;
-        let a = self.alpha;
-        for (f, v) in p.force.iter_mut().zip(&p.vel) {
-            for c in 0..3 {
-                if v[c] != 0.0 {
-                    f[c] -= a * f[c].abs() * v[c].signum();
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
 /// State of the packing simulation.
 struct Packer {
     sim: Simulation,
@@ -335,12 +308,9 @@ struct Packer {
 }
 
 impl Packer {
-    fn set_radii(&mut self) {
-        for k in 0..self.sim.particles.len() {
-            let id = self.sim.particles.id[k] as usize;
-            self.sim.particles.radius[k] = self.base[id] * self.scale[id];
-        }
-        self.sim.force_rebuild = true;
+    fn set_radii(&mut self) -> anyhow::Result<()> {
+        let (base, scale) = (&self.base, &self.scale);
+        self.sim.set_radii(|id, _| base[id as usize] * scale[id as usize])
     }
 
     fn run(&mut self, n: u64) -> anyhow::Result<()> {
@@ -392,19 +362,18 @@ impl Packer {
     }
 }
 
-/// Packs spheres by radius expansion; returns the particles (at rest, ids 0..n, masses for the
-/// final radii, material index 0) and the report. The caller checks the report: a vessel whose
-/// jamming porosity lies outside the tolerance band ends at the band's edge with the stress
-/// that takes.
-/// The contact law of the packing for a restitution coefficient and a friction coefficient
-/// (both dimensionless), e.g. `&|e, mu| Box::new(HertzMindlinConfig { restitution: e, friction:
-/// mu, rolling: Default::default() })`. The packing lowers the friction between stages, so it
-/// asks for a new law each time; every law it gets must have the same history layout (the
+/// The contact law of the packing, as a function of a restitution coefficient and a friction
+/// coefficient (both dimensionless): any law registered with the core, e.g. a Hertz–Mindlin
+/// law of `dem-contact` with that restitution and friction. The packing lowers the friction
+/// between stages, so it asks for a new law each time and swaps it in with
+/// [`Simulation::replace_law`]; every law it gets must have the same history layout (the
 /// simulation refuses a swap that does not).
 pub type PackingLaw<'a> = &'a dyn Fn(f64, f64) -> Box<dyn ContactLawConfig>;
 
-/// Packs spheres densely in the vessel of `cfg` under the contact law `law` (see the module
-/// docs); returns the particles and the report.
+/// Packs spheres densely by radius expansion in the vessel of `cfg` under the contact law `law`
+/// (see the module docs); returns the particles (at rest, ids 0..n, masses for the final radii,
+/// material index 0) and the report. The caller checks the report: a vessel whose jamming
+/// porosity lies outside the tolerance band ends at the band's edge with the stress that takes.
 pub fn pack(cfg: &PackingConfig, law: PackingLaw<'_>) -> anyhow::Result<(Particles, PackingReport)> {
     cfg.validate()?;
     let clock = std::time::Instant::now();
@@ -499,7 +468,7 @@ pub fn pack(cfg: &PackingConfig, law: PackingLaw<'_>) -> anyhow::Result<(Particl
     let r_mean = radii.iter().sum::<f64>() / n as f64;
     let t_r = dem_core::timestep::rayleigh_time(r_min, cfg.density, grain.shear_modulus(), cfg.poisson_ratio);
     b.dt(0.25 * t_r).skin(0.1 * r_mean).track_orientation(false).set_particles(p);
-    b.hook(Box::new(LocalDamping { alpha: cfg.local_damping }));
+    b.hook(Box::new(dem_core::damping::LocalDamping::forces_only(cfg.local_damping)?));
     let mut sim = b.build()?;
     // the stress measurement reads every pair's force
     sim.record_pair_forces = true;
@@ -511,7 +480,7 @@ pub fn pack(cfg: &PackingConfig, law: PackingLaw<'_>) -> anyhow::Result<(Particl
         estar_wall,
         steps: 0,
     };
-    pk.set_radii();
+    pk.set_radii()?;
     pk.sim.rebuild()?;
     pk.sim.refresh_forces()?;
     let cycle = cfg.cycle_steps;
@@ -542,7 +511,7 @@ pub fn pack(cfg: &PackingConfig, law: PackingLaw<'_>) -> anyhow::Result<(Particl
             let lr = (p_t / pm.max(1e-9 * p_t)).ln();
             let g = (0.3 * eps_t * lr).clamp(-cfg.growth, cfg.growth);
             pk.scale.iter_mut().for_each(|x| *x *= 1.0 + g);
-            pk.set_radii();
+            pk.set_radii()?;
             pk.run(cycle)?;
             if lr.abs() < 0.3 && pk.kinetic_per_particle() < ke_tol {
                 calm += 1;

@@ -15,6 +15,9 @@ use serde::{Deserialize, Serialize};
 pub struct PlaneConfig {
     /// Material name.
     pub material: String,
+    /// Name by which stage conditions and actions refer to this wall (optional, unique).
+    #[serde(default)]
+    pub name: Option<String>,
     /// A point of the plane (m).
     pub point: [f64; 3],
     /// Normal towards the particles (normalised on build; must be non-zero).
@@ -84,6 +87,9 @@ dem_core::register_descriptor!(DESCRIPTOR);
 impl WallConfig for PlaneConfig {
     fn material(&self) -> &str {
         &self.material
+    }
+    fn name(&self) -> Option<&str> {
+        self.name.as_deref()
     }
     fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
         let v = Vec3::from(self.velocity);

@@ -33,6 +33,9 @@ pub enum PlatenShape {
 pub struct DiscConfig {
     /// Material name.
     pub material: String,
+    /// Name by which stage conditions and actions refer to this wall (optional, unique).
+    #[serde(default)]
+    pub name: Option<String>,
     /// Centre (m).
     pub centre: [f64; 3],
     /// Normal towards the particles (normalised; non-zero).
@@ -55,6 +58,9 @@ pub struct DiscConfig {
 pub struct RectangleConfig {
     /// Material name.
     pub material: String,
+    /// Name by which stage conditions and actions refer to this wall (optional, unique).
+    #[serde(default)]
+    pub name: Option<String>,
     /// Centre (m).
     pub centre: [f64; 3],
     /// Normal towards the particles (normalised; non-zero).
@@ -182,6 +188,9 @@ impl WallConfig for DiscConfig {
     fn material(&self) -> &str {
         &self.material
     }
+    fn name(&self) -> Option<&str> {
+        self.name.as_deref()
+    }
     fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
         let w = PlatenWall::disc(Vec3::from(self.centre), Vec3::from(self.normal), self.radius, material)?;
         Ok(Box::new(w.with_motion(self.motion.clone(), self.remove_at)?))
@@ -192,6 +201,9 @@ impl WallConfig for DiscConfig {
 impl WallConfig for RectangleConfig {
     fn material(&self) -> &str {
         &self.material
+    }
+    fn name(&self) -> Option<&str> {
+        self.name.as_deref()
     }
     fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
         let w = PlatenWall::rectangle(

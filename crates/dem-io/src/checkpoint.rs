@@ -26,7 +26,7 @@ pub const MAGIC: &[u8; 8] = b"DEMCKPT\n";
 
 /// Version of the checkpoint layout this build reads and writes. Bump on any change of
 /// [`Checkpoint`] or of what the simulation state contains.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Progress through the scenario's stages and outputs (so a resumed run continues them exactly).
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
@@ -47,6 +47,10 @@ pub struct RunState {
     pub next_time: [f64; 3],
     /// Step of the last VTU snapshot, CSV row and checkpoint (u64::MAX: none yet).
     pub last_step: [u64; 3],
+    /// Readings recorded by `record` actions so far, by name (SI units).
+    pub readings: dem_core::stage::Readings,
+    /// State of each `until` condition of the current stage (start values, running maxima).
+    pub condition_state: Vec<Vec<f64>>,
 }
 
 /// The complete state of a run at a step boundary.

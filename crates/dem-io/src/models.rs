@@ -1,12 +1,43 @@
-//! The reference of registered plugins (contact laws, walls, bond models) and of the scenario
-//! keys, as plain text for `dem models` and as Markdown for `docs/models.md`.
+//! The reference of registered plugins (contact laws, walls, bond models, stage conditions and
+//! actions) and of the scenario keys, as plain text for `dem models` and as Markdown for
+//! `docs/models.md`.
 
-use dem_core::law::{registered, LawDescriptor};
+use dem_core::law::ParamDoc;
 
 /// Plugin kinds in the order they are listed, with their section titles.
-const KINDS: &[(&str, &str)] = &[("contact law", "Contact laws"), ("bond model", "Bond models"), ("wall", "Walls")];
+const KINDS: &[(&str, &str)] = &[
+    ("contact law", "Contact laws"),
+    ("bond model", "Bond models"),
+    ("wall", "Walls"),
+    ("stage condition", "Stage conditions (`until`)"),
+    ("stage action", "Stage actions (`on_start`, `on_end`)"),
+];
 
-fn of_kind(kind: &str) -> Vec<&'static LawDescriptor> {
+/// One registered plugin, from either registry.
+struct Entry {
+    kind: &'static str,
+    name: &'static str,
+    summary: &'static str,
+    params: &'static [ParamDoc],
+}
+
+fn registered() -> Vec<Entry> {
+    let laws = dem_core::law::registered().into_iter().map(|d| Entry {
+        kind: d.kind,
+        name: d.name,
+        summary: d.summary,
+        params: d.params,
+    });
+    let stages = dem_core::stage::registered().into_iter().map(|d| Entry {
+        kind: d.kind,
+        name: d.name,
+        summary: d.summary,
+        params: d.params,
+    });
+    laws.chain(stages).collect()
+}
+
+fn of_kind(kind: &str) -> Vec<Entry> {
     registered().into_iter().filter(|d| d.kind == kind).collect()
 }
 
@@ -74,7 +105,10 @@ pub fn markdown() -> String {
          and the scenario key table of `dem-io`; do not edit by hand.\n\n\
          Units are SI. In a scenario a contact law is written \
          `law = { type = \"NAME\", PARAMETER = VALUE, ... }` inside an `[[interaction]]`, a wall as \
-         a `[[wall]]` table with `type = \"NAME\"`.\n\n",
+         a `[[wall]]` table with `type = \"NAME\"`, a bond model as a `[[bond]]` table with \
+         `type = \"NAME\"`; a stage condition as `until = { NAME = { PARAMETER = VALUE, ... } }` and an \
+         action as an entry of `on_start = [...]` or `on_end = [...]`, `{ NAME = { ... } }` \
+         (`{ NAME = \"VALUE\" }` for a parameter named `value`).\n\n",
     );
     for (kind, title) in KINDS {
         s += &format!("## {title}\n\n");

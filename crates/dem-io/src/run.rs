@@ -8,8 +8,9 @@
 //! | `particles.pvd`, `particles_SSSSSSSSS.vtu` | particle snapshots (see [`crate::vtu`]), named by step `S` (9 digits, more past 10⁹) |
 //! | `walls.pvd`, `walls_SSSSSSSSS.vtu` | wall meshes at the same steps (when there are walls) |
 //! | `series.csv` | step, time (s), kinetic energy (J), contacts, coordination, per-wall force (N) |
+//! | `events.csv` | what force hooks report (a bond breaking): step, time (s), hook, kind, the two particle ids, position (m), value (SI); only when the scenario has hooks (bonds) |
 //! | `checkpoint.ckpt` | the latest checkpoint (see [`crate::checkpoint`]) |
-//! | `summary.json` | steps, times, speed, `state_hash`, `interrupted`, per-phase timers |
+//! | `summary.json` | steps, times, speed, `state_hash`, `interrupted`, the stages and why each ended, the readings recorded by `record` actions, per-phase timers |
 //! | `manifest.json` | every file name above that dem wrote here (see [`crate::outdir`]) |
 //! | `dem.lock` | the pid of the run writing the folder, while it runs |
 //!
@@ -34,13 +35,18 @@
 //!   snapshots stay as they were.
 //! - Every I/O error names its path.
 
+mod program;
+mod rows;
+
 use crate::checkpoint::{self, Checkpoint, RunState};
 use crate::outdir::{Manifest, OutLock};
 use crate::scenario::{self, Every, Scenario};
-use crate::{check_finite_state, io_error, vtu, write_atomic};
+use crate::{check_finite_state, vtu, write_atomic};
+use dem_core::stage::StageClock;
 use dem_core::Phase;
-use std::fs::{self, File, OpenOptions};
-use std::io::{BufWriter, Write};
+use program::Program;
+use rows::Rows;
+use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
@@ -51,6 +57,10 @@ pub const SCENARIO_COPY: &str = "scenario.toml";
 pub const CHECKPOINT: &str = "checkpoint.ckpt";
 /// Name of the CSV time series.
 pub const SERIES: &str = "series.csv";
+/// Name of the hook events (bond breaks).
+pub const EVENTS: &str = "events.csv";
+/// Header of [`EVENTS`].
+pub const EVENTS_HEADER: &str = "step,time,hook,kind,id_a,id_b,x,y,z,value";
 /// Name of the run summary.
 pub const SUMMARY: &str = "summary.json";
 /// Name of the particle time series.
@@ -99,7 +109,8 @@ pub enum Outcome {
     Finished(serde_json::Value),
     /// Stopped by a signal after writing a checkpoint.
     Interrupted {
-        /// The signal number (2 SIGINT, 15 SIGTERM).
+        /// The signal number (2 SIGINT, 15 SIGTERM); 0 when the run reached the step set by
+        /// [`Runner::stop_after`].
         signal: usize,
         /// The checkpoint written.
         checkpoint: PathBuf,
@@ -117,7 +128,10 @@ pub struct Runner {
     /// The output folder.
     pub out: PathBuf,
     scenario_dir: String,
-    csv: Option<BufWriter<File>>,
+    csv: Option<Rows>,
+    events: Option<Rows>,
+    program: Program,
+    stop_after: Option<u64>,
     wall_before: f64,
     has_walls: bool,
     manifest: Manifest,
@@ -132,10 +146,13 @@ fn open_out(out: &Path) -> anyhow::Result<OutLock> {
 }
 
 /// The fixed file names a run writes.
-fn fixed_names(has_walls: bool) -> Vec<&'static str> {
+fn fixed_names(has_walls: bool, has_hooks: bool) -> Vec<&'static str> {
     let mut v = vec![SCENARIO_COPY, SERIES, PARTICLES_PVD, CHECKPOINT, SUMMARY];
     if has_walls {
         v.push(WALLS_PVD);
+    }
+    if has_hooks {
+        v.push(EVENTS);
     }
     v
 }
@@ -163,17 +180,18 @@ impl Runner {
     pub fn new(scenario: Scenario, scenario_path: &Path, out: &Path) -> anyhow::Result<Self> {
         let lock = open_out(out)?;
         let has_walls = !scenario.sim.walls.is_empty();
+        let has_hooks = !scenario.sim.hooks.is_empty();
         let mut manifest = Manifest::load(out)?;
         // refuse to replace a user's file before deleting anything; a folder written by a dem
         // without manifests (a `scenario.toml`, no `manifest.json`) is dem's: its files of the
         // fixed names are adopted (the caller checked the folder with `check_out_dir`)
         if same_scenario(out, &scenario.text) || legacy_folder(out) {
-            let present: Vec<&str> = fixed_names(true).into_iter().filter(|n| out.join(n).is_file()).collect();
+            let present: Vec<&str> = fixed_names(true, true).into_iter().filter(|n| out.join(n).is_file()).collect();
             manifest.adopt(&present)?;
         }
-        manifest.check_free(&fixed_names(has_walls))?;
+        manifest.check_free(&fixed_names(has_walls, has_hooks))?;
         manifest.remove_all()?;
-        manifest.claim(&fixed_names(has_walls))?;
+        manifest.claim(&fixed_names(has_walls, has_hooks))?;
         write_atomic(&out.join(SCENARIO_COPY), scenario.text.as_bytes())?;
         let has_walls = !scenario.sim.walls.is_empty();
         let t0 = scenario.sim.time;
@@ -188,12 +206,18 @@ impl Runner {
             out: out.to_path_buf(),
             scenario_dir: abs_dir(scenario_path),
             csv: None,
+            events: None,
+            program: Program::default(),
+            stop_after: None,
             wall_before: 0.0,
             has_walls,
             manifest,
             _lock: lock,
         };
-        r.open_csv(None)?;
+        r.open_rows(None)?;
+        if let Some(st) = r.scenario.stages.first() {
+            r.program = Program::start(st, &mut r.scenario.sim, &mut r.state.readings)?;
+        }
         r.write_vtu()?;
         r.write_csv_row()?;
         r.advance_schedules();
@@ -214,11 +238,18 @@ impl Runner {
         let scenario_dir = ck.scenario_dir.clone();
         let wall_before = ck.wall_seconds;
         sc.rng_state = ck.rng_state;
+        let t0 = sc.sim.time;
+        program::replay(&sc.stages, &state, &mut sc.sim, t0)?;
         ck.restore(&mut sc.sim)?;
+        let program = match sc.stages.get(state.stage) {
+            Some(st) => Program::resume(st, &sc.sim, &state.condition_state)?,
+            None => Program::default(),
+        };
         let lock = open_out(out)?;
         let has_walls = !sc.sim.walls.is_empty();
+        let has_hooks = !sc.sim.hooks.is_empty();
         let mut manifest = Manifest::load(out)?;
-        let mut names = fixed_names(has_walls);
+        let mut names = fixed_names(has_walls, has_hooks);
         for (_, p, w) in &state.snapshots {
             names.push(p);
             names.push(w);
@@ -228,7 +259,7 @@ impl Runner {
             // folder written before manifests existed)
             manifest.adopt(&names)?;
         } else {
-            manifest.claim(&fixed_names(has_walls))?;
+            manifest.claim(&fixed_names(has_walls, has_hooks))?;
         }
         manifest.remove_stale_tmp()?;
         write_atomic(&out.join(SCENARIO_COPY), sc.text.as_bytes())?;
@@ -238,6 +269,9 @@ impl Runner {
             out: out.to_path_buf(),
             scenario_dir,
             csv: None,
+            events: None,
+            program,
+            stop_after: None,
             wall_before,
             has_walls,
             manifest,
@@ -248,50 +282,50 @@ impl Runner {
         r.state.snapshots.retain(|(_, p, _)| o.join(p).exists());
         r.write_pvds()?;
         let step = r.scenario.sim.step_count;
-        r.open_csv(Some(step))?;
+        r.open_rows(Some(step))?;
         Ok(r)
     }
 
-    fn open_csv(&mut self, resume_at: Option<u64>) -> anyhow::Result<()> {
-        let path = self.out.join(SERIES);
-        let header = self.csv_header();
-        let fields = header.split(',').count();
-        match resume_at {
-            Some(step) if path.exists() => {
-                let old = fs::read_to_string(&path).map_err(|e| io_error("read", &path, e))?;
-                let mut kept = String::new();
-                // whole lines only: a killed run may leave an incomplete last row
-                let whole = match old.rfind('\n') {
-                    Some(k) => &old[..=k],
-                    None => "",
-                };
-                for (i, l) in whole.lines().enumerate() {
-                    let keep = i == 0
-                        || (l.split(',').count() == fields
-                            && l.split(',').next().and_then(|s| s.parse::<u64>().ok()).is_some_and(|s| s <= step));
-                    if keep {
-                        kept.push_str(l);
-                        kept.push('\n');
-                    }
-                }
-                if kept.is_empty() {
-                    kept = format!("{header}\n");
-                }
-                write_atomic(&path, kept.as_bytes())?;
-            }
-            _ => write_atomic(&path, format!("{header}\n").as_bytes())?,
+    /// Opens `series.csv` (and `events.csv` when the simulation has hooks); see [`Rows::open`].
+    fn open_rows(&mut self, resume_at: Option<u64>) -> anyhow::Result<()> {
+        self.csv = Some(Rows::open(&self.out.join(SERIES), &self.csv_header(), resume_at)?);
+        if !self.scenario.sim.hooks.is_empty() {
+            self.events = Some(Rows::open(&self.out.join(EVENTS), EVENTS_HEADER, resume_at)?);
         }
-        let f = OpenOptions::new()
-            .append(true)
-            .open(&path)
-            .map_err(|e| io_error("open", &path, e))?;
-        self.csv = Some(BufWriter::new(f));
         Ok(())
     }
 
     fn flush_csv(&mut self) -> anyhow::Result<()> {
-        if let Some(w) = self.csv.as_mut() {
-            w.flush().map_err(|e| io_error("write", &self.out.join(SERIES), e))?;
+        for r in [self.csv.as_mut(), self.events.as_mut()].into_iter().flatten() {
+            r.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Appends the events the hooks reported in the last step to `events.csv`.
+    fn write_events(&mut self) -> anyhow::Result<()> {
+        let Some(w) = self.events.as_mut() else {
+            return Ok(());
+        };
+        let mut ev = Vec::new();
+        self.scenario.sim.drain_hook_events(&mut ev);
+        let step = self.scenario.sim.step_count;
+        for e in ev {
+            let clean = |s: &str| s.replace([',', '\n', '\r'], " ");
+            let num = |x: f64| if x.is_finite() { format!("{x:e}") } else { String::new() };
+            let row = format!(
+                "{step},{},{},{},{},{},{},{},{},{}\n",
+                num(e.time),
+                clean(&e.hook),
+                clean(&e.kind),
+                e.ids[0],
+                e.ids[1],
+                num(e.position[0]),
+                num(e.position[1]),
+                num(e.position[2]),
+                num(e.value)
+            );
+            w.write(&row)?;
         }
         Ok(())
     }
@@ -343,9 +377,7 @@ impl Runner {
         }
         row.push('\n');
         if let Some(w) = self.csv.as_mut() {
-            // one write per row: the buffer flushes whole rows only
-            w.write_all(row.as_bytes())
-                .map_err(|e| io_error("write", &self.out.join(SERIES), e))?;
+            w.write(&row)?;
         }
         self.state.last_step[CSV] = sim.step_count;
         Ok(())
@@ -385,10 +417,19 @@ impl Runner {
         self.write_pvds()
     }
 
+    /// Makes [`run`](Self::run) stop after step `step` (the total step count) as if a signal
+    /// had arrived: a checkpoint is written and [`Outcome::Interrupted`] returned with
+    /// `signal = 0`. For splitting a long run into sessions at a chosen step, and for tests of
+    /// resume at an exact step.
+    pub fn stop_after(&mut self, step: u64) {
+        self.stop_after = Some(step);
+    }
+
     /// Writes `checkpoint.ckpt` now (atomically) and returns its path.
     pub fn write_checkpoint(&mut self, wall_seconds: f64) -> anyhow::Result<PathBuf> {
         check_finite_state(&self.scenario.sim, &self.out.join(CHECKPOINT).display().to_string())?;
         self.flush_csv()?;
+        self.state.condition_state = self.program.states();
         let sc = &self.scenario;
         self.state.last_step[CKPT] = sc.sim.step_count;
         let ck = Checkpoint::capture(
@@ -448,12 +489,24 @@ impl Runner {
         }
     }
 
-    /// Tests the current stage's end conditions after a step; returns why it ended.
-    fn stage_done(&mut self) -> Option<String> {
-        let st = &self.scenario.stages[self.state.stage];
+    /// Tests the current stage's end conditions after a step; returns why it ended. The
+    /// `until` conditions come first (a servo reaching its target in the last allowed step
+    /// ends the stage for that reason), then `steps`, `time` and the kinetic-energy tests.
+    fn stage_done(&mut self) -> anyhow::Result<Option<String>> {
         let sim = &self.scenario.sim;
         let n = sim.step_count - self.state.stage_start_step;
         let t = sim.time - self.state.stage_start_time;
+        let clock = StageClock { steps: n, time: t };
+        if let Some(why) = self.program.check(sim, &clock)? {
+            return Ok(Some(why));
+        }
+        Ok(self.builtin_done(n, t))
+    }
+
+    /// The built-in end conditions: `steps`, `time`, kinetic energy.
+    fn builtin_done(&mut self, n: u64, t: f64) -> Option<String> {
+        let st = &self.scenario.stages[self.state.stage];
+        let sim = &self.scenario.sim;
         if let Some(s) = st.steps {
             if n >= s {
                 return Some(format!("steps = {s} reached"));
@@ -515,15 +568,19 @@ impl Runner {
             }
             let t0 = Instant::now();
             let mut stage_ended = false;
-            if let Some(why) = self.stage_done() {
-                let sim = &self.scenario.sim;
-                let name = self.scenario.stages[self.state.stage].name.clone();
-                tracing::info!("stage `{name}` ended at step {} (t = {:.6} s): {why}", sim.step_count, sim.time);
-                self.state.finished.push((name, sim.step_count, sim.time, why));
-                self.state.stage += 1;
-                self.state.stage_start_step = sim.step_count;
-                self.state.stage_start_time = sim.time;
-                self.state.stage_peak_ke = 0.0;
+            let done = self.write_events().and_then(|_| self.stage_done());
+            let done = match done {
+                Ok(d) => d,
+                Err(e) => {
+                    self.record_failure(&e);
+                    return Err(e);
+                }
+            };
+            if let Some(why) = done {
+                if let Err(e) = self.next_stage(why) {
+                    self.record_failure(&e);
+                    return Err(e);
+                }
                 stage_ended = true;
             }
             let finished = self.state.stage >= self.scenario.stages.len();
@@ -538,10 +595,11 @@ impl Runner {
             }
             let ck_due = self.due(CKPT);
             let signal = stop.load(Ordering::SeqCst);
-            if ck_due || finished || signal != 0 {
+            let halt = signal != 0 || self.stop_after == Some(self.scenario.sim.step_count);
+            if ck_due || finished || halt {
                 let ws = self.wall_before + start.elapsed().as_secs_f64();
                 let path = self.write_checkpoint(ws)?;
-                if signal != 0 && !finished {
+                if halt && !finished {
                     self.scenario.sim.timers.add(Phase::Output, t0);
                     let summary = self.summary(start, first_step, true)?;
                     return Ok(Outcome::Interrupted {
@@ -574,15 +632,34 @@ impl Runner {
         Ok(Outcome::Finished(self.summary(start, first_step, false)?))
     }
 
+    /// Ends the current stage for the reason `why` (its `on_end` actions) and starts the next
+    /// one (its `on_start` actions and conditions), see [`program`].
+    fn next_stage(&mut self, why: String) -> anyhow::Result<()> {
+        let k = self.state.stage;
+        let sc = &mut self.scenario;
+        program::end(&sc.stages[k], &mut sc.sim, &mut self.state.readings)?;
+        let sim = &sc.sim;
+        let name = sc.stages[k].name.clone();
+        tracing::info!("stage `{name}` ended at step {} (t = {:.6} s): {why}", sim.step_count, sim.time);
+        self.state.finished.push((name, sim.step_count, sim.time, why));
+        self.state.stage += 1;
+        self.state.stage_start_step = sim.step_count;
+        self.state.stage_start_time = sim.time;
+        self.state.stage_peak_ke = 0.0;
+        self.program = match sc.stages.get(k + 1) {
+            Some(st) => Program::start(st, &mut sc.sim, &mut self.state.readings)?,
+            None => Program::default(),
+        };
+        Ok(())
+    }
+
     /// Writes `summary.json` for a run that stopped on an error in the step (a blow-up): the
     /// message and the step, so that a later `dem run` into this folder says why instead of
     /// offering a resume that would repeat the failure. Best effort: a failure to write it is
     /// logged, the original error is what the caller reports. The checkpoint and snapshots
     /// of the last good state are left as they are.
     fn record_failure(&mut self, e: &anyhow::Error) {
-        if let Some(w) = self.csv.as_mut() {
-            let _ = w.flush();
-        }
+        let _ = self.flush_csv();
         let sim = &self.scenario.sim;
         let s = serde_json::json!({
             "scenario": self.scenario.name,
@@ -629,6 +706,7 @@ impl Runner {
             "state_hash": format!("{:016x}", sim.state_hash()),
             "interrupted": interrupted,
             "stages": stages,
+            "readings": self.state.readings,
             "timers": timers,
         });
         let text = serde_json::to_string_pretty(&s)?;

@@ -7,6 +7,7 @@
 //! force_dt = false                              # accept dt above the stability limit
 //! skin = 1e-4                                   # m, neighbour skin, default 0.2 × mean radius
 //! seed = 1                                      # seed of particle generation
+//! local_damping = 0.7                           # Cundall damping in [0, 1), quasi-static runs only
 //!
 //! [domain]
 //! lo = [0, 0, 0]                                # m
@@ -47,11 +48,22 @@
 //! time = 0.5                                    # s, upper bound (or steps = N)
 //! kinetic_energy_ratio_below = 1e-3             # end early below 1e-3 of the stage's peak
 //!
+//! [[stage]]                                     # a stage program (walls found by `name`)
+//! name = "consolidate"
+//! time = 0.3                                    # s, upper bound
+//! on_start = [{ servo = { wall = "platen", target_stress = 2e3, gain = 3e-5 } }]
+//! until = { wall_stress = { wall = "platen", ge = 2e3 } }
+//! on_end = [{ record = { name = "sigma", quantity = "wall_stress", wall = "platen" } }]
+//!
 //! [output]
 //! vtu_interval = 0.01                           # s (or vtu_every = steps)
 //! csv_every = 100                               # steps (or csv_interval = s)
 //! checkpoint_interval = 0.1                     # s (or checkpoint_every = steps)
 //! ```
+//!
+//! Bonds: `[[bond]]` tables with `type = "timoshenko"` and the model's parameters, created
+//! after the particles (see `dem models`). Stage conditions and actions: [`dem_core::stage`]
+//! and the run's order of events: [`crate::run`].
 //!
 //! Every table denies unknown keys. [`KEYS`] documents every key (it is printed by
 //! `dem models --markdown`).
@@ -109,6 +121,10 @@ pub struct ScenarioFile {
     /// Neighbour-list skin (m), ≥ 0; default 0.2 × the mean radius.
     #[serde(default)]
     pub skin: Option<f64>,
+    /// Cundall's local damping coefficient α in [0, 1) on every particle's force and torque
+    /// (default none): for quasi-static loading and relaxation, not for dynamics.
+    #[serde(default)]
+    pub local_damping: Option<f64>,
     /// Seed of the particle generators (default 0); a `[[particles]]` table may override it.
     #[serde(default)]
     pub seed: u64,
@@ -124,6 +140,10 @@ pub struct ScenarioFile {
     /// Particle sources, in order.
     #[serde(rename = "particles", default)]
     pub particles: Vec<ParticleSource>,
+    /// Bond models (`type` selects the model, see `dem models`), attached after the particles
+    /// are generated, in order.
+    #[serde(rename = "bond", default)]
+    pub bonds: Vec<Box<dyn dem_core::BondConfig>>,
     /// Stages, run in order.
     #[serde(rename = "stage", default)]
     pub stages: Vec<StageSpec>,
@@ -202,6 +222,17 @@ pub struct ParticleSource {
     /// [0, 0.5] (default 0; settled beds from other codes may need 0.01).
     #[serde(default)]
     pub max_overlap: f64,
+    /// Fixed particles (default false): infinite mass and inertia, so forces do not move
+    /// them; they keep their initial `velocity` and `angular_velocity` (LIGGGHTS `fix freeze`
+    /// with zero velocity, a moving anchor otherwise). A clamped beam end, a rigid support.
+    #[serde(default)]
+    pub fixed: bool,
+    /// Constant external force on each particle of this source (N), added in every step.
+    #[serde(default)]
+    pub force: Option<[f64; 3]>,
+    /// Constant external torque on each particle of this source (N·m, world frame).
+    #[serde(default)]
+    pub torque: Option<[f64; 3]>,
 }
 
 /// `lattice = { ... }`: simple cubic sites filling a box.
@@ -544,6 +575,19 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         walls.push(wall);
         wall_materials.push(m);
     }
+    let wall_names = wall_names(src, &spec)?;
+    if let Some(a) = spec.local_damping {
+        if !(0.0..1.0).contains(&a) {
+            return Err(e(
+                at!["local_damping"],
+                format!("key `local_damping` = {a}; allowed: 0 ≤ local_damping < 1"),
+            ));
+        }
+    }
+    for (i, bc) in spec.bonds.iter().enumerate() {
+        bc.validate()
+            .map_err(|err| located_plugin_error(src, at!["bond", i], &err, "bond"))?;
+    }
     let (stages, output) = plan::stages_and_output(src, &spec)?;
     // every pair that can touch has an interaction (before the possibly slow generation)
     let mut particle_materials: BTreeSet<u16> = spec.particles.iter().filter_map(|s| mat_index.get(&s.material).copied()).collect();
@@ -553,11 +597,17 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     pairs::check_pairs(src, &spec, &seen_pairs, &particle_materials, &wall_materials)?;
     // particles
     let mut rng_state = spec.seed;
+    // the stable ids of each source's particles (unknown on resume: the loads' checkpointed
+    // state restores them)
+    let mut source_ids: Vec<Vec<u64>> = vec![Vec::new(); spec.particles.len()];
     let particles = match particles {
         Some(p) => p,
         None => {
-            let (p, st) = particles::make_particles(src, &spec, &domain, base, &mat_index)?;
+            let (p, st, sources) = particles::make_particles(src, &spec, &domain, base, &mat_index)?;
             rng_state = st;
+            for (k, &s) in sources.iter().enumerate() {
+                source_ids[s].push(p.id[k]);
+            }
             p
         }
     };
@@ -576,6 +626,9 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         force_dt,
         gravity,
         description,
+        bonds,
+        particles: spec_particles,
+        local_damping,
         ..
     } = spec;
     let has_dt = dt.is_some();
@@ -588,7 +641,31 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     for w in walls {
         b.wall(w);
     }
+    for (i, n) in wall_names.iter().enumerate() {
+        if let Some(n) = n {
+            b.name_wall(i, n);
+        }
+    }
     b.set_particles(particles).gravity(Vec3::from(gravity)).force_dt(force_dt);
+    for (i, ps) in spec_particles.iter().enumerate() {
+        if ps.force.is_some() || ps.torque.is_some() {
+            b.hook(Box::new(dem_core::body_force::ConstantLoad::new(
+                &format!("particles[{i}] load"),
+                std::mem::take(&mut source_ids[i]),
+                Vec3::from(ps.force.unwrap_or_default()),
+                Vec3::from(ps.torque.unwrap_or_default()),
+            )));
+        }
+    }
+    for (i, bc) in bonds.iter().enumerate() {
+        bc.attach(&mut b)
+            .map_err(|err| located_plugin_error(src, at!["bond", i], &err, "bond"))?;
+    }
+    if let Some(a) = local_damping {
+        // last, so that it damps the total force
+        let d = dem_core::damping::LocalDamping::new(a).map_err(|err| e(at!["local_damping"], format!("key `local_damping`: {err:#}")))?;
+        b.hook(Box::new(d));
+    }
     if let Some(dt) = dt {
         b.dt(dt);
     }
@@ -614,6 +691,7 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         );
     }
     sim.set_lost_policy(lost_particles);
+    plan::check_stage_plugins(src, &stages, &sim)?;
     let stability_limit = sim.stability_limit();
     if sim.dt > stability_limit.0 {
         tracing::warn!(
@@ -635,13 +713,47 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     })
 }
 
+/// The `name` of each wall, checked: non-empty and unique.
+fn wall_names(src: &Source, spec: &ScenarioFile) -> Result<Vec<Option<String>>, ScenarioError> {
+    let mut names: Vec<Option<String>> = Vec::new();
+    for (i, w) in spec.walls.iter().enumerate() {
+        let n = w.name().map(str::to_string);
+        if let Some(n) = &n {
+            if n.trim().is_empty() {
+                return Err(src.error_at(
+                    &at!["wall", i, "name"],
+                    "key `name` is empty; allowed: a non-empty name, unique among the walls",
+                ));
+            }
+            if let Some(j) = names.iter().position(|m| m.as_deref() == Some(n.as_str())) {
+                return Err(src.error_at(
+                    &at!["wall", i, "name"],
+                    format!("key `name` = \"{n}\" is already the name of wall[{j}]; allowed: a name unique among the walls"),
+                ));
+            }
+        }
+        names.push(n);
+    }
+    Ok(names)
+}
+
+/// The error of a plugin table `path` (`[[bond]]`, ...), pointing at the key its message names.
+pub(crate) fn located_plugin_error(src: &Source, path: Vec<Seg>, err: &anyhow::Error, fallback: &str) -> ScenarioError {
+    let msg = format!("{err:#}");
+    let located = backticked(&msg).into_iter().find_map(|k| src.find_key_under(&path, k));
+    let m = format!("{} ({})", plugin_message(&msg, &located, fallback), path_string(&path));
+    src.error_at(&located.map(|x| x.0).unwrap_or(path), m)
+}
+
 /// A plugin's validation message as "key `k`: ..." when the key it names was found.
 fn plugin_message(msg: &str, located: &Option<(Vec<Seg>, std::ops::Range<usize>)>, fallback: &str) -> String {
     let key = match located.as_ref().and_then(|(p, _)| p.last()) {
         Some(Seg::Key(k)) => k.clone(),
         _ => return format!("key `{fallback}`: {msg}"),
     };
-    if msg.starts_with(&format!("`{key}`")) || msg.starts_with(&format!("`rolling.{key}`")) {
+    if msg.starts_with("key `") {
+        msg.to_string()
+    } else if msg.starts_with(&format!("`{key}`")) || msg.starts_with(&format!("`rolling.{key}`")) {
         format!("key {msg}")
     } else {
         format!("key `{key}`: {msg}")

@@ -141,7 +141,7 @@ fn checkpoint_files_are_versioned_and_checked() {
     // another version
     bytes[8] = 99;
     let e = checkpoint::from_bytes("x.ckpt", &bytes).unwrap_err().to_string();
-    assert!(e.contains("format version 99") && e.contains("reads version 1"), "{e}");
+    assert!(e.contains("format version 99") && e.contains("reads version 2"), "{e}");
     let e = checkpoint::from_bytes("x.ckpt", b"not a checkpoint at all....")
         .unwrap_err()
         .to_string();

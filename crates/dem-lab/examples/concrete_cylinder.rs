@@ -31,20 +31,8 @@ use std::path::Path;
 use std::time::Instant;
 
 fn font_ok() -> bool {
-    let candidates = [
-        std::env::var("DEM_FONT").unwrap_or_default(),
-        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf".to_string(),
-        "/usr/share/fonts/TTF/DejaVuSans.ttf".to_string(),
-    ];
-    for c in candidates.iter().filter(|c| !c.is_empty()) {
-        if let Ok(bytes) = std::fs::read(c) {
-            let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-            if plotters::style::register_font("sans-serif", FontStyle::Normal, leaked).is_ok() {
-                return true;
-            }
-        }
-    }
-    false
+    // the font embedded in dem-analysis: no system font is looked up
+    dem_lab::plot::font_ok()
 }
 
 fn perr<E: std::fmt::Debug>(e: E) -> anyhow::Error {

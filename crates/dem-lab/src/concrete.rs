@@ -8,9 +8,9 @@
 
 use dem_bond::runtime::{BondSet, Creation, Criterion, Strengths};
 use dem_bond::vtu::{bonds_vtu, write_atomic, write_pvd, VtuEncoding};
-use dem_bond::{lock, Bonds, LocalDamping, Strength, TimoshenkoBond, TimoshenkoBondConfig};
+use dem_bond::{LocalDamping, Strength, TimoshenkoBondConfig, TimoshenkoBonds};
 use dem_contact::HertzMindlinConfig;
-use dem_core::{Domain, Material, Particles, Simulation, SimulationBuilder, Vec3};
+use dem_core::{Domain, Material, Particles, Simulation, SimulationBuilder, Vec3, WallId};
 use dem_geometry::{pack, Container, Motion, PackingConfig, PackingReport, PlaneWall, SizeDistribution};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -242,10 +242,12 @@ fn bounds(p: &Particles) -> (Vec3, Vec3) {
 
 /// A bonded specimen between two plane platens normal to `axis`, closing at `params.speed`.
 pub struct Specimen {
-    /// The simulation: walls 0 (low side) and 1 (high side) are the platens.
+    /// The simulation: its walls are the two platens ([`platens`](Self::platens)).
     pub sim: Simulation,
-    /// The bonds.
-    pub bonds: Bonds<TimoshenkoBond>,
+    /// The bond hook: `sim.hook(bonds)?.bonds()`.
+    pub bonds: TimoshenkoBonds,
+    /// The platens: [low side (normal +axis), high side (normal −axis)].
+    pub platens: [WallId<PlaneWall>; 2],
     /// Loading axis (0 = x, 1 = y, 2 = z).
     pub axis: usize,
     /// Initial platen gap (m).
@@ -295,7 +297,7 @@ pub fn specimen(p: Particles, params: &Params, mu: f64, axis: usize) -> anyhow::
     p0[axis] = lo[axis];
     let mut p1 = Vec3::zeros();
     p1[axis] = hi[axis];
-    for (point, normal) in [(p0, n), (p1, -n)] {
+    let mut platen = |point: Vec3, normal: Vec3| -> anyhow::Result<WallId<PlaneWall>> {
         let v: [f64; 3] = (normal * (0.5 * params.speed)).into();
         let w = PlaneWall::new(point, normal, Vec3::zeros(), steel)?.with_motion(
             Motion::VelocityTable {
@@ -304,23 +306,27 @@ pub fn specimen(p: Particles, params: &Params, mu: f64, axis: usize) -> anyhow::
             },
             None,
         )?;
-        b.wall(Box::new(w));
-    }
-    let bonds = params.bond_config(mu).attach_to(&mut b)?;
-    if params.local_damping > 0.0 {
-        b.hook(Box::new(LocalDamping::new(params.local_damping)?));
-    }
+        Ok(b.add_wall(w))
+    };
+    let platens = [platen(p0, n)?, platen(p1, -n)?];
+    // the bonds are read (time-step limit, counts) before they join the builder
+    let hook = params.bond_config(mu).hook(&mut b)?;
     let (n_bonds, limit, z) = {
-        let set = lock(&bonds);
+        let set = hook.bonds();
         let np = b.particles_mut().len();
         let limit = set.time_step_limit(b.particles_mut());
         (set.len(), limit, set.coordination(np))
     };
+    let bonds = b.add_hook(hook);
+    if params.local_damping > 0.0 {
+        b.hook(Box::new(LocalDamping::new(params.local_damping)?));
+    }
     b.dt(params.dt_fraction * limit);
     let sim = b.build()?;
     Ok(Specimen {
         sim,
         bonds,
+        platens,
         axis,
         gap0,
         z,
@@ -329,13 +335,22 @@ pub fn specimen(p: Particles, params: &Params, mu: f64, axis: usize) -> anyhow::
     })
 }
 
+impl Specimen {
+    /// Distance between the platens along the loading axis now (m): the high platen's point
+    /// minus the low platen's.
+    pub fn platen_gap(&self) -> anyhow::Result<f64> {
+        let [lo, hi] = self.platens;
+        Ok(self.sim.wall(hi)?.point()[self.axis] - self.sim.wall(lo)?.point()[self.axis])
+    }
+}
+
 /// The bonds of a specimen now, as a binary VTU file: (step, time (s), bytes).
 type Snapshot = (u64, f64, Vec<u8>);
 
 /// Takes a [`Snapshot`] of the specimen's bonds.
 fn snapshot(s: &Specimen) -> anyhow::Result<Snapshot> {
-    let set = lock(&s.bonds);
-    let bytes = bonds_vtu(&set, &s.sim.particles, &s.sim.domain, s.sim.time, VtuEncoding::Binary)?;
+    let set = s.sim.hook(s.bonds)?.bonds();
+    let bytes = bonds_vtu(set, &s.sim.particles, &s.sim.domain, s.sim.time, VtuEncoding::Binary)?;
     Ok((s.sim.step_count, s.sim.time, bytes))
 }
 
@@ -506,7 +521,7 @@ pub fn compression(p: Particles, params: &Params, mu: f64, log: &mut dyn FnMut(&
     while s.sim.step_count < max_steps {
         s.sim.run(params.sample_every)?;
         let idx = by_id(&s.sim);
-        let gap = s.sim.walls[1].reference_point().z - s.sim.walls[0].reference_point().z;
+        let gap = s.platen_gap()?;
         let rad = radial(&s.sim, &idx);
         let d_rad: f64 = rad.iter().zip(&rad0).map(|(a, b)| a - b).sum();
         let sm = Sample {
@@ -514,9 +529,9 @@ pub fn compression(p: Particles, params: &Params, mu: f64, log: &mut dyn FnMut(&
             platen_strain: 1.0 - gap / h0,
             gauge_strain: 1.0 - (mean_z(&s.sim, &idx, &g_hi) - mean_z(&s.sim, &idx, &g_lo)) / gz0,
             lateral_strain: d_rad / rad0_sum,
-            stress_top: s.sim.wall_loads[1].force.z.abs() / area,
-            stress_bottom: s.sim.wall_loads[0].force.z.abs() / area,
-            broken: lock(&s.bonds).broken_by_mode(),
+            stress_top: s.sim.wall_load(s.platens[1]).force.z.abs() / area,
+            stress_bottom: s.sim.wall_load(s.platens[0]).force.z.abs() / area,
+            broken: s.sim.hook(s.bonds)?.bonds().broken_by_mode(),
         };
         samples.push(sm);
         if sm.stress() > samples[i_peak].stress() || samples.len() == 1 {
@@ -643,9 +658,9 @@ pub fn brazilian(p: Particles, params: &Params, mu: f64, d: f64, t: f64, log: &m
     let mut i_peak = 0;
     while s.sim.step_count < max_steps {
         s.sim.run(params.sample_every)?;
-        let load = 0.5 * (s.sim.wall_loads[0].force.x.abs() + s.sim.wall_loads[1].force.x.abs());
-        let gap = s.sim.walls[1].reference_point().x - s.sim.walls[0].reference_point().x;
-        let nb = lock(&s.bonds).n_broken() as f64;
+        let load = 0.5 * (s.sim.wall_load(s.platens[0]).force.x.abs() + s.sim.wall_load(s.platens[1]).force.x.abs());
+        let gap = s.platen_gap()?;
+        let nb = s.sim.hook(s.bonds)?.bonds().n_broken() as f64;
         curve.push((s.gap0 - gap, load, nb));
         if load > p_max || curve.len() == 1 {
             p_max = p_max.max(load);
@@ -668,7 +683,7 @@ pub fn brazilian(p: Particles, params: &Params, mu: f64, d: f64, t: f64, log: &m
             dir.display()
         ));
     }
-    let set = lock(&s.bonds);
+    let set = s.sim.hook(s.bonds)?.bonds();
     // the loaded diameter is the x axis through the disc centre (y = 0)
     let central = set.events.iter().filter(|e| e.position.y.abs() < d / 6.0).count();
     Ok(Brazilian {

@@ -9,5 +9,6 @@ pub mod blade;
 pub mod concrete;
 pub mod ept;
 pub mod plot;
+mod rig;
 
 pub use ept::{EptMaterial, RunResult, Sweep};

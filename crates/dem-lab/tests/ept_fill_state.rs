@@ -34,13 +34,18 @@ fn the_fill_is_continued_not_rebuilt() {
     // the platen descends as in consolidation (strain rate × h₀); 1000 steps leave it short of
     // the bed (it starts 0.05 d̄ above the highest particle)
     let v_c = m.test.consolidation_strain_rate * f.height;
-    let pl = sim.walls[2]
-        .as_any_mut()
-        .and_then(|a| a.downcast_mut::<dem_geometry::PlatenWall>())
+    {
+        // wall 2 is the platen; a new motion law moves nothing, so no neighbour rebuild
+        let mut w = sim.wall_dyn_mut(2).unwrap().keep_neighbours();
+        let k = dem_geometry::control::kinematics_mut(&mut *w).unwrap();
+        dem_geometry::control::set_motion(
+            k,
+            dem_geometry::Motion::Velocity {
+                velocity: [0.0, 0.0, -v_c],
+            },
+        )
         .unwrap();
-    pl.kin.motion = dem_geometry::Motion::Velocity {
-        velocity: [0.0, 0.0, -v_c],
-    };
+    }
     let before = positions_by_id(&sim.particles);
     sim.run(1000).unwrap();
     let platen = sim.wall_loads[2].force.norm();

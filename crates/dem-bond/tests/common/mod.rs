@@ -2,7 +2,7 @@
 //! an assembled linear solve, and dynamic relaxation through the full simulation.
 #![allow(dead_code, clippy::unwrap_used)]
 
-use dem_bond::{Bonds, LocalDamping, TimoshenkoBond, TimoshenkoBondConfig};
+use dem_bond::{BondHook, BondSet, LocalDamping, TimoshenkoBond, TimoshenkoBondConfig, TimoshenkoBonds};
 use dem_core::hook::{ForceHook, HookContext};
 use dem_core::{Domain, Material, Simulation, SimulationBuilder, Vec3};
 use nalgebra::{DMatrix, DVector};
@@ -59,13 +59,22 @@ impl ForceHook for Support {
 }
 
 /// A builder with `n` spheres of radius R along +x at spacing 2R (ids 0..n), bonded by `cfg`
-/// (gap tolerance 1 nm); particle 0 clamped when `clamp`. Returns the builder and the bonds.
-pub fn chain(n: usize, cfg: &TimoshenkoBondConfig, clamp: bool) -> (SimulationBuilder, Bonds<TimoshenkoBond>) {
+/// (gap tolerance 1 nm); particle 0 clamped when `clamp`. Returns the builder and the handle
+/// of the bond hook (the builder's first hook).
+pub fn chain(n: usize, cfg: &TimoshenkoBondConfig, clamp: bool) -> (SimulationBuilder, TimoshenkoBonds) {
     chain_along(n, cfg, clamp, Vec3::x())
 }
 
 /// As [`chain`], along the unit vector `dir`.
-pub fn chain_along(n: usize, cfg: &TimoshenkoBondConfig, clamp: bool, dir: Vec3) -> (SimulationBuilder, Bonds<TimoshenkoBond>) {
+pub fn chain_along(n: usize, cfg: &TimoshenkoBondConfig, clamp: bool, dir: Vec3) -> (SimulationBuilder, TimoshenkoBonds) {
+    let (mut b, hook) = chain_hook(n, cfg, clamp, dir);
+    let bonds = b.add_hook(hook);
+    (b, bonds)
+}
+
+/// As [`chain_along`], with the bond hook returned instead of added, so that the bonds can be
+/// read before the build (add it with `add_hook` before any other hook to keep the order).
+pub fn chain_hook(n: usize, cfg: &TimoshenkoBondConfig, clamp: bool, dir: Vec3) -> (SimulationBuilder, BondHook<TimoshenkoBond>) {
     let l = 2.0 * R * n as f64;
     let mut b = SimulationBuilder::new(Domain::new(
         Vec3::new(-2.0 * l, -2.0 * l, -2.0 * l),
@@ -86,8 +95,13 @@ pub fn chain_along(n: usize, cfg: &TimoshenkoBondConfig, clamp: bool, dir: Vec3)
     if cfg.gap.is_none() && cfg.contact_radius_multiplier.is_none() {
         cfg.gap = Some(1e-9);
     }
-    let bonds = cfg.attach_to(&mut b).unwrap();
-    (b, bonds)
+    let hook = cfg.hook(&mut b).unwrap();
+    (b, hook)
+}
+
+/// The bonds of the hook `id` in `sim`.
+pub fn bond_set(sim: &Simulation, id: TimoshenkoBonds) -> &BondSet<TimoshenkoBond> {
+    sim.hook(id).unwrap().bonds()
 }
 
 /// Bond configuration of the §4 sets with radius multiplier `lambda`.

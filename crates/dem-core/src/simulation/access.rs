@@ -36,6 +36,7 @@ impl Simulation {
             skin: self.skin,
             dt: self.dt,
             force_rebuild: &mut self.force_rebuild,
+            rebuild: true,
             _type: PhantomData,
         })
     }
@@ -52,6 +53,7 @@ impl Simulation {
             skin: self.skin,
             dt: self.dt,
             force_rebuild: &mut self.force_rebuild,
+            rebuild: true,
         })
     }
 
@@ -84,6 +86,14 @@ impl Simulation {
         self.wall_loads.get(id.index()).copied().unwrap_or_default()
     }
 
+    /// Moves every hook's events since the last call (bond breaks) to `out`, hook by hook in
+    /// the order the hooks were added ([`ForceHook::drain_events`]).
+    pub fn drain_hook_events(&mut self, out: &mut Vec<crate::hook::HookEvent>) {
+        for h in &mut self.hooks {
+            h.drain_events(out);
+        }
+    }
+
     /// The hook `id` as its concrete type.
     pub fn hook<T: ForceHook + 'static>(&self, id: HookId<T>) -> anyhow::Result<&T> {
         let h = self
@@ -104,12 +114,9 @@ impl Simulation {
         handle::hook_mut::<T>(h.as_mut()).with_context(|| format!("force hook {} is `{name}`, not the type of {id:?}", id.index()))
     }
 
-    /// Changes the time step (s): refused above the stability limit of the laws and hooks
-    /// unless `force` is set; the walls are re-prepared for the new step.
-    pub fn set_dt(&mut self, dt: f64, force: bool) -> anyhow::Result<()> {
-        if !(dt > 0.0 && dt.is_finite()) {
-            bail!("dt = {dt} s; allowed: a finite value > 0");
-        }
+    /// The largest stable time step (s) of the laws and the force hooks for the current
+    /// particles, and what sets it.
+    pub fn time_step_limit(&self) -> (f64, String) {
         let (mut limit, mut by) = self.stability_limit();
         for h in &self.hooks {
             let l = h.max_time_step(&self.particles);
@@ -118,6 +125,16 @@ impl Simulation {
                 by = format!("force hook `{}`", h.name());
             }
         }
+        (limit, by)
+    }
+
+    /// Changes the time step (s): refused above the stability limit of the laws and hooks
+    /// unless `force` is set; the walls are re-prepared for the new step.
+    pub fn set_dt(&mut self, dt: f64, force: bool) -> anyhow::Result<()> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            bail!("dt = {dt} s; allowed: a finite value > 0");
+        }
+        let (limit, by) = self.time_step_limit();
         if dt > limit && !force {
             bail!("dt = {dt:.4e} s is above the stability limit {limit:.4e} s set by {by}");
         }
@@ -125,6 +142,21 @@ impl Simulation {
         for w in self.walls.iter_mut() {
             w.prepare(self.skin, dt);
         }
+        Ok(())
+    }
+
+    /// Sets every particle's radius to `f(id, old radius)` (m; each must be finite and > 0),
+    /// keeping masses and inertias (radius expansion in packing); the neighbour lists, and the
+    /// largest radius they are sized by, are rebuilt before the next force pass. Nothing is
+    /// written unless every new radius is valid.
+    pub fn set_radii(&mut self, mut f: impl FnMut(u64, f64) -> f64) -> anyhow::Result<()> {
+        let p = &self.particles;
+        let r: Vec<f64> = p.id.iter().zip(&p.radius).map(|(&id, &r)| f(id, r)).collect();
+        if let Some(k) = r.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
+            bail!("radius of particle id {} = {} m; allowed: a finite value > 0", p.id[k], r[k]);
+        }
+        self.particles.radius = r;
+        self.force_rebuild = true;
         Ok(())
     }
 

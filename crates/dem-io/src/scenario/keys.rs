@@ -15,6 +15,14 @@ pub const KEYS: &[(&str, &str, &str, &str, &str)] = &[
     ("(top level)", "force_dt", "-", "false", "accept a `dt` above the stability limit"),
     ("(top level)", "skin", "m", "0.2 × mean radius", "neighbour-list skin, ≥ 0"),
     ("(top level)", "seed", "-", "0", "seed of the particle generators"),
+    (
+        "(top level)",
+        "local_damping",
+        "-",
+        "none",
+        "Cundall's local damping α in [0, 1) on every force and torque component (F ← F − α|F| sgn v): quasi-static \
+         loading and relaxation only, it is not a physical dissipation",
+    ),
     ("[domain]", "lo", "m", "required", "lower corner [x, y, z]"),
     ("[domain]", "hi", "m", "required", "upper corner; hi > lo on every axis"),
     (
@@ -144,6 +152,27 @@ pub const KEYS: &[(&str, &str, &str, &str, &str)] = &[
         "0",
         "accepted overlap as a fraction of the smaller radius, in [0, 0.5]",
     ),
+    (
+        "[[particles]]",
+        "fixed",
+        "-",
+        "false",
+        "infinite mass and inertia: forces do not move these particles, they keep their initial velocities (a clamp, a support)",
+    ),
+    (
+        "[[particles]]",
+        "force",
+        "N",
+        "none",
+        "constant external force on each particle of the source, added in every step (a tip load)",
+    ),
+    (
+        "[[particles]]",
+        "torque",
+        "N·m",
+        "none",
+        "constant external torque on each particle of the source (world frame)",
+    ),
     ("[[stage]]", "name", "-", "stage N", "name for reports"),
     (
         "[[stage]]",
@@ -175,6 +204,44 @@ pub const KEYS: &[(&str, &str, &str, &str, &str)] = &[
         "kinetic-energy conditions count only after this time into the stage",
     ),
     ("[[stage]]", "check_every", "-", "100", "steps between kinetic-energy tests"),
+    (
+        "[[stage]]",
+        "until",
+        "-",
+        "none",
+        "stage conditions, `{ NAME = { ... }, ... }` or an array of one-key tables (see Stage conditions); any that holds \
+         ends the stage, tested after every step before `steps`, `time` and the kinetic-energy tests",
+    ),
+    (
+        "[[stage]]",
+        "on_start",
+        "-",
+        "[]",
+        "actions run in order when the stage starts, `[{ NAME = { ... } }, ...]` (see Stage actions); stage 1's run \
+         before the first outputs",
+    ),
+    (
+        "[[stage]]",
+        "on_end",
+        "-",
+        "[]",
+        "actions run in order when the stage ends, before the next stage's `on_start`",
+    ),
+    (
+        "[[wall]]",
+        "name",
+        "-",
+        "none",
+        "name by which stage conditions and actions find the wall; non-empty, unique among the walls",
+    ),
+    (
+        "[[bond]]",
+        "type",
+        "-",
+        "required",
+        "bond model (see Bond models); the bonds are created after the particles, between the pairs its creation \
+         rule accepts, and their pairs are excluded from the contact laws",
+    ),
     (
         "[output]",
         "vtu_every / vtu_interval",

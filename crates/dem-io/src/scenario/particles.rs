@@ -276,7 +276,7 @@ pub(super) fn make_particles(
     domain: &Domain,
     base: &Path,
     mat_index: &HashMap<String, u16>,
-) -> Result<(Particles, u64), ScenarioError> {
+) -> Result<(Particles, u64, Vec<usize>), ScenarioError> {
     let names: Vec<&str> = spec.materials.iter().map(|m| m.name.as_str()).collect();
     // pass 1: validate sources, read files, find r_max
     let mut csv: Vec<Option<(String, Vec<CsvRow>)>> = Vec::new();
@@ -306,7 +306,13 @@ pub(super) fn make_particles(
                 ),
             ));
         }
-        for (k, v) in [("velocity", &s.velocity), ("angular_velocity", &s.angular_velocity)] {
+        let zero = [0.0; 3];
+        for (k, v) in [
+            ("velocity", &s.velocity),
+            ("angular_velocity", &s.angular_velocity),
+            ("force", s.force.as_ref().unwrap_or(&zero)),
+            ("torque", s.torque.as_ref().unwrap_or(&zero)),
+        ] {
             if !finite3(v) {
                 return Err(src.error_at(&p(k), format!("key `{k}` = {}; allowed: finite", fmt3(v))));
             }
@@ -378,6 +384,10 @@ pub(super) fn make_particles(
             particles.push_sphere(id, x, r, rho, mat);
             particles.vel[k] = v;
             particles.omega[k] = w;
+            if s.fixed {
+                particles.inv_mass[k] = 0.0;
+                particles.inv_inertia[k] = 0.0;
+            }
             origin.push(o);
             grid.insert(&x, k as u32);
         };
@@ -620,7 +630,9 @@ pub(super) fn make_particles(
                 .max_overlap
                 .max(spec.particles[origin[j].source()].max_overlap)
                 * ri.min(rj);
-            if overlap > tol {
+            // spheres that touch (within rounding: 1e-9 of the smaller radius) are accepted,
+            // e.g. a chain written at a spacing of exactly 2r
+            if overlap > tol + 1e-9 * ri.min(rj) {
                 let msg = format!(
                     "particles id {} ({}) and id {} ({}) overlap by {:.4e} m ({:.2} % of the smaller radius); allowed: ≤ max_overlap × r = {:.4e} m \
                      (set `max_overlap` in [[particles]] to accept settled beds)",
@@ -636,7 +648,8 @@ pub(super) fn make_particles(
             }
         }
     }
-    Ok((particles, rng_state))
+    let sources = origin.iter().map(Origin::source).collect();
+    Ok((particles, rng_state, sources))
 }
 
 fn located(src: &Source, o: &Origin, msg: String) -> ScenarioError {

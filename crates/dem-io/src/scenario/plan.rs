@@ -7,7 +7,9 @@
 use super::ScenarioFile;
 use crate::at;
 use crate::locate::{ScenarioError, Seg, Source};
+use dem_core::{StageAction, StageConditionConfig};
 use serde::Deserialize;
+use std::sync::Arc;
 
 /// `[[stage]]`: runs until one of its conditions holds. `time` or `steps` is required as an
 /// upper bound; the kinetic-energy conditions may end it earlier.
@@ -35,6 +37,17 @@ pub struct StageSpec {
     /// Test the kinetic-energy conditions every this many steps (default 100).
     #[serde(default)]
     pub check_every: Option<u64>,
+    /// Stage conditions ([`dem_core::stage`]): a table whose keys name conditions
+    /// (`until = { wall_stress = { wall = "platen", ge = 2e4 } }`), or an array of one-key
+    /// tables. Any condition that holds ends the stage (tested after every step).
+    #[serde(default)]
+    pub until: Option<toml::Value>,
+    /// Actions run in order when the stage starts (`on_start = [{ remove_wall = "die" }]`).
+    #[serde(default)]
+    pub on_start: Vec<toml::Value>,
+    /// Actions run in order when the stage ends.
+    #[serde(default)]
+    pub on_end: Vec<toml::Value>,
 }
 
 /// `[output]`: files written into the output folder and how often. For each kind give
@@ -73,9 +86,18 @@ pub enum Every {
     Interval(f64),
 }
 
+/// A stage's `until` conditions with the key that names each, in the file's order.
+pub type Conditions = Vec<(String, Arc<dyn StageConditionConfig>)>;
+
 /// A validated stage.
 #[derive(Clone, Debug)]
 pub struct Stage {
+    /// Stage-end conditions, with the key that names each (in the file's order).
+    pub until: Conditions,
+    /// Actions when the stage starts.
+    pub on_start: Vec<Arc<dyn StageAction>>,
+    /// Actions when the stage ends.
+    pub on_end: Vec<Arc<dyn StageAction>>,
     /// Name for reports.
     pub name: String,
     /// Upper bound in steps, if given.
@@ -116,6 +138,124 @@ pub struct OutputPlan {
     pub checkpoint: Every,
 }
 
+/// One `{ key = value }` entry as the externally tagged plugin it names; the error names the
+/// key and lists the registered ones.
+fn plugin<T: ?Sized>(
+    src: &Source,
+    path: Vec<Seg>,
+    key: &str,
+    value: &toml::Value,
+    what: &str,
+    known: &[&str],
+) -> Result<Box<T>, ScenarioError>
+where
+    Box<T>: serde::de::DeserializeOwned,
+{
+    let mut t = toml::Table::new();
+    t.insert(key.to_string(), value.clone());
+    toml::Value::Table(t).try_into::<Box<T>>().map_err(|err| {
+        let msg = err.message().trim().to_string();
+        if msg.contains("unknown variant") || !known.contains(&key) {
+            let hint = crate::locate::suggest(key, known.iter().copied())
+                .map(|s| format!("; did you mean `{s}`?"))
+                .unwrap_or_default();
+            return src.error_at(
+                &path,
+                format!(
+                    "key `{key}`: unknown {what}; allowed: {}{hint}",
+                    known.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+                ),
+            );
+        }
+        // a wrong or unknown parameter: point at it when it can be found
+        let words = crate::locate::backticked(&msg);
+        let located = words.iter().find_map(|w| src.find_key_under(&path, w));
+        match located {
+            Some((p, _)) => {
+                let k = match p.last() {
+                    Some(Seg::Key(k)) => k.clone(),
+                    _ => key.to_string(),
+                };
+                src.error_at(&p, format!("key `{k}` ({what} `{key}`): {msg}"))
+            }
+            None => src.error_at(&path, format!("key `{key}` ({what}): {msg}")),
+        }
+    })
+}
+
+/// Names of the registered stage plugins of one kind.
+pub fn stage_plugin_names(kind: &str) -> Vec<&'static str> {
+    dem_core::stage::registered()
+        .into_iter()
+        .filter(|d| d.kind == kind)
+        .map(|d| d.name)
+        .collect()
+}
+
+fn conditions(src: &Source, i: usize, name: &str, until: Option<&toml::Value>) -> Result<Conditions, ScenarioError> {
+    let known = stage_plugin_names("stage condition");
+    let mut out = Vec::new();
+    let mut one = |path: Vec<Seg>, k: &str, v: &toml::Value| -> Result<(), ScenarioError> {
+        let c: Box<dyn StageConditionConfig> = plugin(src, path, k, v, "stage condition", &known)?;
+        out.push((k.to_string(), Arc::from(c)));
+        Ok(())
+    };
+    match until {
+        None => {}
+        Some(toml::Value::Table(t)) => {
+            for (k, v) in t {
+                one(at!["stage", i, "until", k.as_str()], k, v)?;
+            }
+        }
+        Some(toml::Value::Array(a)) => {
+            for (j, item) in a.iter().enumerate() {
+                match item {
+                    toml::Value::Table(t) if t.len() == 1 => {
+                        for (k, v) in t {
+                            one(at!["stage", i, "until", j, k.as_str()], k, v)?;
+                        }
+                    }
+                    _ => {
+                        return Err(src.error_at(
+                            &at!["stage", i, "until", j],
+                            format!("key `until` (stage `{name}`): entry {j} must be a table with one key, the condition's name, e.g. {{ wall_stress = {{ wall = \"platen\", ge = 2e4 }} }}"),
+                        ))
+                    }
+                }
+            }
+        }
+        Some(_) => {
+            return Err(src.error_at(
+                &at!["stage", i, "until"],
+                format!("key `until` (stage `{name}`): allowed: a table of conditions, e.g. until = {{ wall_stress = {{ wall = \"platen\", ge = 2e4 }} }}, or an array of such tables"),
+            ))
+        }
+    }
+    Ok(out)
+}
+
+fn actions(src: &Source, i: usize, key: &str, list: &[toml::Value]) -> Result<Vec<Arc<dyn StageAction>>, ScenarioError> {
+    let known = stage_plugin_names("stage action");
+    let mut out = Vec::new();
+    for (j, item) in list.iter().enumerate() {
+        match item {
+            toml::Value::Table(t) if t.len() == 1 => {
+                for (k, v) in t {
+                    let a: Box<dyn StageAction> = plugin(src, at!["stage", i, key, j, k.as_str()], k, v, "stage action", &known)?;
+                    out.push(Arc::from(a));
+                }
+            }
+            _ => {
+                return Err(src.error_at(
+                    &at!["stage", i, key, j],
+                    format!("key `{key}`: entry {j} must be a table with one key, the action's name, e.g. {{ remove_wall = \"die\" }}"),
+                ))
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// Validates the stages and the output plan of `spec`.
 pub(super) fn stages_and_output(src: &Source, spec: &ScenarioFile) -> Result<(Vec<Stage>, OutputPlan), ScenarioError> {
     let e = |p: Vec<Seg>, m: String| src.error_at(&p, m);
@@ -129,7 +269,9 @@ pub(super) fn stages_and_output(src: &Source, spec: &ScenarioFile) -> Result<(Ve
         if s.time.is_none() && s.steps.is_none() {
             return Err(e(
                 at!["stage", i],
-                format!("stage `{name}`: give `time` (s) or `steps` as an upper bound; `kinetic_energy_below` may end it earlier"),
+                format!(
+                    "stage `{name}`: give `time` (s) or `steps` as an upper bound; `until` or `kinetic_energy_below` may end it earlier"
+                ),
             ));
         }
         if let Some(t) = s.time {
@@ -168,7 +310,13 @@ pub(super) fn stages_and_output(src: &Source, spec: &ScenarioFile) -> Result<(Ve
         if s.check_every == Some(0) {
             return Err(e(p("check_every"), format!("key `check_every` = 0 (stage `{name}`); allowed: ≥ 1")));
         }
+        let until = conditions(src, i, &name, s.until.as_ref())?;
+        let on_start = actions(src, i, "on_start", &s.on_start)?;
+        let on_end = actions(src, i, "on_end", &s.on_end)?;
         stages.push(Stage {
+            until,
+            on_start,
+            on_end,
             name,
             steps: s.steps,
             time: s.time,
@@ -207,4 +355,27 @@ pub(super) fn stages_and_output(src: &Source, spec: &ScenarioFile) -> Result<(Ve
         )?,
     };
     Ok((stages, output))
+}
+
+/// Checks every stage condition and action against the built simulation (wall names, wall
+/// types, areas); the error points at the entry.
+pub(super) fn check_stage_plugins(src: &Source, stages: &[Stage], sim: &dem_core::Simulation) -> Result<(), ScenarioError> {
+    for (i, st) in stages.iter().enumerate() {
+        for (key, c) in &st.until {
+            if let Err(err) = c.build(sim) {
+                let base = at!["stage", i, "until"];
+                let path = src.find_key_under(&base, key).map(|x| x.0).unwrap_or(base);
+                return Err(super::located_plugin_error(src, path, &err, key));
+            }
+        }
+        for (list, actions) in [("on_start", &st.on_start), ("on_end", &st.on_end)] {
+            for (j, a) in actions.iter().enumerate() {
+                if let Err(err) = a.check(sim) {
+                    let name = a.typetag_name();
+                    return Err(super::located_plugin_error(src, at!["stage", i, list, j, name], &err, name));
+                }
+            }
+        }
+    }
+    Ok(())
 }

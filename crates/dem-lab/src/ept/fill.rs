@@ -27,7 +27,8 @@
 //! the bulk density ρ_b = M/(A h₀) are measured on the settled state that the runs continue.
 
 use super::material::EptMaterial;
-use super::tester::{build, geometry, platen_mut, surface_height};
+use super::tester::{build, geometry, TesterWalls};
+use crate::rig::{highest_top, move_wall, surface_height};
 use anyhow::{bail, Context};
 use dem_core::simulation::NeighbourSnapshot;
 use dem_core::{Particles, Simulation, Vec3, WallLoad};
@@ -130,25 +131,33 @@ impl Fill {
     /// neighbour lists, time and step count; checked by its state hash), with the top platen
     /// still where the fill left it.
     pub fn simulation(&self, m: &EptMaterial) -> anyhow::Result<Simulation> {
+        Ok(self.copy(m)?.0)
+    }
+
+    /// [`simulation`](Self::simulation) with the handles of its walls.
+    fn copy(&self, m: &EptMaterial) -> anyhow::Result<(Simulation, TesterWalls)> {
         let g = geometry(m, &self.state.particles.radius);
-        let mut sim = build(m, &g, self.state.particles.clone(), self.platen_z)?;
+        let (mut sim, walls) = build(m, &g, self.state.particles.clone(), self.platen_z)?;
         self.state.restore(&mut sim)?;
-        Ok(sim)
+        Ok((sim, walls))
     }
 
     /// The tester for the consolidation: a copy of the settled fill's simulation
     /// ([`simulation`](Self::simulation)) with the top platen lowered, at rest, to 0.05 mean
     /// diameters above the highest particle (no contact yet).
     pub fn tester(&self, m: &EptMaterial) -> anyhow::Result<Simulation> {
-        let mut sim = self.simulation(m)?;
+        Ok(self.rig(m)?.0)
+    }
+
+    /// [`tester`](Self::tester) with the handles of its walls.
+    pub(crate) fn rig(&self, m: &EptMaterial) -> anyhow::Result<(Simulation, TesterWalls)> {
+        let (mut sim, walls) = self.copy(m)?;
         let p = &sim.particles;
         let d_mean = 2.0 * p.radius.iter().sum::<f64>() / p.len().max(1) as f64;
-        let top = (0..p.len()).map(|k| p.pos[k].z + p.radius[k]).fold(0.0, f64::max);
-        let pl = platen_mut(&mut sim)?;
-        let drop = pl.current_centre().z - (top + 0.05 * d_mean);
-        pl.kin.offset.z -= drop.max(0.0);
-        sim.force_rebuild = true;
-        Ok(sim)
+        let top = highest_top(p);
+        let drop = sim.wall(walls.platen)?.current_centre().z - (top + 0.05 * d_mean);
+        move_wall(&mut sim, walls.platen, Vec3::new(0.0, 0.0, -drop.max(0.0)))?;
+        Ok((sim, walls))
     }
 }
 
@@ -178,7 +187,7 @@ pub fn fill(m: &EptMaterial, seed: u64, stop: &Stop) -> anyhow::Result<Fill> {
     let mut p = Particles::default();
     push_spheres(&mut p, &placed, 1, m.particles.density, 0, Vec3::zeros());
     let platen_z = g.fill_height + 2.0 * rmax + 2.0 * g.d_mean;
-    let mut sim = build(m, &g, p, platen_z).context("ept fill")?;
+    let (mut sim, _) = build(m, &g, p, platen_z).context("ept fill")?;
     let n = m.particles.count as f64;
     let ke_ref = n * g.m_mean * m.test.gravity * g.d_mean;
     let r_mean = 0.5 * g.d_mean;

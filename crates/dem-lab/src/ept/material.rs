@@ -76,7 +76,7 @@ pub struct EptTest {
     pub settle_ke: f64,
     /// Settling criterion on motion (−), finite ≥ 0: the fill is also settled when its mean
     /// particle displacement over 500 steps is below this fraction of the mean radius (the
-    /// criterion cohesive fills reach; see [`super::fill`]); 0 turns it off. Default 1e-4, or
+    /// criterion cohesive fills reach; see [`super::fill`](mod@super::fill)); 0 turns it off. Default 1e-4, or
     /// 0 when `settle_ke` = 0 (a fill told not to settle on energy then settles by time only,
     /// running to `max_settle_time`).
     #[serde(default)]
@@ -233,7 +233,7 @@ impl EptMaterial {
     }
 
     /// Checks the range of every key (no location; the message names the key). The checks that
-    /// need the radii or the time step are in [`super::plan::plan`].
+    /// need the radii or the time step are in [`super::plan`].
     pub fn validate(&self) -> anyhow::Result<()> {
         self.check().map_err(|e| anyhow::anyhow!("{}", e.message))
     }

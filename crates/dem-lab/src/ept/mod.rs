@@ -2,7 +2,7 @@
 //!
 //! One run, for one consolidation stress σc and one seed:
 //!
-//! 1. **fill** ([`fill`]): `count` spheres inserted at random (no overlaps) into the die above a
+//! 1. **fill** ([`fill`](mod@fill)): `count` spheres inserted at random (no overlaps) into the die above a
 //!    pedestal at a loose solid fraction, then settled under gravity until E_kin <
 //!    `settle_ke` · N m̄ g d̄ or, the criterion cohesive fills reach, until the mean particle
 //!    displacement over 500 steps is below `settle_displacement` · r̄ (an unsettled fill is

@@ -1,14 +1,15 @@
 //! Stages 2-5 of one run for one σc, continuing the settled fill's simulation ([`super`] lists
-//! them; the fill is [`super::fill`]). Every stage loop has a finite step bound derived from the
-//! validated keys and polls a [`Stop`] at least every [`POLL_STEPS`] steps.
+//! them; the fill is [`super::fill`](mod@super::fill)). Every stage loop has a finite step bound
+//! derived from the validated keys and polls a [`Stop`] at least every [`POLL_STEPS`] steps.
 
 use super::fill::Fill;
 use super::material::EptMaterial;
 use super::reading::{inertial_number, read, Point, ReadingConfig};
-use super::tester::{die_mut, geometry, platen_height, platen_mut, platen_stress, set_motion, Recorder, Row};
+use super::tester::{geometry, platen_height, platen_stress, Recorder, Row};
+use crate::rig::{halt_wall, hold_servo, move_wall, remove_wall, set_wall_motion};
 use anyhow::{bail, Context};
-use dem_core::Simulation;
-use dem_geometry::{Motion, ServoConfig};
+use dem_core::{Simulation, Vec3};
+use dem_geometry::Motion;
 use serde::Serialize;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -94,7 +95,7 @@ pub struct RunResult {
     pub fill_porosity: f64,
     /// Bulk density after fill (kg/m³).
     pub bulk_density: f64,
-    /// Whether the fill met a settle criterion ([`super::fill`]).
+    /// Whether the fill met a settle criterion ([`super::fill`](mod@super::fill)).
     pub fill_settled: bool,
     /// E_kin / (N m̄ g d̄) at the end of the fill (−).
     pub fill_ke_ratio: f64,
@@ -186,11 +187,12 @@ pub fn run_from_fill(m: &EptMaterial, fill: &Fill, sigma_c: f64, snapshot_dir: O
     let g = geometry(m, &filled.radius);
     let t = &m.test;
     let h0 = fill.height;
-    let mut sim = fill.tester(m)?;
+    let (mut sim, walls) = fill.rig(m)?;
     let dt = sim.dt;
     let mut rec = Recorder {
         rows: Vec::new(),
         g: &g,
+        walls,
         every: t.record_every,
     };
     let snap = |sim: &Simulation, name: &str| -> anyhow::Result<()> {
@@ -203,16 +205,17 @@ pub fn run_from_fill(m: &EptMaterial, fill: &Fill, sigma_c: f64, snapshot_dir: O
         Ok(())
     };
     snap(&sim, "1_fill")?;
-    rec.record(&mut sim, "fill", h0)?;
+    rec.record(&sim, "fill", h0)?;
 
     // 2. confined consolidation at constant speed, then a servo hold at σc
     let v_c = t.consolidation_strain_rate * h0;
-    set_motion(
-        &mut platen_mut(&mut sim)?.kin,
+    set_wall_motion(
+        &mut sim,
+        walls.platen,
         Motion::Velocity {
             velocity: [0.0, 0.0, -v_c],
         },
-    );
+    )?;
     let max_steps = ((0.9 * h0 / v_c) / dt) as u64 + 1;
     let mut last: Option<Row> = None;
     let mut k = 0u64;
@@ -220,9 +223,9 @@ pub fn run_from_fill(m: &EptMaterial, fill: &Fill, sigma_c: f64, snapshot_dir: O
         poll(stop, k)?;
         sim.step()?;
         k += 1;
-        let s = platen_stress(&sim, g.area);
+        let s = platen_stress(&sim, &walls, g.area);
         if k.is_multiple_of(rec.every) {
-            last = Some(rec.record(&mut sim, "consolidation", h0)?);
+            last = Some(rec.record(&sim, "consolidation", h0)?);
         }
         if s >= sigma_c {
             break;
@@ -233,45 +236,28 @@ pub fn run_from_fill(m: &EptMaterial, fill: &Fill, sigma_c: f64, snapshot_dir: O
     }
     // servo gain from the tangent stiffness of the loading curve: dσ/dz ≈ σ / (strain-dependent
     // height change); a closed-loop time constant of 300 steps.
-    let cur = rec.record(&mut sim, "consolidation", h0)?;
+    let cur = rec.record(&sim, "consolidation", h0)?;
     let inertial_consolidation = inertial_number(v_c, cur.height, g.d_mean, m.particles.density, sigma_c);
     let slope = match &last {
         Some(l) if cur.height < l.height => ((cur.sigma_v - l.sigma_v) / (l.height - cur.height)).max(sigma_c / h0),
         _ => 10.0 * sigma_c / h0,
     };
-    let tau = 300.0 * dt;
-    let servo = ServoConfig {
-        direction: [0.0, 0.0, -1.0],
-        target_force: None,
-        target_stress: Some(sigma_c),
-        area: Some(g.area),
-        gain: 1.0 / (tau * slope),
-        integral_time: Some(3.0 * tau),
-        max_velocity: Some(v_c),
-        skin_fraction: 0.1,
-        start: 0.0,
-    };
-    {
-        let skin = sim.skin;
-        let pl = platen_mut(&mut sim)?;
-        set_motion(&mut pl.kin, Motion::Servo(servo));
-        pl.kin.integral = 0.0;
-        pl.kin.prepare(skin, dt);
-    }
+    let servo = hold_servo(sigma_c, g.area, slope, dt, v_c);
+    set_wall_motion(&mut sim, walls.platen, Motion::Servo(servo))?;
     let hold_steps = ((t.hold_time / dt) as u64).max(2 * rec.every);
     let mut held = Vec::new();
     for s in 0..hold_steps {
         poll(stop, s)?;
         sim.step()?;
         if s >= hold_steps / 2 {
-            held.push(platen_stress(&sim, g.area));
+            held.push(platen_stress(&sim, &walls, g.area));
         }
         if (s + 1) % rec.every == 0 {
-            rec.record(&mut sim, "hold", h0)?;
+            rec.record(&sim, "hold", h0)?;
         }
     }
     let sigma_c_reached = held.iter().sum::<f64>() / held.len().max(1) as f64;
-    let end_c = rec.record(&mut sim, "hold", h0)?;
+    let end_c = rec.record(&sim, "hold", h0)?;
     snap(&sim, "2_consolidated")?;
     let k0 = if end_c.sigma_v > 0.0 {
         end_c.sigma_h / end_c.sigma_v
@@ -281,24 +267,24 @@ pub fn run_from_fill(m: &EptMaterial, fill: &Fill, sigma_c: f64, snapshot_dir: O
 
     // 3. unloading
     let inertial_unloading = inertial_number(v_c, end_c.height, g.d_mean, m.particles.density, sigma_c);
-    set_motion(&mut platen_mut(&mut sim)?.kin, Motion::Velocity { velocity: [0.0, 0.0, v_c] });
+    set_wall_motion(&mut sim, walls.platen, Motion::Velocity { velocity: [0.0, 0.0, v_c] })?;
     let mut k = 0u64;
     loop {
         poll(stop, k)?;
         sim.step()?;
         k += 1;
         if k.is_multiple_of(rec.every) {
-            rec.record(&mut sim, "unloading", h0)?;
+            rec.record(&sim, "unloading", h0)?;
         }
-        if platen_stress(&sim, g.area) <= 0.0 {
+        if platen_stress(&sim, &walls, g.area) <= 0.0 {
             break;
         }
         if k > max_steps {
             bail!("ept: unloading did not release the platen");
         }
     }
-    set_motion(&mut platen_mut(&mut sim)?.kin, Motion::Fixed);
-    let end_u = rec.record(&mut sim, "unloading", h0)?;
+    halt_wall(&mut sim, walls.platen)?;
+    let end_u = rec.record(&sim, "unloading", h0)?;
     snap(&sim, "3_unloaded")?;
     let eps_max = end_c.strain;
     let eps_after = end_u.strain;
@@ -307,55 +293,51 @@ pub fn run_from_fill(m: &EptMaterial, fill: &Fill, sigma_c: f64, snapshot_dir: O
     // is first moved (with no particle near it) from the height of the loose fill down to one
     // diameter above the platen, so the slide covers only the sample height.
     let v_die = t.die_speed;
-    let h_sample = platen_height(&mut sim)?;
-    {
-        let die = die_mut(&mut sim)?;
+    let h_sample = platen_height(&sim, &walls)?;
+    let drop = {
+        let die = sim.wall(walls.die)?;
         let rim = die.current_centre().z + die.length;
-        let drop = (rim - (h_sample + g.d_mean)).max(0.0);
-        die.kin.offset.z -= drop;
-    }
-    sim.force_rebuild = true;
+        (rim - (h_sample + g.d_mean)).max(0.0)
+    };
+    move_wall(&mut sim, walls.die, Vec3::new(0.0, 0.0, -drop))?;
     let travel = h_sample + 2.5 * g.d_mean;
-    set_motion(
-        &mut die_mut(&mut sim)?.kin,
+    set_wall_motion(
+        &mut sim,
+        walls.die,
         Motion::Velocity {
             velocity: [0.0, 0.0, -v_die],
         },
-    );
+    )?;
     let die_steps = ((travel / v_die) / dt) as u64 + 1;
     for s in 0..die_steps {
         poll(stop, s)?;
         sim.step()?;
         if (s + 1) % rec.every == 0 {
-            rec.record(&mut sim, "die_removal", h0)?;
+            rec.record(&sim, "die_removal", h0)?;
         }
     }
-    {
-        let die = die_mut(&mut sim)?;
-        set_motion(&mut die.kin, Motion::Fixed);
-        die.kin.active = false;
-    }
-    sim.force_rebuild = true;
+    remove_wall(&mut sim, walls.die)?;
     let relax_steps = ((t.relax_time / dt) as u64).max(1);
     for s in 0..relax_steps {
         poll(stop, s)?;
         sim.step()?;
         if (s + 1) % rec.every == 0 {
-            rec.record(&mut sim, "relax", h0)?;
+            rec.record(&sim, "relax", h0)?;
         }
     }
     snap(&sim, "4_unconfined")?;
 
     // 5. unconfined compression: until the first peak is confirmed and passed by
     // `post_peak_strain`, or to the strain cap
-    let h_u = platen_height(&mut sim)?;
+    let h_u = platen_height(&sim, &walls)?;
     let v_u = t.unconfined_strain_rate * h_u;
-    set_motion(
-        &mut platen_mut(&mut sim)?.kin,
+    set_wall_motion(
+        &mut sim,
+        walls.platen,
         Motion::Velocity {
             velocity: [0.0, 0.0, -v_u],
         },
-    );
+    )?;
     let cfg = reading_config(m);
     let first_uc = rec.rows.len();
     let (mut strain, mut stress, mut pull_off) = (Vec::new(), Vec::new(), Vec::new());
@@ -376,7 +358,7 @@ pub fn run_from_fill(m: &EptMaterial, fill: &Fill, sigma_c: f64, snapshot_dir: O
         if !k.is_multiple_of(rec.every) {
             continue;
         }
-        let row = rec.record(&mut sim, "unconfined", h_u)?;
+        let row = rec.record(&sim, "unconfined", h_u)?;
         let po = sim.contact_pull_off_forces(40);
         pull_off.push(if po.is_empty() {
             0.0

@@ -1,0 +1,261 @@
+//! The built-in stage actions of dem-core: remove or restore a wall, record a reading, change
+//! the time step. Motion and servo actions live with the wall types (dem-geometry).
+
+use super::{ActionContext, StageAction, StageDescriptor, WallProbe};
+use crate::law::ParamDoc;
+use crate::Simulation;
+use anyhow::{bail, Context};
+use serde::{Deserialize, Serialize};
+
+/// `remove_wall = "name"`: the wall stops taking part in contacts (a die lifted off a
+/// sample); its contact history is dropped at the next neighbour rebuild, which is forced.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(transparent)]
+pub struct RemoveWall(pub String);
+
+/// `restore_wall = "name"`: a removed wall takes part in contacts again.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(transparent)]
+pub struct RestoreWall(pub String);
+
+fn set_active(sim: &mut Simulation, name: &str, active: bool) -> anyhow::Result<()> {
+    let i = sim.wall_named(name)?;
+    let mut w = sim.wall_dyn_mut(i)?;
+    w.set_active(active).with_context(|| format!("wall `{name}`"))
+}
+
+#[typetag::serde(name = "remove_wall")]
+impl StageAction for RemoveWall {
+    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+        sim.wall_named(&self.0).map(|_| ())
+    }
+    fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+        set_active(sim, &self.0, false)
+    }
+}
+
+#[typetag::serde(name = "restore_wall")]
+impl StageAction for RestoreWall {
+    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+        sim.wall_named(&self.0).map(|_| ())
+    }
+    fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+        set_active(sim, &self.0, true)
+    }
+}
+
+/// `record = { name, quantity, wall?, normal?, area?, id? }`: stores a reading under `name`
+/// in the run's readings (summary.json). Quantities: `time` (s), `step`, `particles`,
+/// `kinetic_energy` (J); with `wall`: `wall_force` (N, compressive), `wall_stress` (Pa),
+/// `wall_x`, `wall_y`, `wall_z` (reference point, m); with `id` (a particle's stable id):
+/// `particle_x`, `particle_y`, `particle_z` (centre, m), `particle_vx`, `particle_vy`,
+/// `particle_vz` (m/s).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RecordReading {
+    /// Name of the reading (unique in the run; a later record replaces an earlier one).
+    pub name: String,
+    /// What to record (see the type's docs).
+    pub quantity: String,
+    /// The wall, for wall quantities.
+    #[serde(default)]
+    pub wall: Option<String>,
+    /// Unit normal towards the particles; default the wall's own.
+    #[serde(default)]
+    pub normal: Option<[f64; 3]>,
+    /// Area for `wall_stress` (m²); default the wall's own.
+    #[serde(default)]
+    pub area: Option<f64>,
+    /// Stable id of the particle, for particle quantities.
+    #[serde(default)]
+    pub id: Option<u64>,
+}
+
+/// Quantities [`RecordReading`] knows.
+pub const QUANTITIES: [&str; 15] = [
+    "time",
+    "step",
+    "particles",
+    "kinetic_energy",
+    "wall_force",
+    "wall_stress",
+    "wall_x",
+    "wall_y",
+    "wall_z",
+    "particle_x",
+    "particle_y",
+    "particle_z",
+    "particle_vx",
+    "particle_vy",
+    "particle_vz",
+];
+
+impl RecordReading {
+    fn probe(&self) -> anyhow::Result<Option<WallProbe>> {
+        let wall_q = self.quantity.starts_with("wall_");
+        match (&self.wall, wall_q) {
+            (Some(w), true) => Ok(Some(WallProbe {
+                wall: w.clone(),
+                normal: self.normal,
+                area: self.area,
+            })),
+            (None, true) => bail!("key `wall`: quantity `{}` needs the wall's name", self.quantity),
+            (Some(_), false) => bail!("key `wall`: quantity `{}` is not a wall quantity; leave `wall` out", self.quantity),
+            (None, false) => Ok(None),
+        }
+    }
+
+    /// Index of the particle `id` for particle quantities.
+    fn particle(&self, sim: &Simulation) -> anyhow::Result<Option<usize>> {
+        let q = self.quantity.starts_with("particle_");
+        match (self.id, q) {
+            (Some(id), true) => match sim.particles.find(id) {
+                Some(k) => Ok(Some(k)),
+                None => bail!("key `id` = {id}: no particle has this id (ids are the stable ids of the particle sources)"),
+            },
+            (None, true) => bail!("key `id`: quantity `{}` needs the particle's id", self.quantity),
+            (Some(_), false) => bail!("key `id`: quantity `{}` is not a particle quantity; leave `id` out", self.quantity),
+            (None, false) => Ok(None),
+        }
+    }
+
+    fn value(&self, sim: &Simulation) -> anyhow::Result<f64> {
+        let k = self.particle(sim)?;
+        let pk = || k.context("key `id` missing");
+        if let Some(rest) = self.quantity.strip_prefix("particle_") {
+            let p = &sim.particles;
+            return Ok(match rest {
+                "x" => p.pos[pk()?].x,
+                "y" => p.pos[pk()?].y,
+                "z" => p.pos[pk()?].z,
+                "vx" => p.vel[pk()?].x,
+                "vy" => p.vel[pk()?].y,
+                "vz" => p.vel[pk()?].z,
+                _ => bail!(
+                    "key `quantity` = \"{}\"; allowed: {}",
+                    self.quantity,
+                    QUANTITIES.iter().map(|q| format!("\"{q}\"")).collect::<Vec<_>>().join(", ")
+                ),
+            });
+        }
+        let probe = self.probe()?;
+        let p = || probe.as_ref().context("key `wall` missing");
+        Ok(match self.quantity.as_str() {
+            "time" => sim.time,
+            "step" => sim.step_count as f64,
+            "particles" => sim.particles.len() as f64,
+            "kinetic_energy" => sim.particles.kinetic_energy(),
+            "wall_force" => p()?.force(sim)?,
+            "wall_stress" => p()?.stress(sim)?,
+            "wall_x" => p()?.position(sim)?.x,
+            "wall_y" => p()?.position(sim)?.y,
+            "wall_z" => p()?.position(sim)?.z,
+            q => bail!(
+                "key `quantity` = \"{q}\"; allowed: {}",
+                QUANTITIES.iter().map(|q| format!("\"{q}\"")).collect::<Vec<_>>().join(", ")
+            ),
+        })
+    }
+}
+
+#[typetag::serde(name = "record")]
+impl StageAction for RecordReading {
+    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+        if self.name.trim().is_empty() {
+            bail!("key `name`: empty; allowed: a non-empty name for the reading");
+        }
+        if !QUANTITIES.contains(&self.quantity.as_str()) || self.quantity.starts_with("particle_") {
+            self.value(sim)?;
+        }
+        if let Some(p) = self.probe()? {
+            p.check(sim, self.quantity == "wall_stress")?;
+        }
+        Ok(())
+    }
+    fn apply(&self, sim: &mut Simulation, ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+        if ctx.replay {
+            return Ok(());
+        }
+        let v = self.value(sim)?;
+        ctx.readings.insert(self.name.clone(), v);
+        Ok(())
+    }
+}
+
+/// `set_dt = { dt, force? }`: changes the time step (s), refused above the stability limit
+/// unless `force = true`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SetTimeStep {
+    /// The new time step (s), > 0.
+    pub dt: f64,
+    /// Accept a step above the stability limit; default false.
+    #[serde(default)]
+    pub force: bool,
+}
+
+#[typetag::serde(name = "set_dt")]
+impl StageAction for SetTimeStep {
+    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+        if !(self.dt > 0.0 && self.dt.is_finite()) {
+            bail!("key `dt` = {} s; allowed: a finite value > 0", self.dt);
+        }
+        let (limit, by) = sim.time_step_limit();
+        if self.dt > limit && !self.force {
+            bail!(
+                "key `dt` = {:.4e} s is above the stability limit {limit:.4e} s set by {by} (for the particles at the start); \
+                 allowed: dt ≤ {limit:.4e} s, or `force = true` to run it anyway",
+                self.dt
+            );
+        }
+        Ok(())
+    }
+    /// On replay (resume) the step is set without the stability check: the run checked it
+    /// when the action first ran, and the checkpoint restores the step afterwards.
+    fn apply(&self, sim: &mut Simulation, ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+        sim.set_dt(self.dt, self.force || ctx.replay).context("key `dt`")
+    }
+}
+
+inventory::submit! {
+    StageDescriptor {
+        kind: "stage action",
+        name: "remove_wall",
+        summary: "`remove_wall = \"name\"`: the wall stops taking part in contacts (a die lifted off a sample).",
+        params: &[ParamDoc { name: "value", unit: "-", default: "", doc: "name of the wall" }],
+    }
+}
+inventory::submit! {
+    StageDescriptor {
+        kind: "stage action",
+        name: "restore_wall",
+        summary: "`restore_wall = \"name\"`: a removed wall takes part in contacts again.",
+        params: &[ParamDoc { name: "value", unit: "-", default: "", doc: "name of the wall" }],
+    }
+}
+inventory::submit! {
+    StageDescriptor {
+        kind: "stage action",
+        name: "record",
+        summary: "Stores a reading in the run's readings (summary.json `readings`).",
+        params: &[
+            ParamDoc { name: "name", unit: "-", default: "", doc: "name of the reading" },
+            ParamDoc { name: "quantity", unit: "-", default: "", doc: "time, step, particles, kinetic_energy, wall_force (N), wall_stress (Pa), wall_x, wall_y, wall_z (m), particle_x, particle_y, particle_z (m), particle_vx, particle_vy, particle_vz (m/s)" },
+            ParamDoc { name: "wall", unit: "-", default: "", doc: "the wall, for wall quantities" },
+            ParamDoc { name: "normal", unit: "-", default: "the wall's normal", doc: "unit normal towards the particles" },
+            ParamDoc { name: "area", unit: "m²", default: "the wall's area", doc: "area for wall_stress, > 0" },
+            ParamDoc { name: "id", unit: "-", default: "", doc: "stable id of the particle, for particle quantities" },
+        ],
+    }
+}
+inventory::submit! {
+    StageDescriptor {
+        kind: "stage action",
+        name: "set_dt",
+        summary: "Changes the time step, refused above the stability limit unless `force = true`.",
+        params: &[
+            ParamDoc { name: "dt", unit: "s", default: "", doc: "time step, > 0" },
+            ParamDoc { name: "force", unit: "-", default: "false", doc: "accept a step above the stability limit" },
+        ],
+    }
+}

@@ -1,0 +1,284 @@
+//! Stage actions that drive the walls of this crate between steps: `set_motion`, `servo` and
+//! `move_wall` (see [`dem_core::stage`] for how stages run actions).
+//!
+//! Every action finds its wall by name and changes it through
+//! [`Simulation::wall_dyn_mut`](dem_core::Simulation::wall_dyn_mut), whose guard re-prepares the
+//! wall for the current skin and time step; `move_wall` also schedules a neighbour rebuild, so
+//! a teleported wall is never missed by the contact search, while `set_motion` and `servo`
+//! (which move nothing when they run) keep the lists.
+//!
+//! Times inside a motion law (`withdraw.start`, table times) are simulation times (s since the
+//! start of the run), not times since the stage started.
+
+use crate::motion::{Kinematics, Motion, ServoConfig};
+use crate::{CylinderWall, MeshWall, PlaneWall, PlatenWall};
+use anyhow::{bail, Context};
+use dem_core::law::ParamDoc;
+use dem_core::stage::{ActionContext, StageAction, StageDescriptor, WallProbe};
+use dem_core::{Simulation, Vec3, Wall};
+use serde::{Deserialize, Serialize};
+
+/// The motion state of a wall of this crate (plane, disc or rectangle platen, cylinder,
+/// mesh); `None` for a wall type from elsewhere.
+pub fn kinematics_mut(w: &mut dyn Wall) -> Option<&mut Kinematics> {
+    let a = w.as_any_mut()?;
+    if a.is::<PlaneWall>() {
+        return a.downcast_mut::<PlaneWall>().map(|x| &mut x.kin);
+    }
+    if a.is::<PlatenWall>() {
+        return a.downcast_mut::<PlatenWall>().map(|x| &mut x.kin);
+    }
+    if a.is::<CylinderWall>() {
+        return a.downcast_mut::<CylinderWall>().map(|x| &mut x.kin);
+    }
+    a.downcast_mut::<MeshWall>().map(|x| &mut x.kin)
+}
+
+/// Read-only form of [`kinematics_mut`].
+pub fn kinematics(w: &dyn Wall) -> Option<&Kinematics> {
+    let a = w.as_any()?;
+    if let Some(x) = a.downcast_ref::<PlaneWall>() {
+        return Some(&x.kin);
+    }
+    if let Some(x) = a.downcast_ref::<PlatenWall>() {
+        return Some(&x.kin);
+    }
+    if let Some(x) = a.downcast_ref::<CylinderWall>() {
+        return Some(&x.kin);
+    }
+    a.downcast_ref::<MeshWall>().map(|x| &x.kin)
+}
+
+fn wall_index(sim: &Simulation, name: &str) -> anyhow::Result<usize> {
+    let i = sim.wall_named(name).context("key `wall`")?;
+    if kinematics(sim.walls[i].as_ref()).is_none() {
+        bail!(
+            "key `wall`: wall `{name}` is a `{}`, which this action cannot move (allowed: plane, disc, rectangle, cylinder, mesh)",
+            sim.walls[i].type_name()
+        );
+    }
+    Ok(i)
+}
+
+/// Changes the motion law of `k` to `motion` as of now. A rotation keeps the current pose:
+/// its axis point `centre` (world, m) becomes the rotation centre; refused once the wall has
+/// rotated (its body frame no longer matches the world).
+pub fn set_motion(k: &mut Kinematics, motion: Motion) -> anyhow::Result<()> {
+    match &motion {
+        Motion::Rotation {
+            axis,
+            angular_velocity,
+            centre,
+        } => {
+            if k.rotation.angle() != 0.0 {
+                bail!("a wall that has already rotated cannot be given a new rotation");
+            }
+            let c_world = Vec3::from(*centre);
+            let c_body = c_world - k.offset;
+            k.extent += (k.centre - c_body).norm();
+            k.centre = c_body;
+            k.omega = Vec3::from(*axis).normalize() * *angular_velocity;
+            k.velocity = Vec3::zeros();
+        }
+        Motion::Velocity { velocity } => {
+            k.velocity = Vec3::from(*velocity);
+            k.omega = Vec3::zeros();
+        }
+        _ => {
+            k.velocity = Vec3::zeros();
+            k.omega = Vec3::zeros();
+        }
+    }
+    k.integral = 0.0;
+    k.motion = motion;
+    Ok(())
+}
+
+/// `set_motion = { wall, motion = { kind = ..., ... } }`: a new motion law for the wall, as
+/// in a wall's `motion` key (kinds: fixed, velocity, velocity_table, position_table,
+/// rotation, servo, withdraw).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SetMotion {
+    /// Name of the wall.
+    pub wall: String,
+    /// The new motion law.
+    pub motion: Motion,
+}
+
+#[typetag::serde(name = "set_motion")]
+impl StageAction for SetMotion {
+    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+        let i = wall_index(sim, &self.wall)?;
+        let rotation = !matches!(sim.walls[i].type_name(), "plane");
+        self.motion.validate(sim.walls[i].type_name(), rotation).context("key `motion`")
+    }
+    fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+        let i = wall_index(sim, &self.wall)?;
+        // a new law moves nothing: no neighbour rebuild
+        let mut w = sim.wall_dyn_mut(i)?.keep_neighbours();
+        let k = kinematics_mut(&mut *w).context("wall kinematics")?;
+        set_motion(k, self.motion.clone()).with_context(|| format!("wall `{}`", self.wall))
+    }
+}
+
+fn default_skin_fraction() -> f64 {
+    0.1
+}
+
+/// `servo = { wall, target_stress | target_force, gain, integral_time?, max_velocity?,
+/// skin_fraction?, direction?, area? }`: PI control of the wall to a compressive stress (Pa)
+/// or force (N), starting now with a zero integral (see [`ServoConfig`] for the control law and
+/// the choice of gain). `direction` defaults to the wall's normal (the wall advances into
+/// the particles to raise its load) and `area` to the wall's area.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Servo {
+    /// Name of the wall.
+    pub wall: String,
+    /// Target force (N), > 0.
+    #[serde(default)]
+    pub target_force: Option<f64>,
+    /// Target stress (Pa), > 0.
+    #[serde(default)]
+    pub target_stress: Option<f64>,
+    /// Proportional gain (m/s per Pa or per N), > 0.
+    pub gain: f64,
+    /// Integral time (s), > 0; absent: proportional only.
+    #[serde(default)]
+    pub integral_time: Option<f64>,
+    /// Largest speed (m/s), > 0; default only the skin limit.
+    #[serde(default)]
+    pub max_velocity: Option<f64>,
+    /// Largest displacement per step as a fraction of the skin, in (0, 1]; default 0.1.
+    #[serde(default = "default_skin_fraction")]
+    pub skin_fraction: f64,
+    /// Direction of advance (normalised); default the wall's normal.
+    #[serde(default)]
+    pub direction: Option<[f64; 3]>,
+    /// Area for `target_stress` (m²); default the wall's area.
+    #[serde(default)]
+    pub area: Option<f64>,
+}
+
+impl Servo {
+    fn config(&self, sim: &Simulation) -> anyhow::Result<ServoConfig> {
+        let probe = WallProbe {
+            wall: self.wall.clone(),
+            normal: self.direction,
+            area: self.area,
+        };
+        let n = probe.normal(sim).map_err(|e| {
+            anyhow::anyhow!(
+                "{}",
+                format!("{e:#}")
+                    .replace("key `normal`", "key `direction`")
+                    .replace("normal = ", "direction = ")
+            )
+        })?;
+        let area = match self.target_stress {
+            Some(_) => Some(probe.area(sim)?),
+            None => self.area,
+        };
+        let cfg = ServoConfig {
+            direction: [n.x, n.y, n.z],
+            target_force: self.target_force,
+            target_stress: self.target_stress,
+            area,
+            gain: self.gain,
+            integral_time: self.integral_time,
+            max_velocity: self.max_velocity,
+            skin_fraction: self.skin_fraction,
+            start: sim.time,
+        };
+        cfg.validate()
+            .map_err(|e| anyhow::anyhow!("{}", format!("{e:#}").replace("servo.", "")))?;
+        Ok(cfg)
+    }
+}
+
+#[typetag::serde(name = "servo")]
+impl StageAction for Servo {
+    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+        wall_index(sim, &self.wall)?;
+        self.config(sim).map(|_| ())
+    }
+    fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+        let i = wall_index(sim, &self.wall)?;
+        let cfg = self.config(sim)?;
+        let mut w = sim.wall_dyn_mut(i)?.keep_neighbours();
+        let k = kinematics_mut(&mut *w).context("wall kinematics")?;
+        set_motion(k, Motion::Servo(cfg))
+    }
+}
+
+/// `move_wall = { wall, by }`: teleports the wall by `by` (m) now, without changing its
+/// motion law (e.g. lowering a lid onto a sample); the neighbour lists are rebuilt before the
+/// next force pass.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MoveWall {
+    /// Name of the wall.
+    pub wall: String,
+    /// Displacement (m), finite.
+    pub by: [f64; 3],
+}
+
+#[typetag::serde(name = "move_wall")]
+impl StageAction for MoveWall {
+    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+        wall_index(sim, &self.wall)?;
+        if !self.by.iter().all(|c| c.is_finite()) {
+            bail!("key `by` = {:?} m; allowed: three finite numbers", self.by);
+        }
+        Ok(())
+    }
+    fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+        let i = wall_index(sim, &self.wall)?;
+        let mut w = sim.wall_dyn_mut(i)?;
+        let k = kinematics_mut(&mut *w).context("wall kinematics")?;
+        k.offset += Vec3::from(self.by);
+        Ok(())
+    }
+}
+
+dem_core::__private::inventory::submit! {
+    StageDescriptor {
+        kind: "stage action",
+        name: "set_motion",
+        summary: "A new motion law for the wall from now on, as in a wall's `motion` key; times inside it are simulation times.",
+        params: &[
+            ParamDoc { name: "wall", unit: "-", default: "", doc: "name of the wall" },
+            ParamDoc { name: "motion", unit: "-", default: "", doc: "{ kind = \"fixed\" | \"velocity\" | \"velocity_table\" | \"position_table\" | \"rotation\" | \"servo\" | \"withdraw\", ... }" },
+        ],
+    }
+}
+dem_core::__private::inventory::submit! {
+    StageDescriptor {
+        kind: "stage action",
+        name: "servo",
+        summary: "PI control of the wall to a compressive stress or force from now on (integral reset); u = gain·(e + ∫e dt/integral_time), clipped to min(max_velocity, skin_fraction·skin/dt).",
+        params: &[
+            ParamDoc { name: "wall", unit: "-", default: "", doc: "name of the wall" },
+            ParamDoc { name: "target_stress", unit: "Pa", default: "", doc: "target compressive stress, > 0 (or target_force)" },
+            ParamDoc { name: "target_force", unit: "N", default: "", doc: "target compressive force, > 0 (or target_stress)" },
+            ParamDoc { name: "gain", unit: "m/s per Pa or N", default: "", doc: "proportional gain, > 0" },
+            ParamDoc { name: "integral_time", unit: "s", default: "none", doc: "integral time, > 0" },
+            ParamDoc { name: "max_velocity", unit: "m/s", default: "unlimited", doc: "largest speed, > 0" },
+            ParamDoc { name: "skin_fraction", unit: "-", default: "0.1", doc: "largest step as a fraction of the skin, in (0, 1]" },
+            ParamDoc { name: "direction", unit: "-", default: "the wall's normal", doc: "direction of advance" },
+            ParamDoc { name: "area", unit: "m²", default: "the wall's area", doc: "area for target_stress, > 0" },
+        ],
+    }
+}
+dem_core::__private::inventory::submit! {
+    StageDescriptor {
+        kind: "stage action",
+        name: "move_wall",
+        summary: "Teleports the wall by a displacement now, keeping its motion law; the neighbour lists are rebuilt.",
+        params: &[
+            ParamDoc { name: "wall", unit: "-", default: "", doc: "name of the wall" },
+            ParamDoc { name: "by", unit: "m", default: "", doc: "displacement, finite" },
+        ],
+    }
+}
