@@ -169,22 +169,39 @@ pub fn write_fields_vti(f: &Fields, path: &Path, fmt: VtkFormat) -> anyhow::Resu
 /// per contact, from the centre of i to the centre of j as seen from i (rᵢ − b, the minimum
 /// image, so contacts across a periodic face stay short), or from the particle centre to the
 /// wall contact point. Cell data: `force_magnitude` |f| (N), `normal_force` f·b/|b| (N,
-/// positive repulsive), `force` (N, on i), `kind` (0 pair, 1 wall), `id_i` (particle id) and
-/// `id_j` (particle id, or wall index). Field data `TimeValue` (s).
+/// positive repulsive), `tangential_force` |f − (f·n̂)n̂| (N), `force` (N, on i), `branch`
+/// (m, from the centre of i to the centre of j or to the wall contact point), `overlap`
+/// (m, rᵢ + rⱼ − |branch| for a pair, rᵢ − |branch| for a wall; negative across an adhesive
+/// gap), `kind` (0 pair, 1 wall), `id_i` (particle id) and `id_j` (particle id, or wall index).
+/// Field data `TimeValue` (s).
 pub fn write_contact_network(snap: &Snapshot, path: &Path, fmt: VtkFormat) -> anyhow::Result<()> {
     let n = snap.pairs.len() + snap.walls.len();
     let mut pts = Vec::with_capacity(6 * n);
     let mut mag = Vec::with_capacity(n);
     let mut fnorm = Vec::with_capacity(n);
     let mut force = Vec::with_capacity(3 * n);
+    let mut ftan = Vec::with_capacity(n);
+    let mut branch = Vec::with_capacity(3 * n);
+    let mut overlap = Vec::with_capacity(n);
     let mut kind = Vec::with_capacity(n);
     let mut idi = Vec::with_capacity(n);
     let mut idj = Vec::with_capacity(n);
-    let mut push = |a: dem_core::Vec3, b: dem_core::Vec3, f: dem_core::Vec3, k: u8, i: u64, j: u64| {
+    let mut radius: Vec<(u64, f64)> = snap.particles.iter().map(|p| (p.id, p.radius)).collect();
+    radius.sort_unstable_by_key(|x| x.0);
+    let r_of = |id: u64| radius.binary_search_by_key(&id, |x| x.0).map(|k| radius[k].1).unwrap_or(f64::NAN);
+    let mut push = |a: dem_core::Vec3, b: dem_core::Vec3, f: dem_core::Vec3, k: u8, i: u64, j: u64, radii: f64| {
         pts.extend_from_slice(&[a.x, a.y, a.z, b.x, b.y, b.z]);
         mag.push(f.norm());
-        let br = a - b;
-        fnorm.push(if br.norm() > 0.0 { f.dot(&br) / br.norm() } else { 0.0 });
+        // from i towards j (or the wall)
+        let br = b - a;
+        let len = br.norm();
+        // the normal points from j to i: a repulsive force on i has f·(a − b) > 0
+        let fn_ = if len > 0.0 { -f.dot(&br) / len } else { 0.0 };
+        fnorm.push(fn_);
+        let ft = if len > 0.0 { (f + br * (fn_ / len)).norm() } else { f.norm() };
+        ftan.push(ft);
+        branch.extend_from_slice(&[br.x, br.y, br.z]);
+        overlap.push(radii - len);
         force.extend_from_slice(&[f.x, f.y, f.z]);
         kind.push(k);
         idi.push(i as i64);
@@ -192,10 +209,10 @@ pub fn write_contact_network(snap: &Snapshot, path: &Path, fmt: VtkFormat) -> an
     };
     for c in &snap.pairs {
         let b = snap.branch(c);
-        push(c.xi, c.xi - b, c.force, 0, c.i, c.j);
+        push(c.xi, c.xi - b, c.force, 0, c.i, c.j, r_of(c.i) + r_of(c.j));
     }
     for c in &snap.walls {
-        push(c.x, c.point, c.force, 1, c.id, c.wall as u64);
+        push(c.x, c.point, c.force, 1, c.id, c.wall as u64, r_of(c.id));
     }
     let conn: Vec<i64> = (0..2 * n as i64).collect();
     let offs: Vec<i64> = (1..=n as i64).map(|k| 2 * k).collect();
@@ -219,7 +236,10 @@ pub fn write_contact_network(snap: &Snapshot, path: &Path, fmt: VtkFormat) -> an
     s.push_str("      </Cells>\n      <CellData Scalars=\"force_magnitude\" Vectors=\"force\">\n");
     array(&mut s, "force_magnitude", 1, &mag, fmt);
     array(&mut s, "normal_force", 1, &fnorm, fmt);
+    array(&mut s, "tangential_force", 1, &ftan, fmt);
     array(&mut s, "force", 3, &force, fmt);
+    array(&mut s, "branch", 3, &branch, fmt);
+    array(&mut s, "overlap", 1, &overlap, fmt);
     array(&mut s, "kind", 1, &kind, fmt);
     array(&mut s, "id_i", 1, &idi, fmt);
     array(&mut s, "id_j", 1, &idj, fmt);

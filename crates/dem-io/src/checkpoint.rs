@@ -43,10 +43,13 @@ pub struct RunState {
     pub finished: Vec<(String, u64, f64, String)>,
     /// PVD entries written so far: (time (s), particle file, wall file or "").
     pub snapshots: Vec<(f64, String, String)>,
-    /// Next output time (s) for interval-based VTU, CSV and checkpoint output.
-    pub next_time: [f64; 3],
-    /// Step of the last VTU snapshot, CSV row and checkpoint (u64::MAX: none yet).
-    pub last_step: [u64; 3],
+    /// Next output time (s) for interval-based VTU, CSV, checkpoint and contact output.
+    pub next_time: [f64; 4],
+    /// Step of the last VTU snapshot, CSV row, checkpoint and contact output (u64::MAX: none
+    /// yet).
+    pub last_step: [u64; 4],
+    /// Contact outputs written so far: (time (s), step).
+    pub contact_steps: Vec<(f64, u64)>,
     /// Readings recorded by `record` actions so far, by name (SI units).
     pub readings: dem_core::stage::Readings,
     /// State of each `until` condition of the current stage (start values, running maxima).

@@ -7,8 +7,9 @@
 //! | `scenario.toml` | a copy of the scenario (identifies the folder's owner) |
 //! | `particles.pvd`, `particles_SSSSSSSSS.vtu` | particle snapshots (see [`crate::vtu`]), named by step `S` (9 digits, more past 10⁹) |
 //! | `walls.pvd`, `walls_SSSSSSSSS.vtu` | wall meshes at the same steps (when there are walls) |
-//! | `series.csv` | step, time (s), kinetic energy (J), contacts, coordination, per-wall force (N) |
+//! | `series.csv` | step, time (s), kinetic energy (J), contacts, coordination, per wall its force (N), then per wall its torque about its reference point (N·m) and the reference point (m) |
 //! | `events.csv` | what force hooks report (a bond breaking): step, time (s), hook, kind, the two particle ids, position (m), value (SI); only when the scenario has hooks (bonds) |
+//! | `contacts.pvd`, `contacts_SSSSSSSSS.vtu`, `cg_particles_SSSSSSSSS.csv`, `cg_contacts_SSSSSSSSS.csv` | contact networks and `dem cg` dumps, with `[output] contacts_*` (see [`contacts`]) |
 //! | `checkpoint.ckpt` | the latest checkpoint (see [`crate::checkpoint`]) |
 //! | `summary.json` | steps, times, speed, `state_hash`, `interrupted`, the stages and why each ended, the readings recorded by `record` actions, per-phase timers |
 //! | `manifest.json` | every file name above that dem wrote here (see [`crate::outdir`]) |
@@ -35,6 +36,7 @@
 //!   snapshots stay as they were.
 //! - Every I/O error names its path.
 
+mod contacts;
 mod program;
 mod rows;
 
@@ -81,9 +83,11 @@ pub fn walls_vtu_name(step: u64) -> String {
 const VTU: usize = 0;
 const CSV: usize = 1;
 const CKPT: usize = 2;
+const CONTACTS: usize = 3;
 const NONE: u64 = u64::MAX;
 
 pub use crate::outdir::{check_out_dir, check_run_dir, OutDirError};
+pub use contacts::{cg_dump_names, contacts_vtu_name, CONTACTS_PVD};
 
 /// One progress report, sent every few steps.
 #[derive(Clone, Debug)]
@@ -146,8 +150,11 @@ fn open_out(out: &Path) -> anyhow::Result<OutLock> {
 }
 
 /// The fixed file names a run writes.
-fn fixed_names(has_walls: bool, has_hooks: bool) -> Vec<&'static str> {
+fn fixed_names(has_walls: bool, has_hooks: bool, has_contacts: bool) -> Vec<&'static str> {
     let mut v = vec![SCENARIO_COPY, SERIES, PARTICLES_PVD, CHECKPOINT, SUMMARY];
+    if has_contacts {
+        v.push(CONTACTS_PVD);
+    }
     if has_walls {
         v.push(WALLS_PVD);
     }
@@ -181,25 +188,29 @@ impl Runner {
         let lock = open_out(out)?;
         let has_walls = !scenario.sim.walls.is_empty();
         let has_hooks = !scenario.sim.hooks.is_empty();
+        let has_contacts = scenario.output.contacts.is_some();
         let mut manifest = Manifest::load(out)?;
         // refuse to replace a user's file before deleting anything; a folder written by a dem
         // without manifests (a `scenario.toml`, no `manifest.json`) is dem's: its files of the
         // fixed names are adopted (the caller checked the folder with `check_out_dir`)
         if same_scenario(out, &scenario.text) || legacy_folder(out) {
-            let present: Vec<&str> = fixed_names(true, true).into_iter().filter(|n| out.join(n).is_file()).collect();
+            let present: Vec<&str> = fixed_names(true, true, true)
+                .into_iter()
+                .filter(|n| out.join(n).is_file())
+                .collect();
             manifest.adopt(&present)?;
         }
-        manifest.check_free(&fixed_names(has_walls, has_hooks))?;
+        manifest.check_free(&fixed_names(has_walls, has_hooks, has_contacts))?;
         manifest.remove_all()?;
-        manifest.claim(&fixed_names(has_walls, has_hooks))?;
+        manifest.claim(&fixed_names(has_walls, has_hooks, has_contacts))?;
         write_atomic(&out.join(SCENARIO_COPY), scenario.text.as_bytes())?;
         let has_walls = !scenario.sim.walls.is_empty();
         let t0 = scenario.sim.time;
         let mut r = Self {
             state: RunState {
                 stage_start_time: t0,
-                next_time: [t0; 3],
-                last_step: [NONE; 3],
+                next_time: [t0; 4],
+                last_step: [NONE; 4],
                 ..Default::default()
             },
             scenario,
@@ -215,6 +226,8 @@ impl Runner {
             _lock: lock,
         };
         r.open_rows(None)?;
+        // contact output needs the pair forces of the force pass before it
+        r.scenario.sim.record_pair_forces |= has_contacts;
         if let Some(st) = r.scenario.stages.first() {
             r.program = Program::start(st, &mut r.scenario.sim, &mut r.state.readings)?;
         }
@@ -248,18 +261,28 @@ impl Runner {
         let lock = open_out(out)?;
         let has_walls = !sc.sim.walls.is_empty();
         let has_hooks = !sc.sim.hooks.is_empty();
+        let has_contacts = sc.output.contacts.is_some();
+        sc.sim.record_pair_forces |= has_contacts;
         let mut manifest = Manifest::load(out)?;
-        let mut names = fixed_names(has_walls, has_hooks);
+        let mut names: Vec<String> = fixed_names(has_walls, has_hooks, has_contacts)
+            .into_iter()
+            .map(String::from)
+            .collect();
         for (_, p, w) in &state.snapshots {
-            names.push(p);
-            names.push(w);
+            names.push(p.clone());
+            names.push(w.clone());
         }
+        for &(_, step) in &state.contact_steps {
+            let (p, c) = cg_dump_names(step);
+            names.extend([contacts_vtu_name(step), p, c]);
+        }
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
         if same_scenario(out, &sc.text) {
             // the run's own folder: the files its checkpoint names are dem's (also in a
             // folder written before manifests existed)
             manifest.adopt(&names)?;
         } else {
-            manifest.claim(&fixed_names(has_walls, has_hooks))?;
+            manifest.claim(&fixed_names(has_walls, has_hooks, has_contacts))?;
         }
         manifest.remove_stale_tmp()?;
         write_atomic(&out.join(SCENARIO_COPY), sc.text.as_bytes())?;
@@ -280,6 +303,7 @@ impl Runner {
         // keep only the snapshots that exist in this folder
         let o = r.out.clone();
         r.state.snapshots.retain(|(_, p, _)| o.join(p).exists());
+        r.state.contact_steps.retain(|(_, s)| o.join(contacts_vtu_name(*s)).exists());
         r.write_pvds()?;
         let step = r.scenario.sim.step_count;
         r.open_rows(Some(step))?;
@@ -335,6 +359,9 @@ impl Runner {
         for k in 0..self.scenario.sim.walls.len() {
             h += &format!(",wall{k}_fx,wall{k}_fy,wall{k}_fz");
         }
+        for k in 0..self.scenario.sim.walls.len() {
+            h += &format!(",wall{k}_tx,wall{k}_ty,wall{k}_tz,wall{k}_x,wall{k}_y,wall{k}_z");
+        }
         h
     }
 
@@ -351,6 +378,10 @@ impl Runner {
         );
         for l in &sim.wall_loads {
             row += &format!(",{:e},{:e},{:e}", l.force.x, l.force.y, l.force.z);
+        }
+        for (l, w) in sim.wall_loads.iter().zip(&sim.walls) {
+            let x = w.reference_point();
+            row += &format!(",{:e},{:e},{:e},{:e},{:e},{:e}", l.torque.x, l.torque.y, l.torque.z, x.x, x.y, x.z);
         }
         if let Some(bad) = row.split(',').find(|f| f.parse::<f64>().is_ok_and(|x| !x.is_finite())) {
             // finite positions and velocities whose sums overflow (v ~ 1e300 m/s): a blow-up
@@ -396,6 +427,25 @@ impl Runner {
                 .collect();
             vtu::write_pvd(&self.out.join(WALLS_PVD), &walls)?;
         }
+        if self.scenario.output.contacts.is_some() {
+            let c: Vec<(f64, String)> = self.state.contact_steps.iter().map(|&(t, s)| (t, contacts_vtu_name(s))).collect();
+            vtu::write_pvd(&self.out.join(CONTACTS_PVD), &c)?;
+        }
+        Ok(())
+    }
+
+    /// Writes the contact network and the `dem cg` dumps of the current step (see [`contacts`]).
+    fn write_contacts(&mut self) -> anyhow::Result<()> {
+        let sim = &self.scenario.sim;
+        let step = sim.step_count;
+        check_finite_state(sim, &self.out.join(contacts_vtu_name(step)).display().to_string())?;
+        let (p, c) = cg_dump_names(step);
+        self.manifest.claim(&[&contacts_vtu_name(step), &p, &c])?;
+        self.state.contact_steps.retain(|(_, s)| *s != step);
+        self.state.contact_steps.push((sim.time, step));
+        let series: Vec<(f64, String)> = self.state.contact_steps.iter().map(|&(t, s)| (t, contacts_vtu_name(s))).collect();
+        contacts::write(sim, &self.out, &series)?;
+        self.state.last_step[CONTACTS] = step;
         Ok(())
     }
 
@@ -448,7 +498,7 @@ impl Runner {
 
     fn every(&self, kind: usize) -> Every {
         let o = &self.scenario.output;
-        [o.vtu, o.csv, o.checkpoint][kind]
+        [o.vtu, o.csv, o.checkpoint, o.contacts.unwrap_or(Every::Never)][kind]
     }
 
     /// Is output `kind` due at the current step? Advances interval schedules.
@@ -484,7 +534,7 @@ impl Runner {
     }
 
     fn advance_schedules(&mut self) {
-        for k in 0..3 {
+        for k in 0..4 {
             let _ = self.due(k);
         }
     }
@@ -592,6 +642,11 @@ impl Runner {
             }
             if self.due(CSV) || (finished && self.state.last_step[CSV] != self.scenario.sim.step_count) {
                 self.write_csv_row()?;
+            }
+            if self.scenario.output.contacts.is_some()
+                && (self.due(CONTACTS) || (finished && self.state.last_step[CONTACTS] != self.scenario.sim.step_count))
+            {
+                self.write_contacts()?;
             }
             let ck_due = self.due(CKPT);
             let signal = stop.load(Ordering::SeqCst);

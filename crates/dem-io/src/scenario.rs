@@ -747,13 +747,14 @@ pub(crate) fn located_plugin_error(src: &Source, path: Vec<Seg>, err: &anyhow::E
 
 /// A plugin's validation message as "key `k`: ..." when the key it names was found.
 fn plugin_message(msg: &str, located: &Option<(Vec<Seg>, std::ops::Range<usize>)>, fallback: &str) -> String {
+    if msg.starts_with("key `") {
+        return msg.to_string();
+    }
     let key = match located.as_ref().and_then(|(p, _)| p.last()) {
         Some(Seg::Key(k)) => k.clone(),
         _ => return format!("key `{fallback}`: {msg}"),
     };
-    if msg.starts_with("key `") {
-        msg.to_string()
-    } else if msg.starts_with(&format!("`{key}`")) || msg.starts_with(&format!("`rolling.{key}`")) {
+    if msg.starts_with(&format!("`{key}`")) || msg.starts_with(&format!("`rolling.{key}`")) {
         format!("key {msg}")
     } else {
         format!("key `{key}`: {msg}")

@@ -263,4 +263,14 @@ pub const KEYS: &[(&str, &str, &str, &str, &str)] = &[
         "end and SIGINT/SIGTERM only",
         "checkpoint.ckpt (atomic rewrite)",
     ),
+    (
+        "[output]",
+        "contacts_every / contacts_interval",
+        "steps / s",
+        "none",
+        "the contact network (contacts_SSSSSSSSS.vtu, lines between contacting centres with the normal and tangential \
+         force) and the particle and contact dumps `dem cg` reads (cg_particles_SSSSSSSSS.csv, cg_contacts_SSSSSSSSS.csv), \
+         also at the last step",
+    ),
+    ("[output]", "contacts_at_end", "-", "false", "the contact network and `dem cg` dumps at the last step only"),
 ];

@@ -73,6 +73,16 @@ pub struct OutputSpec {
     /// Checkpoint every this much simulated time (s).
     #[serde(default)]
     pub checkpoint_interval: Option<f64>,
+    /// Contact network (VTU lines) and `dem cg` dumps every N steps, and at the last step
+    /// (default: none).
+    #[serde(default)]
+    pub contacts_every: Option<u64>,
+    /// Contact network and `dem cg` dumps every this much simulated time (s).
+    #[serde(default)]
+    pub contacts_interval: Option<f64>,
+    /// Contact network and `dem cg` dumps at the last step only (default false).
+    #[serde(default)]
+    pub contacts_at_end: bool,
 }
 
 /// How often one kind of output is written.
@@ -136,6 +146,9 @@ pub struct OutputPlan {
     pub csv: Every,
     /// Checkpoints.
     pub checkpoint: Every,
+    /// Contact networks and `dem cg` dumps (`None`: not written; `Some(Every::Never)`: at the
+    /// last step only).
+    pub contacts: Option<Every>,
 }
 
 /// One `{ key = value }` entry as the externally tagged plugin it names; the error names the
@@ -353,6 +366,16 @@ pub(super) fn stages_and_output(src: &Source, spec: &ScenarioFile) -> Result<(Ve
             "checkpoint_interval",
             Every::Never,
         )?,
+        contacts: match every(
+            o.contacts_every,
+            o.contacts_interval,
+            "contacts_every",
+            "contacts_interval",
+            Every::Never,
+        )? {
+            Every::Never if !o.contacts_at_end => None,
+            c => Some(c),
+        },
     };
     Ok((stages, output))
 }
