@@ -61,6 +61,24 @@ fn die_program_runs_its_stages_and_resumes_to_the_same_bits() {
     let top = rd["bed_top"].as_f64().unwrap();
     assert!(top > 0.001 && top < 0.012, "bed top {top} m");
     assert!(rd["end_stress"].as_f64().unwrap().is_finite());
+    // the monitors: the servo held 2 kPa on average over the hold stage, and the platen did
+    // positive work on the sample while crushing it
+    let mean = rd["hold_stress_mean"].as_f64().unwrap();
+    let (lo, hi) = (rd["hold_stress_min"].as_f64().unwrap(), rd["hold_stress_max"].as_f64().unwrap());
+    // (the PI servo overshoots to about 3 kPa when the platen meets the bed, then settles:
+    // the mean is about 2.4 kPa at this gain)
+    assert!((mean - 2.0e3).abs() < 600.0, "mean stress in the hold {mean} Pa");
+    assert!(lo <= mean && mean <= hi && rd["hold_stress_std"].as_f64().unwrap() < 0.5 * mean);
+    let hold_time = stages[2]["end_time"].as_f64().unwrap() - stages[1]["end_time"].as_f64().unwrap();
+    let integral = rd["hold_stress_integral"].as_f64().unwrap();
+    assert!(
+        (integral / hold_time / mean - 1.0).abs() < 1e-3,
+        "∫σ dt / T = {} vs mean {mean}",
+        integral / hold_time
+    );
+    let work = rd["crush_power_integral"].as_f64().unwrap();
+    println!("hold: σ̄ = {mean:.1} Pa ({lo:.1} to {hi:.1}); crush work {work:e} J");
+    assert!(work > 0.0, "work done by the platen {work} J");
     // the die was removed: no force on it after the unconfined stage began
     let series = std::fs::read_to_string(full.join("series.csv")).unwrap();
     let t_unconf = stages[3]["end_time"].as_f64().unwrap();

@@ -38,9 +38,11 @@
 
 mod actions;
 mod conditions;
+pub mod monitor;
 
 pub use actions::{RecordReading, RemoveWall, RestoreWall, SetTimeStep};
 pub use conditions::{ParticleCount, PeakPassed, WallForceCondition, WallStrain, WallStressCondition, WallTravel};
+pub use monitor::{Monitor, MonitorState};
 
 use crate::law::ParamDoc;
 use crate::{Simulation, Vec3};

@@ -54,6 +54,8 @@ pub struct RunState {
     pub readings: dem_core::stage::Readings,
     /// State of each `until` condition of the current stage (start values, running maxima).
     pub condition_state: Vec<Vec<f64>>,
+    /// State of each monitor of the current stage (running mean, variance, extremes, integral).
+    pub monitor_state: Vec<Vec<f64>>,
 }
 
 /// The complete state of a run at a step boundary.

@@ -255,7 +255,7 @@ impl Runner {
         program::replay(&sc.stages, &state, &mut sc.sim, t0)?;
         ck.restore(&mut sc.sim)?;
         let program = match sc.stages.get(state.stage) {
-            Some(st) => Program::resume(st, &sc.sim, &state.condition_state)?,
+            Some(st) => Program::resume(st, &sc.sim, &state.condition_state, &state.monitor_state)?,
             None => Program::default(),
         };
         let lock = open_out(out)?;
@@ -480,6 +480,7 @@ impl Runner {
         check_finite_state(&self.scenario.sim, &self.out.join(CHECKPOINT).display().to_string())?;
         self.flush_csv()?;
         self.state.condition_state = self.program.states();
+        self.state.monitor_state = self.program.monitor_states();
         let sc = &self.scenario;
         self.state.last_step[CKPT] = sc.sim.step_count;
         let ck = Checkpoint::capture(
@@ -547,6 +548,7 @@ impl Runner {
         let n = sim.step_count - self.state.stage_start_step;
         let t = sim.time - self.state.stage_start_time;
         let clock = StageClock { steps: n, time: t };
+        self.program.sample(&self.scenario.stages[self.state.stage], sim, sim.dt)?;
         if let Some(why) = self.program.check(sim, &clock)? {
             return Ok(Some(why));
         }
@@ -692,6 +694,7 @@ impl Runner {
     fn next_stage(&mut self, why: String) -> anyhow::Result<()> {
         let k = self.state.stage;
         let sc = &mut self.scenario;
+        self.program.finish(&sc.stages[k], &mut self.state.readings);
         program::end(&sc.stages[k], &mut sc.sim, &mut self.state.readings)?;
         let sim = &sc.sim;
         let name = sc.stages[k].name.clone();

@@ -47,7 +47,8 @@ impl StageAction for RestoreWall {
 /// `record = { name, quantity, wall?, normal?, area?, id? }`: stores a reading under `name`
 /// in the run's readings (summary.json). Quantities: `time` (s), `step`, `particles`,
 /// `kinetic_energy` (J); with `wall`: `wall_force` (N, compressive), `wall_stress` (Pa),
-/// `wall_x`, `wall_y`, `wall_z` (reference point, m); with `id` (a particle's stable id):
+/// `wall_x`, `wall_y`, `wall_z` (reference point, m), `wall_fx`, `wall_fy`, `wall_fz` (the
+/// force of the particles on the wall, N, world axes); with `id` (a particle's stable id):
 /// `particle_x`, `particle_y`, `particle_z` (centre, m), `particle_vx`, `particle_vy`,
 /// `particle_vz` (m/s).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -72,7 +73,7 @@ pub struct RecordReading {
 }
 
 /// Quantities [`RecordReading`] knows.
-pub const QUANTITIES: [&str; 15] = [
+pub const QUANTITIES: [&str; 18] = [
     "time",
     "step",
     "particles",
@@ -82,6 +83,9 @@ pub const QUANTITIES: [&str; 15] = [
     "wall_x",
     "wall_y",
     "wall_z",
+    "wall_fx",
+    "wall_fy",
+    "wall_fz",
     "particle_x",
     "particle_y",
     "particle_z",
@@ -119,7 +123,8 @@ impl RecordReading {
         }
     }
 
-    fn value(&self, sim: &Simulation) -> anyhow::Result<f64> {
+    /// The quantity's current value (see the type's docs for the units).
+    pub(crate) fn value(&self, sim: &Simulation) -> anyhow::Result<f64> {
         let k = self.particle(sim)?;
         let pk = || k.context("key `id` missing");
         if let Some(rest) = self.quantity.strip_prefix("particle_") {
@@ -150,6 +155,11 @@ impl RecordReading {
             "wall_x" => p()?.position(sim)?.x,
             "wall_y" => p()?.position(sim)?.y,
             "wall_z" => p()?.position(sim)?.z,
+            "wall_fx" | "wall_fy" | "wall_fz" => {
+                let i = p()?.index(sim)?;
+                let f = sim.wall_loads.get(i).map(|l| l.force).unwrap_or_default();
+                f[(self.quantity.as_bytes()[6] - b'x') as usize]
+            }
             q => bail!(
                 "key `quantity` = \"{q}\"; allowed: {}",
                 QUANTITIES.iter().map(|q| format!("\"{q}\"")).collect::<Vec<_>>().join(", ")
@@ -240,7 +250,7 @@ inventory::submit! {
         summary: "Stores a reading in the run's readings (summary.json `readings`).",
         params: &[
             ParamDoc { name: "name", unit: "-", default: "", doc: "name of the reading" },
-            ParamDoc { name: "quantity", unit: "-", default: "", doc: "time, step, particles, kinetic_energy, wall_force (N), wall_stress (Pa), wall_x, wall_y, wall_z (m), particle_x, particle_y, particle_z (m), particle_vx, particle_vy, particle_vz (m/s)" },
+            ParamDoc { name: "quantity", unit: "-", default: "", doc: "time, step, particles, kinetic_energy, wall_force (N), wall_stress (Pa), wall_x, wall_y, wall_z (m), wall_fx, wall_fy, wall_fz (N), particle_x, particle_y, particle_z (m), particle_vx, particle_vy, particle_vz (m/s)" },
             ParamDoc { name: "wall", unit: "-", default: "", doc: "the wall, for wall quantities" },
             ParamDoc { name: "normal", unit: "-", default: "the wall's normal", doc: "unit normal towards the particles" },
             ParamDoc { name: "area", unit: "m²", default: "the wall's area", doc: "area for wall_stress, > 0" },

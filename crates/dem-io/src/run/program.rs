@@ -23,7 +23,7 @@
 use crate::checkpoint::RunState;
 use crate::scenario::Stage;
 use anyhow::Context;
-use dem_core::stage::{ActionContext, Readings, StageClock, StageCondition};
+use dem_core::stage::{ActionContext, MonitorState, Readings, StageClock, StageCondition};
 use dem_core::{Simulation, StageAction};
 use std::sync::Arc;
 
@@ -31,6 +31,7 @@ use std::sync::Arc;
 #[derive(Default)]
 pub(crate) struct Program {
     conditions: Vec<Box<dyn StageCondition>>,
+    monitors: Vec<MonitorState>,
 }
 
 fn run_actions(
@@ -73,11 +74,40 @@ impl Program {
             c.start(sim)
                 .with_context(|| format!("stage `{}`, until: {}", stage.name, c.describe()))?;
         }
-        Ok(Self { conditions })
+        let monitors = stage
+            .monitor
+            .iter()
+            .map(|m| {
+                m.start(sim)
+                    .with_context(|| format!("stage `{}`, monitor `{}`", stage.name, m.0.name))
+            })
+            .collect::<anyhow::Result<_>>()?;
+        Ok(Self { conditions, monitors })
+    }
+
+    /// Samples the stage's monitors after a step of length `dt` (s).
+    pub(crate) fn sample(&mut self, stage: &Stage, sim: &Simulation, dt: f64) -> anyhow::Result<()> {
+        for (m, st) in stage.monitor.iter().zip(&mut self.monitors) {
+            m.sample(sim, st, dt)
+                .with_context(|| format!("stage `{}`, monitor `{}`", stage.name, m.0.name))?;
+        }
+        Ok(())
+    }
+
+    /// Stores the monitors' summaries in `readings` (at the end of the stage).
+    pub(crate) fn finish(&self, stage: &Stage, readings: &mut Readings) {
+        for (m, st) in stage.monitor.iter().zip(&self.monitors) {
+            readings.extend(m.readings(st));
+        }
+    }
+
+    /// The monitors' state, for a checkpoint.
+    pub(crate) fn monitor_states(&self) -> Vec<Vec<f64>> {
+        self.monitors.iter().map(MonitorState::to_vec).collect()
     }
 
     /// The conditions of `stage` with the state a checkpoint saved ([`Program::states`]).
-    pub(crate) fn resume(stage: &Stage, sim: &Simulation, states: &[Vec<f64>]) -> anyhow::Result<Self> {
+    pub(crate) fn resume(stage: &Stage, sim: &Simulation, states: &[Vec<f64>], monitor_states: &[Vec<f64>]) -> anyhow::Result<Self> {
         let mut conditions = build_conditions(stage, sim)?;
         if states.len() != conditions.len() {
             anyhow::bail!(
@@ -91,7 +121,19 @@ impl Program {
             c.set_state(s)
                 .with_context(|| format!("checkpoint: stage `{}`, until: {}", stage.name, c.describe()))?;
         }
-        Ok(Self { conditions })
+        if monitor_states.len() != stage.monitor.len() {
+            anyhow::bail!(
+                "checkpoint: {} saved monitors, stage `{}` has {}",
+                monitor_states.len(),
+                stage.name,
+                stage.monitor.len()
+            );
+        }
+        let monitors = monitor_states
+            .iter()
+            .map(|s| MonitorState::from_slice(s))
+            .collect::<anyhow::Result<_>>()?;
+        Ok(Self { conditions, monitors })
     }
 
     /// After a step: why the stage ends, if one of its conditions holds (the first in the

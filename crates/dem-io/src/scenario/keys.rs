@@ -228,6 +228,15 @@ pub const KEYS: &[(&str, &str, &str, &str, &str)] = &[
         "actions run in order when the stage ends, before the next stage's `on_start`",
     ),
     (
+        "[[stage]]",
+        "monitor",
+        "-",
+        "[]",
+        "quantities sampled after every step, `[{ name, quantity, wall?, normal?, area?, id? }, ...]` (the keys of the \
+         `record` action, plus quantity `wall_power`, W: −F·v of a wall); at the stage's end the readings NAME_mean, \
+         NAME_std, NAME_min, NAME_max and NAME_integral (unit × s; for wall_power the work, J)",
+    ),
+    (
         "[[wall]]",
         "name",
         "-",

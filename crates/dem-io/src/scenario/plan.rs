@@ -48,6 +48,10 @@ pub struct StageSpec {
     /// Actions run in order when the stage ends.
     #[serde(default)]
     pub on_end: Vec<toml::Value>,
+    /// Quantities sampled after every step and summarised into readings at the end
+    /// ([`dem_core::stage::monitor`]).
+    #[serde(default)]
+    pub monitor: Vec<dem_core::stage::Monitor>,
 }
 
 /// `[output]`: files written into the output folder and how often. For each kind give
@@ -108,6 +112,8 @@ pub struct Stage {
     pub on_start: Vec<Arc<dyn StageAction>>,
     /// Actions when the stage ends.
     pub on_end: Vec<Arc<dyn StageAction>>,
+    /// Monitors: sampled after every step, summarised into readings at the end.
+    pub monitor: Vec<dem_core::stage::Monitor>,
     /// Name for reports.
     pub name: String,
     /// Upper bound in steps, if given.
@@ -330,6 +336,7 @@ pub(super) fn stages_and_output(src: &Source, spec: &ScenarioFile) -> Result<(Ve
             until,
             on_start,
             on_end,
+            monitor: s.monitor.clone(),
             name,
             steps: s.steps,
             time: s.time,
@@ -389,6 +396,11 @@ pub(super) fn check_stage_plugins(src: &Source, stages: &[Stage], sim: &dem_core
                 let base = at!["stage", i, "until"];
                 let path = src.find_key_under(&base, key).map(|x| x.0).unwrap_or(base);
                 return Err(super::located_plugin_error(src, path, &err, key));
+            }
+        }
+        for (j, m) in st.monitor.iter().enumerate() {
+            if let Err(err) = m.check(sim) {
+                return Err(super::located_plugin_error(src, at!["stage", i, "monitor", j], &err, "monitor"));
             }
         }
         for (list, actions) in [("on_start", &st.on_start), ("on_end", &st.on_end)] {
