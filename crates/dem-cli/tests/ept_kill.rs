@@ -136,6 +136,12 @@ fn check_whole(dir: &Path, what: &str, material: &str) {
         } else if name.ends_with(".vtu") {
             let text = String::from_utf8_lossy(&bytes);
             assert!(text.trim_end().ends_with("</VTKFile>"), "{ctx}: truncated VTU");
+        } else if name.ends_with(".pvd") {
+            let text = String::from_utf8(bytes).expect(&ctx);
+            assert!(text.trim_end().ends_with("</VTKFile>"), "{ctx}: truncated PVD");
+            for f in text.split("file=\"").skip(1).filter_map(|r| r.split('"').next()) {
+                assert!(p.with_file_name(f).is_file(), "{ctx}: lists the missing {f}");
+            }
         } else if name == "material.toml" {
             assert_eq!(String::from_utf8(bytes).unwrap(), material, "{ctx}");
         } else {

@@ -5,10 +5,13 @@
 //! `mass` (kg), `velocity` (m/s), `angular_velocity` (rad/s), `force` (N), `material` (index
 //! into the scenario's `[[material]]` list), `coordination` (contacts with positive overlap).
 //! Walls are triangle meshes with cell data `wall` (index) and `force` (N, total load on the
-//! wall from the particles).
+//! wall from the particles); an infinite plane is drawn as its cross-section with the domain
+//! box ([`plane_box_polygon`]), and a plane that misses the box adds nothing.
 
-use crate::write_atomic;
+use crate::{io_error, write_atomic};
+use dem_core::wall::Wall;
 use dem_core::{Simulation, Vec3};
+use dem_geometry::PlaneWall;
 use std::io;
 use std::path::Path;
 
@@ -181,6 +184,80 @@ pub fn write_particles_vtu(path: &Path, sim: &Simulation) -> anyhow::Result<()> 
 /// Cells of an unstructured grid: connectivity, offsets, VTK cell types.
 type Cells = (Vec<i64>, Vec<i64>, Vec<u8>);
 
+/// The polygon in which the plane through `point` (m) with normal `normal` (any length > 0)
+/// cuts the box `[lo, hi]` (m): its corners, counter-clockwise seen from the side `normal`
+/// points to, each inside the box and on the plane (to rounding). They are the plane's
+/// crossings of the box's 12 edges; a box corner within 10⁻¹² of the box size (and coordinate
+/// magnitude) of the plane counts as on it, so a plane through a face gives that face's four
+/// corners. Empty when the plane misses the box or only touches it at a corner or along an
+/// edge (fewer than three distinct corners), or when `normal` is zero or not finite.
+pub fn plane_box_polygon(point: &Vec3, normal: &Vec3, lo: &Vec3, hi: &Vec3) -> Vec<Vec3> {
+    let len = normal.norm();
+    if !(len > 0.0 && len.is_finite()) {
+        return Vec::new();
+    }
+    let n = normal / len;
+    let corner = |i: usize| Vec3::new([lo.x, hi.x][i & 1], [lo.y, hi.y][(i >> 1) & 1], [lo.z, hi.z][(i >> 2) & 1]);
+    let scale = (hi - lo).norm() + lo.amax().max(hi.amax()) + point.amax();
+    let tol = 1e-12 * scale;
+    // signed distances of the corners, those within `tol` snapped onto the plane
+    let d: Vec<f64> = (0..8)
+        .map(|i| {
+            let x = (corner(i) - point).dot(&n);
+            if x.abs() <= tol {
+                0.0
+            } else {
+                x
+            }
+        })
+        .collect();
+    let mut pts: Vec<Vec3> = Vec::new();
+    let mut add = |p: Vec3| {
+        if !pts.iter().any(|q| (q - p).amax() <= tol) {
+            pts.push(p);
+        }
+    };
+    for (i, &di) in d.iter().enumerate() {
+        if di == 0.0 {
+            add(corner(i));
+        }
+    }
+    for axis in 0..3 {
+        let bit = 1 << axis;
+        for a in (0..8).filter(|a| a & bit == 0) {
+            let (da, db) = (d[a], d[a | bit]);
+            if (da < 0.0 && db > 0.0) || (da > 0.0 && db < 0.0) {
+                let (pa, pb) = (corner(a), corner(a | bit));
+                let mut p = pa + (pb - pa) * (da / (da - db));
+                p[axis] = p[axis].max(lo[axis]).min(hi[axis]);
+                add(p);
+            }
+        }
+    }
+    if pts.len() < 3 {
+        return Vec::new();
+    }
+    let c = pts.iter().fold(Vec3::zeros(), |s, p| s + p) / pts.len() as f64;
+    let (u, v) = dem_geometry::basis(&n);
+    let angle = |p: &Vec3| (p - c).dot(&v).atan2((p - c).dot(&u));
+    pts.sort_by(|a, b| angle(a).total_cmp(&angle(b)));
+    pts
+}
+
+/// The output mesh of a wall: an infinite plane clipped to the box `[lo, hi]` (m) and
+/// triangulated as a fan (empty when it misses the box), any other wall's own
+/// [`Wall::mesh`].
+fn wall_mesh(wall: &dyn Wall, lo: &Vec3, hi: &Vec3) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    match wall.as_any().and_then(|a| a.downcast_ref::<PlaneWall>()) {
+        Some(p) => {
+            let poly = plane_box_polygon(&p.point(), &p.normal, lo, hi);
+            let tris = (1..poly.len().saturating_sub(1) as u32).map(|k| [0, k, k + 1]).collect();
+            (poly, tris)
+        }
+        None => wall.mesh(lo, hi),
+    }
+}
+
 /// The wall mesh arrays: points, cells and cell data.
 fn wall_arrays(sim: &Simulation) -> (Array, Cells, Vec<Array>) {
     let (lo, hi) = (sim.domain.lo, sim.domain.hi);
@@ -191,7 +268,7 @@ fn wall_arrays(sim: &Simulation) -> (Array, Cells, Vec<Array>) {
         if !wall.active() {
             continue;
         }
-        let (v, tris) = wall.mesh(&lo, &hi);
+        let (v, tris) = wall_mesh(wall.as_ref(), &lo, &hi);
         let base = pts.len() as i64;
         pts.extend_from_slice(&v);
         for t in tris {
@@ -230,6 +307,43 @@ pub fn write_walls_vtu(path: &Path, sim: &Simulation) -> anyhow::Result<()> {
     }
     let bytes = grid_bytes(points, cells, Vec::new(), cd, sim.time);
     Ok(write_atomic(path, &bytes)?)
+}
+
+/// Most bytes read looking for the time of a VTU file: its XML header and first array.
+const TIME_READ_LIMIT: u64 = 1 << 20;
+
+/// The simulated time (s) stored in the field data `TimeValue` of a VTU file written by this
+/// module (appended raw data with `UInt64` headers, the time as the first array); only the
+/// file's start is read. Errors name the path.
+pub fn read_vtu_time(path: &Path) -> io::Result<f64> {
+    use std::io::Read;
+    let bad = |why: &str| io::Error::new(io::ErrorKind::InvalidData, format!("{}: {why}", path.display()));
+    let mut head = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(TIME_READ_LIMIT).read_to_end(&mut head))
+        .map_err(|e| io_error("read", path, e))?;
+    let find = |from: usize, pat: &[u8]| -> Option<usize> { head.get(from..)?.windows(pat.len()).position(|w| w == pat).map(|k| from + k) };
+    let tag = find(0, b"Name=\"TimeValue\"").ok_or_else(|| bad("no `TimeValue` field data"))?;
+    let end = find(tag, b"/>").ok_or_else(|| bad("unterminated `TimeValue` array"))?;
+    let at = find(tag, b"offset=\"")
+        .filter(|&k| k < end)
+        .ok_or_else(|| bad("`TimeValue` is not appended data"))?;
+    let digits: String = head
+        .get(at + 8..end)
+        .unwrap_or(&[])
+        .iter()
+        .take_while(|b| b.is_ascii_digit())
+        .map(|&b| b as char)
+        .collect();
+    let offset: usize = digits.parse().map_err(|_| bad("bad `TimeValue` offset"))?;
+    let marker = find(0, b"<AppendedData encoding=\"raw\">").ok_or_else(|| bad("no raw appended data"))?;
+    let blob = find(marker, b"_").ok_or_else(|| bad("no raw appended data"))? + 1;
+    let word = |k: usize| -> Option<u64> { Some(u64::from_le_bytes(head.get(k..k.checked_add(8)?)?.try_into().ok()?)) };
+    let start = blob.checked_add(offset);
+    match (start.and_then(word), start.and_then(|k| word(k.checked_add(8)?))) {
+        (Some(8), Some(t)) => Ok(f64::from_bits(t)),
+        _ => Err(bad("`TimeValue` is not one Float64")),
+    }
 }
 
 /// Writes a PVD collection listing `(time (s), file name relative to the PVD)` entries,

@@ -1,7 +1,9 @@
 //! The files of a sweep, every one written atomically (a temporary name, `fsync`, a rename):
-//! per-run CSVs, `flow_function.csv`, two PNG plots and `summary.json`. A killed `dem ept`
-//! leaves each file either absent, as it was, or complete; a temporary left by a kill is
-//! removed by the next sweep into the folder ([`remove_stale_temporaries`]).
+//! per-run CSVs, `flow_function.csv`, two PNG plots and `summary.json`, and in each run's
+//! snapshot folder the PVD time series of its stage snapshots ([`write_run_pvds`]). Runs are
+//! named by σc in Pa and the seed ([`run_name`]: `run_sc5000_seed1.csv`, `run_sc5000_seed1/`).
+//! A killed `dem ept` leaves each file either absent, as it was, or complete; a temporary left
+//! by a kill is removed by the next sweep into the folder ([`remove_stale_temporaries`]).
 
 use super::store::RUNS_DIR;
 use super::sweep::{Sweep, SweepState};
@@ -28,41 +30,142 @@ fn png_atomic(path: &Path, draw: impl FnOnce(&Path) -> anyhow::Result<()>) -> an
         .with_context(|| format!("{}: cannot write", path.display()))
 }
 
-/// Whether `name` is a file name `dem ept` writes into its output folder (or, with `runs`, into
-/// its `runs/` folder).
-fn ours(name: &str, runs: bool) -> bool {
-    let split = |n: &str, pre: &str, post: &str| n.strip_prefix(pre).and_then(|r| r.strip_suffix(post)).map(str::to_string);
-    let run_like = |mid: Option<String>| {
-        mid.and_then(|m| {
-            m.split_once("_seed")
-                .map(|(a, b)| !a.is_empty() && !b.is_empty() && b.chars().all(|c| c.is_ascii_digit()))
-        })
-        .unwrap_or(false)
-    };
-    if runs {
-        return run_like(split(name, "sc", ".json"));
+/// The name of the run at σc = `sigma_c` (Pa, rounded to whole pascals) and `seed`, shared by
+/// its CSV (`<name>.csv`) and its snapshot folder (`<name>/`): `run_sc5000_seed1`.
+pub fn run_name(sigma_c: f64, seed: u64) -> String {
+    format!("run_sc{sigma_c:.0}_seed{seed}")
+}
+
+/// Name of the PVD time series of a run's particle snapshots, in its snapshot folder.
+pub const PARTICLES_PVD: &str = "particles.pvd";
+
+/// Name of the PVD time series of a run's wall snapshots, in its snapshot folder.
+pub const WALLS_PVD: &str = "walls.pvd";
+
+/// Which files of a folder an entry name belongs to.
+#[derive(Clone, Copy, PartialEq)]
+enum Folder {
+    /// The output folder.
+    Out,
+    /// `runs/`, the stored runs.
+    Runs,
+    /// A run's snapshot folder.
+    Snapshots,
+}
+
+/// Whether `name` has the form `<pre><σc>_seed<digits><post>`.
+fn run_like(name: &str, pre: &str, post: &str) -> bool {
+    name.strip_prefix(pre)
+        .and_then(|r| r.strip_suffix(post))
+        .and_then(|m| m.split_once("_seed"))
+        .is_some_and(|(a, b)| !a.is_empty() && !b.is_empty() && b.chars().all(|c| c.is_ascii_digit()))
+}
+
+/// A stage snapshot of a run's folder, `<stage number>_<stage>_<kind>.vtu` (kind `particles` or
+/// `walls`): the stage number, for ordering.
+fn snapshot_stage(name: &str, kind: &str) -> Option<u32> {
+    let stem = name.strip_suffix(".vtu")?.strip_suffix(kind)?.strip_suffix('_')?;
+    let (num, stage) = stem.split_once('_')?;
+    let ok = !stage.is_empty() && stage.chars().all(|c| c.is_ascii_lowercase() || c == '_');
+    num.parse().ok().filter(|_| ok && num.chars().all(|c| c.is_ascii_digit()))
+}
+
+/// Whether `name` is a file name `dem ept` writes into the folder `folder`.
+fn ours(name: &str, folder: Folder) -> bool {
+    match folder {
+        Folder::Runs => run_like(name, "sc", ".json"),
+        Folder::Snapshots => {
+            name == PARTICLES_PVD
+                || name == WALLS_PVD
+                || snapshot_stage(name, "particles").is_some()
+                || snapshot_stage(name, "walls").is_some()
+        }
+        Folder::Out => {
+            matches!(
+                name,
+                "flow_function.csv" | "flow_function.png" | "unconfined_stress_strain.png" | "summary.json" | "material.toml"
+            ) || run_like(name, "run_sc", ".csv")
+        }
     }
-    matches!(
-        name,
-        "flow_function.csv" | "flow_function.png" | "unconfined_stress_strain.png" | "summary.json" | "material.toml"
-    ) || run_like(split(name, "run_sc", ".csv"))
 }
 
 /// Removes the temporaries of dem ept's own files (`<name>.tmp`, `<name>.png.tmp.png`) that a
-/// killed sweep left in `out` and `out/runs`; any other file is left alone.
+/// killed sweep left in `out`, `out/runs` and the runs' snapshot folders; any other file is
+/// left alone.
 pub fn remove_stale_temporaries(out: &Path) {
-    for (dir, runs) in [(out.to_path_buf(), false), (out.join(RUNS_DIR), true)] {
+    let mut dirs = vec![(out.to_path_buf(), Folder::Out), (out.join(RUNS_DIR), Folder::Runs)];
+    if let Ok(entries) = std::fs::read_dir(out) {
+        dirs.extend(
+            entries
+                .flatten()
+                .filter(|e| run_like(&e.file_name().to_string_lossy(), "run_sc", "") && e.path().is_dir())
+                .map(|e| (e.path(), Folder::Snapshots)),
+        );
+    }
+    for (dir, folder) in dirs {
         let Ok(entries) = std::fs::read_dir(&dir) else {
             continue;
         };
         for e in entries.flatten() {
             let name = e.file_name().to_string_lossy().to_string();
             let base = name.strip_suffix(".tmp").or_else(|| name.strip_suffix(PNG_TMP));
-            if base.is_some_and(|b| ours(b, runs)) && e.path().is_file() {
+            if base.is_some_and(|b| ours(b, folder)) && e.path().is_file() {
                 let _ = std::fs::remove_file(e.path());
             }
         }
     }
+}
+
+/// Removes what an earlier run left in the snapshot folder `dir`: its stage snapshots, PVDs and
+/// their temporaries (nothing else), so that the folder and its PVDs show only the run about
+/// to be computed. The PVDs go first, so that a kill in between never leaves a PVD listing a
+/// removed file. A missing folder is fine.
+pub fn clear_run_folder(dir: &Path) -> anyhow::Result<()> {
+    for pvd in [PARTICLES_PVD, WALLS_PVD] {
+        let p = dir.join(pvd);
+        if p.is_file() {
+            std::fs::remove_file(&p).with_context(|| format!("{}: cannot remove", p.display()))?;
+        }
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        let base = name.strip_suffix(".tmp").unwrap_or(&name);
+        if ours(base, Folder::Snapshots) && e.path().is_file() {
+            std::fs::remove_file(e.path()).with_context(|| format!("{}: cannot remove", e.path().display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes `particles.pvd` and `walls.pvd` into the run's snapshot folder `dir` (atomically):
+/// every stage snapshot there (`<n>_<stage>_particles.vtu`, `<n>_<stage>_walls.vtu`), in stage
+/// order, at the simulated time (s) stored in the file, so that ParaView opens the run as a
+/// time series. A PVD is written only when the folder holds at least one such snapshot.
+pub fn write_run_pvds(dir: &Path) -> anyhow::Result<()> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    let names: Vec<String> = entries
+        .flatten()
+        .filter(|e| e.path().is_file())
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .collect();
+    for (kind, pvd) in [("particles", PARTICLES_PVD), ("walls", WALLS_PVD)] {
+        let mut snaps: Vec<(u32, &String)> = names.iter().filter_map(|n| snapshot_stage(n, kind).map(|k| (k, n))).collect();
+        if snaps.is_empty() {
+            continue;
+        }
+        snaps.sort();
+        let mut entries = Vec::with_capacity(snaps.len());
+        for (_, n) in snaps {
+            entries.push((dem_io::vtu::read_vtu_time(&dir.join(n))?, n.clone()));
+        }
+        dem_io::vtu::write_pvd(&dir.join(pvd), &entries)?;
+    }
+    Ok(())
 }
 
 /// Writes per-run CSVs, `flow_function.csv`, the two PNG plots and `summary.json` into `out`
@@ -79,7 +182,7 @@ pub fn write_outputs(s: &Sweep, out: &Path) -> anyhow::Result<()> {
                 w.stage, w.time, w.height, w.strain, w.sigma_v, w.sigma_h, w.porosity, w.coordination, w.kinetic_energy
             );
         }
-        write_atomic(&out.join(format!("run_sc{:.0}_seed{}.csv", r.sigma_c, r.seed)), csv.as_bytes())?;
+        write_atomic(&out.join(format!("{}.csv", run_name(r.sigma_c, r.seed))), csv.as_bytes())?;
     }
     let mut ff = String::from("sigma_c,sigma_u,ffc,sigma_u_std,sigma_u_cv,n\n");
     for f in &s.flow_function {
@@ -139,17 +242,44 @@ pub fn write_outputs(s: &Sweep, out: &Path) -> anyhow::Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::ours;
+    use super::{ours, run_name, snapshot_stage, Folder};
 
     #[test]
     fn only_our_names_count_as_ours() {
         for n in ["flow_function.csv", "summary.json", "run_sc5000_seed1.csv", "material.toml"] {
-            assert!(ours(n, false), "{n}");
+            assert!(ours(n, Folder::Out), "{n}");
         }
-        assert!(ours("sc0_seed17.json", true));
+        assert!(ours("sc0_seed17.json", Folder::Runs));
         for n in ["notes.csv", "run_sc_seed1.csv", "run_sc5_seedx.csv", "my.tmp"] {
-            assert!(!ours(n, false), "{n}");
+            assert!(!ours(n, Folder::Out), "{n}");
         }
-        assert!(!ours("sc0_seed1.json", false));
+        assert!(!ours("sc0_seed1.json", Folder::Out));
+        for n in [
+            "particles.pvd",
+            "walls.pvd",
+            "1_fill_particles.vtu",
+            "5_failed_walls.vtu",
+            "2_die_removal_walls.vtu",
+        ] {
+            assert!(ours(n, Folder::Snapshots), "{n}");
+        }
+        for n in [
+            "fill_particles.vtu",
+            "x_fill_walls.vtu",
+            "1__walls.vtu",
+            "1_Fill_walls.vtu",
+            "1_fill.vtu",
+            "my.pvd",
+        ] {
+            assert!(!ours(n, Folder::Snapshots), "{n}");
+        }
+        assert_eq!(snapshot_stage("12_unconfined_particles.vtu", "particles"), Some(12));
+        assert_eq!(snapshot_stage("12_unconfined_particles.vtu", "walls"), None);
+    }
+
+    #[test]
+    fn runs_are_named_by_the_stress_in_pascals() {
+        assert_eq!(run_name(5.0e3, 1), "run_sc5000_seed1");
+        assert_eq!(run_name(2.0e4, 17), "run_sc20000_seed17");
     }
 }

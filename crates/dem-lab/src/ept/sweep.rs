@@ -3,7 +3,7 @@
 
 use super::fill::{fill, Fill};
 use super::material::EptMaterial;
-use super::output::{remove_stale_temporaries, write_outputs};
+use super::output::{clear_run_folder, remove_stale_temporaries, run_name, write_outputs, write_run_pvds};
 use super::stages::{run_from_fill, RunResult, Stop, Stopped};
 use super::store;
 use anyhow::Context;
@@ -202,6 +202,7 @@ pub fn run_sweep_until(
         &format!("ept: {} particles in each of {sims} simultaneous runs", m.particles.count),
     )?;
     if let Some(o) = out {
+        distinct_run_names(m)?;
         remove_stale_temporaries(o);
     }
     let mut done: Vec<Option<RunResult>> = jobs
@@ -254,10 +255,25 @@ pub fn run_sweep_until(
                     _ => anyhow::bail!("ept: no fill for seed {seed}"),
                 };
                 let dir = match out {
-                    Some(o) if t.snapshots => Some(o.join(format!("run_sc{ci}_seed{seed}"))),
+                    Some(o) if t.snapshots => Some(o.join(run_name(sc, seed))),
                     _ => None,
                 };
-                let r = run_from_fill(m, f, sc, dir.as_deref(), &stop)?;
+                if let Some(d) = &dir {
+                    clear_run_folder(d)?;
+                }
+                let r = run_from_fill(m, f, sc, dir.as_deref(), &stop);
+                // the time series of the snapshots written, also of a stopped or failed run
+                // (before the run is stored: a stored run always has its PVDs)
+                match (&dir, &r) {
+                    (Some(d), Ok(_)) => write_run_pvds(d)?,
+                    (Some(d), Err(_)) => {
+                        if let Err(e) = write_run_pvds(d) {
+                            tracing::warn!("{e:#}");
+                        }
+                    }
+                    _ => {}
+                }
+                let r = r?;
                 if let Some(o) = out {
                     store::save(o, ci, &fp, &r)?;
                 }
@@ -310,6 +326,25 @@ pub fn run_sweep_until(
         write_outputs(&sweep, o)?;
     }
     Ok(sweep)
+}
+
+/// Refuses (as [`BadInput`](dem_core::BadInput): exit code 2 in the `dem` command) a sweep
+/// whose σc list has two stresses with the same run name ([`run_name`]: rounded to whole
+/// pascals), whose CSVs and snapshot folders would overwrite each other.
+fn distinct_run_names(m: &EptMaterial) -> anyhow::Result<()> {
+    let sc = &m.test.consolidation_stresses;
+    for (i, a) in sc.iter().enumerate() {
+        if let Some(j) = sc[..i].iter().position(|b| run_name(*b, 0) == run_name(*a, 0)) {
+            return Err(dem_core::BadInput(format!(
+                "ept: `test.consolidation_stresses[{i}]` = {a} Pa and [{j}] = {} Pa give the same run files (`{}.csv`); \
+                 allowed: stresses that differ when rounded to whole pascals",
+                sc[j],
+                run_name(*a, m.test.seeds.first().copied().unwrap_or(0))
+            ))
+            .into());
+        }
+    }
+    Ok(())
 }
 
 /// The flow function (a point per σc with at least one finished run, mean over its seeds in
