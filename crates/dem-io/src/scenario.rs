@@ -265,6 +265,12 @@ pub struct RandomSpec {
     /// Attempts per particle before giving up (default 1000).
     #[serde(default)]
     pub max_attempts: Option<u64>,
+    /// Draw all radii first and insert the largest first (default false: each radius is
+    /// drawn just before its particle is placed). Reaches a higher solid fraction before the
+    /// insertion jams, as large spheres find room before the small ones fill the gaps; the
+    /// radii are the same distribution, drawn in another order of the generator.
+    #[serde(default)]
+    pub largest_first: bool,
 }
 
 /// A loaded, validated scenario with its simulation built and ready to step.

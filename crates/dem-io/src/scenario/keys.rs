@@ -154,6 +154,13 @@ pub const KEYS: &[(&str, &str, &str, &str, &str)] = &[
     ),
     (
         "[[particles]]",
+        "random.largest_first",
+        "-",
+        "false",
+        "draw every radius first and insert the largest first: a higher solid fraction before random insertion jams",
+    ),
+    (
+        "[[particles]]",
         "fixed",
         "-",
         "false",

@@ -561,8 +561,16 @@ pub(super) fn make_particles(
             )?;
             ids_fit(rs.count, "random")?;
             let attempts = rs.max_attempts.unwrap_or(1000).max(1);
+            let sorted: Option<Vec<f64>> = rs.largest_first.then(|| {
+                let mut v: Vec<f64> = (0..rs.count).map(|_| radius(&mut rng)).collect();
+                v.sort_by(|a, b| b.total_cmp(a));
+                v
+            });
             for q in 0..rs.count {
-                let r = radius(&mut rng);
+                let r = match &sorted {
+                    Some(v) => v[q],
+                    None => radius(&mut rng),
+                };
                 let mut placed = false;
                 for _ in 0..attempts {
                     let x = Vec3::new(

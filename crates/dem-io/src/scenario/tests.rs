@@ -198,3 +198,42 @@ fn a_relative_wall_file_is_read_from_the_scenario_folder() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `largest_first`: the radii come out in non-increasing order of insertion (ids), from the
+/// same distribution; a packing that jams in draw order is reached.
+#[test]
+fn random_insertion_largest_first_sorts_the_radii_and_packs_denser() {
+    let text = |flag: &str, count: usize| {
+        BASE.replace(
+            "lattice = { lo = [0.0, 0.0, 0.0], hi = [0.01, 0.01, 0.005] }\nradius = 0.001",
+            &format!(
+                "random = {{ lo = [0.0, 0.0, 0.0], hi = [0.01, 0.01, 0.005], count = {count}{flag} }}\nradius_range = [0.0002, 0.0008]"
+            ),
+        )
+    };
+    let sc = load(&text(", largest_first = true", 200)).unwrap();
+    let p = &sc.sim.particles;
+    let mut by_id: Vec<(u64, f64)> = p.id.iter().copied().zip(p.radius.iter().copied()).collect();
+    by_id.sort_by_key(|x| x.0);
+    assert_eq!(by_id.len(), 200);
+    assert!(by_id.windows(2).all(|w| w[0].1 >= w[1].1), "radii not sorted largest first");
+    assert!(by_id.iter().all(|x| (0.0002..=0.0008).contains(&x.1)));
+    // the draw order jams below the count that largest-first reaches
+    let mut n_sorted = 0;
+    for count in (50..=400).step_by(10) {
+        if load(&text(", largest_first = true", count)).is_ok() {
+            n_sorted = count;
+        }
+    }
+    let mut n_plain = 0;
+    for count in (50..=400).step_by(10) {
+        if load(&text("", count)).is_ok() {
+            n_plain = count;
+        }
+    }
+    println!("random insertion fits {n_plain} in draw order, {n_sorted} largest first");
+    assert!(
+        n_plain >= 50 && n_sorted as f64 >= 1.5 * n_plain as f64,
+        "largest first {n_sorted}, draw order {n_plain}"
+    );
+}
