@@ -571,13 +571,7 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     let mut wall_materials = Vec::new();
     for (i, w) in spec.walls.iter().enumerate() {
         let m = lookup(w.material(), at!["wall", i, "material"], "material")?;
-        let wall = w.build(m).map_err(|err| {
-            let msg = format!("{err:#}");
-            let wp = at!["wall", i];
-            let located = backticked(&msg).into_iter().find_map(|k| src.find_key_under(&wp, k));
-            let m = format!("{} (wall[{i}])", plugin_message(&msg, &located, "type"));
-            src.error_at(&located.map(|x| x.0).unwrap_or(wp), m)
-        })?;
+        let wall = w.build(m).map_err(|err| located_plugin_error(src, at!["wall", i], &err, "type"))?;
         walls.push(wall);
         wall_materials.push(m);
     }

@@ -95,7 +95,8 @@ pub const QUANTITIES: [&str; 18] = [
 ];
 
 impl RecordReading {
-    fn probe(&self) -> anyhow::Result<Option<WallProbe>> {
+    /// The wall probe of a wall quantity (`None` for other quantities).
+    pub(crate) fn probe(&self) -> anyhow::Result<Option<WallProbe>> {
         let wall_q = self.quantity.starts_with("wall_");
         match (&self.wall, wall_q) {
             (Some(w), true) => Ok(Some(WallProbe {

@@ -13,9 +13,9 @@
 //! as the time step is constant within a stage unless `set_dt` changes it at its start); the
 //! standard deviation is the population one, from Welford's update (no cancellation).
 
-use super::RecordReading;
+use super::{RecordReading, WallProbe};
 use crate::{Simulation, Vec3};
-use anyhow::bail;
+use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
 /// One monitor of a stage (see the module docs). The keys are those of
@@ -49,9 +49,7 @@ impl Monitor {
             bail!("key `name`: empty; allowed: a non-empty name, the prefix of the readings");
         }
         if self.power() {
-            let mut r = self.0.clone();
-            r.quantity = "wall_x".into();
-            return r.value(sim).map(|_| ());
+            return self.position(sim).map(|_| ());
         }
         self.0.value(sim).map(|_| ()).map_err(|e| {
             if format!("{e:#}").contains("key `quantity`") {
@@ -62,14 +60,15 @@ impl Monitor {
         })
     }
 
-    fn position(&self, sim: &Simulation) -> anyhow::Result<Vec3> {
+    /// The wall of a `wall_power` monitor.
+    fn probe(&self) -> anyhow::Result<WallProbe> {
         let mut r = self.0.clone();
-        let mut x = Vec3::zeros();
-        for (a, q) in ["wall_x", "wall_y", "wall_z"].into_iter().enumerate() {
-            r.quantity = q.into();
-            x[a] = r.value(sim)?;
-        }
-        Ok(x)
+        r.quantity = "wall_x".into();
+        r.probe()?.context("key `wall`: quantity `wall_power` needs the wall's name")
+    }
+
+    fn position(&self, sim: &Simulation) -> anyhow::Result<Vec3> {
+        self.probe()?.position(sim)
     }
 
     /// The state when the stage starts.
@@ -88,13 +87,9 @@ impl Monitor {
     /// Samples the quantity after a step of length `dt` (s).
     pub fn sample(&self, sim: &Simulation, st: &mut MonitorState, dt: f64) -> anyhow::Result<()> {
         let v = if self.power() {
-            let x = self.position(sim)?;
-            let mut r = self.0.clone();
-            let mut f = Vec3::zeros();
-            for (a, q) in ["wall_fx", "wall_fy", "wall_fz"].into_iter().enumerate() {
-                r.quantity = q.into();
-                f[a] = r.value(sim)?;
-            }
+            let probe = self.probe()?;
+            let x = probe.position(sim)?;
+            let f = sim.wall_loads.get(probe.index(sim)?).map(|l| l.force).unwrap_or_default();
             let p = -f.dot(&(x - st.prev)) / dt;
             st.prev = x;
             p

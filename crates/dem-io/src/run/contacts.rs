@@ -30,14 +30,20 @@ pub fn cg_dump_names(step: u64) -> (String, String) {
     (format!("cg_particles_{step:09}.csv"), format!("cg_contacts_{step:09}.csv"))
 }
 
-/// Writes `path` through a temporary file renamed over it.
+/// Writes `path` as [`crate::write_atomic`] does (to [`crate::tmp_path`], synced, renamed;
+/// the temporary file removed on failure), for writers that take a path.
 fn atomically(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    write(&tmp)?;
-    std::fs::rename(&tmp, path).map_err(|e| io_error("rename", &tmp, e))?;
-    Ok(())
+    let tmp = crate::tmp_path(path);
+    let res = write(&tmp).and_then(|_| {
+        std::fs::File::open(&tmp)
+            .and_then(|f| f.sync_all())
+            .map_err(|e| io_error("write", path, e).into())
+    });
+    let res = res.and_then(|_| std::fs::rename(&tmp, path).map_err(|e| io_error("write", path, e).into()));
+    if res.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    res
 }
 
 /// Writes the three files of the current step into `out` (names from [`contacts_vtu_name`]
