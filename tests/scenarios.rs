@@ -31,7 +31,9 @@ fn every_example_scenario_validates() {
             continue;
         }
         let sc = res.unwrap_or_else(|e| panic!("{e}"));
-        assert!(!sc.sim.particles.is_empty(), "{}", p.display());
+        // a scenario may start empty and pour its particles in ([[insertion]])
+        let pours = sc.feed.as_ref().is_some_and(|f| !f.plan.insertions.is_empty());
+        assert!(!sc.sim.particles.is_empty() || pours, "{}", p.display());
         assert!(sc.sim.dt <= sc.stability_limit.0, "{}: dt above the stability limit", p.display());
         n += 1;
     }

@@ -4,8 +4,7 @@
 use crate::runtime::{bond_hook, BondHook, Criterion, Strengths};
 use crate::strength::Strength;
 use crate::timoshenko::TimoshenkoBond;
-use dem_core::bond::BondConfig;
-use dem_core::law::{LawDescriptor, ParamDoc};
+use dem_core::law::ParamDoc;
 use dem_core::SimulationBuilder;
 use serde::{Deserialize, Serialize};
 
@@ -69,111 +68,6 @@ pub struct TimoshenkoBondConfig {
     #[serde(default)]
     pub seed: u64,
 }
-
-/// Parameters of `timoshenko`, for `dem models`.
-pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "youngs_modulus",
-        unit: "Pa",
-        default: "",
-        doc: "bond Young's modulus E_b > 0",
-    },
-    ParamDoc {
-        name: "poisson_ratio",
-        unit: "-",
-        default: "",
-        doc: "bond Poisson ratio, -1 < ν_b < 0.5",
-    },
-    ParamDoc {
-        name: "shear_coefficient",
-        unit: "-",
-        default: "0.9",
-        doc: "Timoshenko shear coefficient κ, 0 < κ ≤ 2",
-    },
-    ParamDoc {
-        name: "radius_multiplier",
-        unit: "-",
-        default: "1",
-        doc: "λ, bond radius λ·min(r_a, r_b), 0 < λ ≤ 2",
-    },
-    ParamDoc {
-        name: "damping",
-        unit: "-",
-        default: "0",
-        doc: "viscous damping ratio per channel, 0 ≤ β ≤ 1",
-    },
-    ParamDoc {
-        name: "shear_stress_factor",
-        unit: "-",
-        default: "1.3333",
-        doc: "c_V in τ = c_V V/A + T r_b/J, 0 ≤ c_V ≤ 2",
-    },
-    ParamDoc {
-        name: "time",
-        unit: "s",
-        default: "0",
-        doc: "bond creation time ≥ 0 (0: at build)",
-    },
-    ParamDoc {
-        name: "materials",
-        unit: "-",
-        default: "[]",
-        doc: "materials bonded (both ends); empty: all",
-    },
-    ParamDoc {
-        name: "contact_radius_multiplier",
-        unit: "-",
-        default: "1",
-        doc: "bond if distance ≤ μ_c (r_a + r_b), 1 ≤ μ_c ≤ 2",
-    },
-    ParamDoc {
-        name: "gap",
-        unit: "m",
-        default: "",
-        doc: "instead of μ_c: bond if distance − r_a − r_b ≤ gap, gap ≥ 0",
-    },
-    ParamDoc {
-        name: "tensile_strength",
-        unit: "Pa",
-        default: "{ law = \"unbreakable\" }",
-        doc: "unbreakable | constant { value } | normal { mean, cov } | weibull { scale, modulus }",
-    },
-    ParamDoc {
-        name: "compressive_strength",
-        unit: "Pa",
-        default: "{ law = \"unbreakable\" }",
-        doc: "as tensile_strength",
-    },
-    ParamDoc {
-        name: "shear_strength",
-        unit: "Pa",
-        default: "{ law = \"unbreakable\" }",
-        doc: "as tensile_strength",
-    },
-    ParamDoc {
-        name: "correlated_strengths",
-        unit: "-",
-        default: "false",
-        doc: "one random number for the three strengths of a bond",
-    },
-    ParamDoc {
-        name: "seed",
-        unit: "-",
-        default: "0",
-        doc: "seed of the per-bond generators (hash of seed and the two ids)",
-    },
-];
-
-/// Descriptor of `timoshenko`.
-pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "bond model",
-    name: "timoshenko",
-    summary: "Timoshenko-beam bond between particle centres (Brown, Chen & Ooi 2014), 12x12 stiffness with shear \
-              coefficient κ, total co-rotational (objective) kinematics, tensile/compressive/shear failure at both \
-              ends, random strengths seeded by the id pair; time-step limit from per-particle stiffness bounds",
-    params: PARAMS,
-};
-dem_core::register_descriptor!(DESCRIPTOR);
 
 fn range(key: &str, x: f64, lo: f64, hi: f64, unit: &str) -> anyhow::Result<()> {
     crate::check_range(key, x, lo, hi, unit)
@@ -280,12 +174,47 @@ impl TimoshenkoBondConfig {
     }
 }
 
-#[typetag::serde(name = "timoshenko")]
-impl BondConfig for TimoshenkoBondConfig {
-    fn validate(&self) -> anyhow::Result<()> {
-        self.check()
+dem_core::plugin! {
+    /// Descriptor of `timoshenko`.
+    pub const DESCRIPTOR = "timoshenko";
+    summary = "Timoshenko-beam bond between particle centres (Brown, Chen & Ooi 2014), 12x12 stiffness with shear \
+                coefficient κ, total co-rotational (objective) kinematics, tensile/compressive/shear failure at both \
+                ends, random strengths seeded by the id pair; time-step limit from per-particle stiffness bounds";
+    params = &[
+        ParamDoc::required("youngs_modulus", "Pa", "1e9", "bond Young's modulus E_b > 0"),
+        ParamDoc::required("poisson_ratio", "-", "0.2", "bond Poisson ratio, -1 < ν_b < 0.5"),
+        ParamDoc::optional("shear_coefficient", "-", "0.9", "Timoshenko shear coefficient κ, 0 < κ ≤ 2"),
+        ParamDoc::optional("radius_multiplier", "-", "1", "λ, bond radius λ·min(r_a, r_b), 0 < λ ≤ 2"),
+        ParamDoc::optional("damping", "-", "0", "viscous damping ratio per channel, 0 ≤ β ≤ 1"),
+        ParamDoc::optional("shear_stress_factor", "-", "1.3333", "c_V in τ = c_V V/A + T r_b/J, 0 ≤ c_V ≤ 2"),
+        ParamDoc::optional("time", "s", "0", "bond creation time ≥ 0 (0: at build)"),
+        ParamDoc::optional("materials", "-", "[]", "materials bonded (both ends); empty: all"),
+        ParamDoc::optional("contact_radius_multiplier", "-", "1", "bond if distance ≤ μ_c (r_a + r_b), 1 ≤ μ_c ≤ 2"),
+        ParamDoc::optional("gap", "m", "none", "instead of μ_c: bond if distance − r_a − r_b ≤ gap, gap ≥ 0").with_example("1e-5"),
+        ParamDoc::optional("tensile_strength", "Pa", "{ law = \"unbreakable\" }", "unbreakable | constant { value } | normal { mean, cov } | weibull { scale, modulus }"),
+        ParamDoc::optional("compressive_strength", "Pa", "{ law = \"unbreakable\" }", "as tensile_strength"),
+        ParamDoc::optional("shear_strength", "Pa", "{ law = \"unbreakable\" }", "as tensile_strength"),
+        ParamDoc::optional("correlated_strengths", "-", "false", "one random number for the three strengths of a bond"),
+        ParamDoc::optional("seed", "-", "0", "seed of the per-bond generators (hash of seed and the two ids)"),
+    ];
+    impl BondConfig for TimoshenkoBondConfig {
+        fn validate(&self) -> anyhow::Result<()> {
+            self.check()
+        }
+        fn attach(&self, builder: &mut SimulationBuilder) -> anyhow::Result<()> {
+            self.attach_to(builder).map(|_| ())
+        }
     }
-    fn attach(&self, builder: &mut SimulationBuilder) -> anyhow::Result<()> {
-        self.attach_to(builder).map(|_| ())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dem_core::bond::BondModel;
+
+    /// The runtime model reports the name under which its configuration is registered.
+    #[test]
+    fn runtime_name_is_the_registered_name() {
+        assert_eq!(TimoshenkoBondConfig::new(1e9, 0.2, 1.0).model().name(), DESCRIPTOR.name);
     }
 }

@@ -561,6 +561,13 @@ impl<M: BondModel, R: FailureRule<M>> ForceHook for BondHook<M, R> {
     fn drain_events(&mut self, out: &mut Vec<HookEvent>) {
         self.set.drain_events(&self.name, out)
     }
+    fn has_snapshot(&self) -> bool {
+        true
+    }
+    /// The bonds, intact and broken, as VTU lines ([`crate::vtu::bonds_vtu`], binary).
+    fn snapshot_vtu(&self, particles: &Particles, domain: &Domain, time: f64) -> anyhow::Result<Vec<u8>> {
+        crate::vtu::bonds_vtu(&self.set, particles, domain, time, crate::vtu::VtuEncoding::Binary)
+    }
 }
 
 /// Creates a bond set for `model` with failure rule `rule` on the builder's particles and

@@ -64,6 +64,11 @@ pub(crate) struct EptArgs {
     /// `OUT/runs/` are kept, the rest computed).
     #[arg(long)]
     pub(crate) force: bool,
+    /// Write the stage program of every run (σc, seed) into this folder as a scenario file
+    /// `run_sc<σc>_seed<seed>.toml` with its particle file, and stop: `dem run` on one of them
+    /// gives the bits of that run of the sweep. Edit them to change the protocol.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) write_scenario: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -88,7 +93,9 @@ pub(crate) struct RunArgs {
 
 #[derive(Args, Debug)]
 pub(crate) struct ResumeArgs {
-    /// The checkpoint file (`checkpoint.ckpt` in a run's output folder).
+    /// The checkpoint file (`checkpoint.ckpt` in a run's output folder), a run's output folder
+    /// (its `checkpoint.ckpt` is read), or the output folder of an interrupted `dem ept` sweep
+    /// (it holds `material.toml`): the sweep is continued.
     pub(crate) checkpoint: PathBuf,
     /// Output folder (default: the checkpoint's folder).
     #[arg(long)]

@@ -23,10 +23,36 @@ pub(crate) fn cmd_check(path: &Path) -> anyhow::Result<ExitCode> {
         .map(|(m, n)| format!("{} {n}", m.name))
         .collect();
     println!("particles: {} ({})", sim.particles.len(), mats.join(", "));
+    // particles poured in during the run count in the memory and cost estimates
+    let mut inserted = 0.0;
+    if let Some(f) = &sc.feed {
+        for s in &f.plan.insertions {
+            let src = &s.source;
+            let n = src.expected_count();
+            inserted += n;
+            let rate = match src.rate {
+                dem_geometry::insertion::Rate::Mass(r) => format!("{r} kg/s"),
+                dem_geometry::insertion::Rate::Number(r) => format!("{r} particles/s"),
+            };
+            println!(
+                "insertion `{}`: template `{}` ({}), {rate} over [{}, {}] s, about {n:.0} particles, a batch every {} steps",
+                s.name, f.plan.templates[s.template].name, sim.materials[s.material as usize].name, src.start, src.end, src.every
+            );
+        }
+        for d in &f.plan.deletions {
+            let until = if d.end.is_finite() {
+                format!("until {} s", d.end)
+            } else {
+                "to the end".into()
+            };
+            println!("deletion `{}`: from {} s {until}", d.name, d.start);
+        }
+    }
+    let n_max = sim.particles.len() as f64 + inserted;
     println!("walls: {}, contact laws: {}", sim.walls.len(), sim.laws.len());
     println!(
         "memory: about {} estimated for the run (limit {}; {} overrides it)",
-        dem_core::guard::human_bytes(sim.particles.len() as f64 * dem_core::guard::BYTES_PER_PARTICLE),
+        dem_core::guard::human_bytes(n_max * dem_core::guard::BYTES_PER_PARTICLE),
         dem_core::guard::human_bytes(dem_core::guard::memory_limit()),
         dem_core::guard::MEMORY_LIMIT_ENV
     );
@@ -67,10 +93,9 @@ pub(crate) fn cmd_check(path: &Path) -> anyhow::Result<ExitCode> {
         }
         println!("stage {}: `{}` until {} (at most {n} steps)", i + 1, s.name, until.join(" or "));
     }
-    let cost = total as f64 * sim.particles.len() as f64;
+    let cost = total as f64 * n_max;
     println!(
-        "estimated cost: at most {cost:.3e} particle-steps ({total} steps × {} particles; ≈ {:.0} s at 3e6 particle-steps/s)",
-        sim.particles.len(),
+        "estimated cost: at most {cost:.3e} particle-steps ({total} steps × {n_max:.0} particles; ≈ {:.0} s at 3e6 particle-steps/s)",
         cost / 3e6
     );
     println!("ok");

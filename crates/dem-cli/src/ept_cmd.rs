@@ -40,62 +40,68 @@ pub(crate) fn check_ept_out(dir: &Path, text: &str, force: bool) -> anyhow::Resu
     .into())
 }
 
+/// Per run (σc bits, seed): (steps done, planned steps, particles, steps when first seen).
+type RunSteps = std::collections::BTreeMap<(u64, u64), (u64, u64, usize, u64)>;
+
 struct EptBar {
     bar: indicatif::ProgressBar,
+    runs: std::sync::Mutex<RunSteps>,
     t0: Instant,
-    steps: std::sync::Mutex<f64>,
 }
 
 impl dem_lab::ept::Progress for EptBar {
-    fn start(&self, fills: usize, runs: usize) {
-        self.bar.set_length((fills + runs) as u64);
+    fn start(&self, runs: usize) {
+        self.bar.set_message(format!("{runs} run(s)"));
     }
-    fn fill_done(&self, seed: u64, steps: u64, particles: usize, _seconds: f64) {
-        self.add(steps as f64 * particles as f64);
-        self.bar
-            .println(format!("fill of seed {seed} finished ({particles} particles, {steps} steps)"));
-    }
-    fn fill_finished(&self, f: &dem_lab::ept::Fill, _seconds: f64) {
-        let n = f.particles().len();
-        self.add(f.steps as f64 * n as f64);
-        self.bar.println(format!(
-            "fill of seed {} {} ({n} particles, {} steps, {:.3} s simulated)",
-            f.seed,
-            if f.settled { "settled" } else { "NOT settled" },
-            f.steps,
-            f.time
+    fn steps(&self, sigma_c: f64, seed: u64, step: u64, planned: u64, stage: &str, particles: usize) {
+        let Ok(mut m) = self.runs.lock() else { return };
+        let e = m.entry((sigma_c.to_bits(), seed)).or_insert((step, planned, particles, step));
+        e.0 = step;
+        e.1 = planned;
+        e.2 = particles;
+        let (done, total): (u64, u64) = m.values().fold((0, 0), |a, v| (a.0 + v.0, a.1 + v.1));
+        let ps: f64 = m.values().map(|v| (v.0 - v.3) as f64 * v.2 as f64).sum();
+        let rate = ps / self.t0.elapsed().as_secs_f64().max(1e-9);
+        self.bar.set_length(total.max(1));
+        self.bar.set_position(done);
+        self.bar.set_message(format!(
+            "{} particle-steps/s, σc = {sigma_c} Pa: {stage}",
+            crate::run_cmd::human(rate)
         ));
     }
     fn run_reused(&self, r: &dem_lab::RunResult) {
-        self.bar.inc(1);
         self.bar.println(format!(
             "σc = {:>8.1} Pa, seed {}: finished earlier, not recomputed",
             r.sigma_c, r.seed
         ));
     }
     fn run_done(&self, r: &dem_lab::RunResult) {
-        self.add(r.steps as f64 * r.particles as f64);
         self.bar.println(format!(
-            "σc = {:>8.1} Pa, seed {}: σu = {:>8.1} Pa at {:.2} % strain, K0 = {:.2}, fill porosity {:.3}",
+            "σc = {:>8.1} Pa, seed {}: σu = {:>8.1} Pa at {:.2} % strain, K0 = {:.2}, fill porosity {:.3}{}",
             r.sigma_c,
             r.seed,
             r.sigma_u,
             100.0 * r.strain_at_peak,
             r.k0,
-            r.fill_porosity
+            r.fill_porosity,
+            if r.fill_settled { "" } else { " (fill NOT settled)" }
         ));
     }
 }
 
-impl EptBar {
-    fn add(&self, ps: f64) {
-        if let Ok(mut s) = self.steps.lock() {
-            *s += ps;
-            let rate = *s / self.t0.elapsed().as_secs_f64().max(1e-9);
-            self.bar.set_message(format!("{rate:.3e} particle-steps/s"));
+/// `dem ept --write-scenario DIR`: the stage program of every run as a scenario file.
+fn write_scenarios(m: &dem_lab::EptMaterial, dir: &Path) -> anyhow::Result<ExitCode> {
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the folder", dir.display()))?;
+    for &seed in &m.test.seeds {
+        for &sc in &m.test.consolidation_stresses {
+            let p = dem_lab::ept::program(m, sc, seed)?;
+            let name = format!("{}.toml", dem_lab::ept::output::run_name(sc, seed));
+            dem_io::write_atomic(&dir.join(&name), p.scenario.as_bytes())?;
+            dem_io::write_atomic(&dir.join(&p.particles_file), p.particles_csv.as_bytes())?;
+            println!("dem run {}", dir.join(&name).display());
         }
-        self.bar.inc(1);
     }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// `dem ept`: validates the material file (every key, the time step, the memory, the step
@@ -117,6 +123,9 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
     let text = std::fs::read_to_string(&a.material)
         .map_err(|e| InputError(format!("{}: cannot read the material file: {e}", a.material.display())))?;
     let m = dem_lab::EptMaterial::from_str_named(&text, &a.material.display().to_string())?;
+    if let Some(dir) = &a.write_scenario {
+        return write_scenarios(&m, dir);
+    }
     let out = a.out.clone().unwrap_or_else(|| {
         let stem = a
             .material
@@ -133,14 +142,14 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} fills+runs, ETA {eta} ({msg})")
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps of all runs, ETA {eta} ({msg})")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar.enable_steady_tick(Duration::from_millis(500));
     let eb = EptBar {
         bar,
+        runs: std::sync::Mutex::new(Default::default()),
         t0: Instant::now(),
-        steps: std::sync::Mutex::new(0.0),
     };
     let lines = dem_lab::ept::LineProgress;
     let progress: Option<&dyn dem_lab::ept::Progress> = if a.quiet {
@@ -164,7 +173,8 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
             cmd += &format!(" --threads {t}");
         }
         eprintln!(
-            "continue with: {cmd}   (finished runs are kept in {}, the rest are computed)",
+            "continue with: {cmd}   (or: dem resume {}; finished runs are kept in {}, stopped ones resume from their checkpoints)",
+            out.display(),
             out.join("runs").display()
         );
         return Ok(ExitCode::from(u8::try_from(128 + *signal).unwrap_or(255)));

@@ -55,6 +55,24 @@ pub(crate) fn cmd_run(a: RunArgs) -> anyhow::Result<ExitCode> {
 }
 
 pub(crate) fn cmd_resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
+    // the folder of a powder-tester sweep: continue the sweep (finished runs are read back,
+    // stopped ones resume from their checkpoints)
+    if a.checkpoint.is_dir() && a.checkpoint.join("material.toml").is_file() {
+        return crate::ept_cmd::cmd_ept(crate::args::EptArgs {
+            material: a.checkpoint.join("material.toml"),
+            out: Some(a.out.clone().unwrap_or_else(|| a.checkpoint.clone())),
+            threads: a.threads,
+            quiet: a.quiet,
+            force: a.force,
+            write_scenario: None,
+        });
+    }
+    // the folder of a run: its checkpoint, output in the same folder
+    let mut a = a;
+    if a.checkpoint.is_dir() && a.checkpoint.join(dem_io::run::CHECKPOINT).is_file() {
+        a.out.get_or_insert_with(|| a.checkpoint.clone());
+        a.checkpoint = a.checkpoint.join(dem_io::run::CHECKPOINT);
+    }
     set_threads(a.threads)?;
     let ck = dem_io::checkpoint::read(&a.checkpoint).map_err(|e| InputError(format!("{e:#}")))?;
     let out = match &a.out {

@@ -144,6 +144,14 @@ fn check_whole(dir: &Path, what: &str, material: &str) {
             }
         } else if name == "material.toml" {
             assert_eq!(String::from_utf8(bytes).unwrap(), material, "{ctx}");
+        } else if name.ends_with(".toml") {
+            // a run's program and the runner's copy of it
+            let text = String::from_utf8(bytes).expect(&ctx);
+            assert!(text.contains("[[stage]]"), "{ctx}: not a stage program");
+        } else if name == "checkpoint.ckpt" {
+            dem_io::checkpoint::read(p).unwrap_or_else(|e| panic!("{ctx}: {e:#}"));
+        } else if name == "dem.lock" {
+            // the lock of a killed runner (its pid); the next run takes it over
         } else {
             panic!("{ctx}: unexpected file");
         }

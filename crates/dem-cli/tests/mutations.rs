@@ -3,9 +3,10 @@
 //! arrays shortened, never make `dem` panic, hang or exit with anything but 0, 2 or 3.
 //!
 //! How it works:
-//! - Three small valid base scenarios ([`BASES`], in `tests/mutation_bases/`: a lattice bed on a floor, a periodic shear
+//! - Four small valid base scenarios ([`BASES`], in `tests/mutation_bases/`: a lattice bed on a floor, a periodic shear
 //!   cell with two stages and a moving lid, a cohesive die with a cylinder, a disc platen and a
-//!   rigid material), each of at most a few thousand particle-steps.
+//!   rigid material, a pour from a size distribution with an outlet), each of at most a few
+//!   thousand particle-steps.
 //! - A seeded generator (SplitMix64, seed `DEM_MUTATIONS_SEED`, default [`SEED`]; a failure
 //!   report names the seed and case number, so every case can be replayed) applies one to
 //!   three mutations to the parsed TOML tree of a base (see [`Mutation`]) and writes the result
@@ -66,10 +67,11 @@ const RUN_MAX_PARTICLE_STEPS: f64 = 3e5;
 const MAX_TIMEOUTS: usize = 6;
 
 /// Base scenarios: (name, text). Each must pass `dem check` and `dem run` (tested below).
-const BASES: [(&str, &str); 3] = [
+const BASES: [(&str, &str); 4] = [
     ("lattice_bed", LATTICE_BED),
     ("periodic_shear", PERIODIC_SHEAR),
     ("cohesive_die", COHESIVE_DIE),
+    ("pour_psd", POUR_PSD),
 ];
 
 const LATTICE_BED: &str = include_str!("mutation_bases/lattice_bed.toml");
@@ -77,6 +79,8 @@ const LATTICE_BED: &str = include_str!("mutation_bases/lattice_bed.toml");
 const PERIODIC_SHEAR: &str = include_str!("mutation_bases/periodic_shear.toml");
 
 const COHESIVE_DIE: &str = include_str!("mutation_bases/cohesive_die.toml");
+
+const POUR_PSD: &str = include_str!("mutation_bases/pour_psd.toml");
 
 /// SplitMix64: small, seedable, good enough to pick mutations.
 struct Rng(u64);
@@ -198,6 +202,16 @@ const KEYS: &[&str] = &[
     "friction",
     "kn",
     "min_time",
+    "template",
+    "region",
+    "mass_rate",
+    "number_rate",
+    "start",
+    "end",
+    "every",
+    "diameter",
+    "psd",
+    "passing",
 ];
 
 /// Names a string may become.
@@ -219,6 +233,10 @@ const NAMES: &[&str] = &[
     "servo",
     "none",
     "constant",
+    "mass",
+    "number",
+    "box",
+    "beads",
 ];
 
 /// A replacement for a number: the interesting values of the issue plus scalings of `x`.

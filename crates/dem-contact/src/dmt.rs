@@ -18,7 +18,7 @@ use crate::cohesive_common::{check_nonneg, deformable, rayleigh_limit};
 use crate::damping::{beta, TWO_SQRT_5_6};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
 use crate::tangential::{mindlin_loading_ratio, spring_coulomb_scaled, TangentialHistory};
-use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
+use dem_core::law::{ContactModel, LawAdapter, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
 use dem_core::{Contact, ContactForce, Vec3};
 use serde::{Deserialize, Serialize};
@@ -42,51 +42,6 @@ pub struct DmtConfig {
     #[serde(default)]
     pub tangential_history: TangentialHistory,
 }
-
-/// Parameters of `dmt`, for `dem models`.
-pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "work_of_adhesion",
-        unit: "J/m^2",
-        default: "",
-        doc: "work of adhesion w ≥ 0 (= 2γ for identical surfaces; not the surface energy γ)",
-    },
-    ParamDoc {
-        name: "restitution",
-        unit: "-",
-        default: "",
-        doc: "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1",
-    },
-    ParamDoc {
-        name: "friction",
-        unit: "-",
-        default: "0",
-        doc: "sliding friction μ ≥ 0; limit μ (F + 4π w R*)",
-    },
-    ParamDoc {
-        name: "rolling",
-        unit: "-",
-        default: "{ model = \"none\" }",
-        doc: "rolling resistance limited by N_eff: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }",
-    },
-    ParamDoc {
-        name: "tangential_history",
-        unit: "-",
-        default: "\"rescaled\"",
-        doc: "\"rescaled\" (force kept while S_t grows, scaled with S_t while it shrinks: energy-consistent) | \"total\" (−S_t(δ) ξ)",
-    },
-];
-
-/// Descriptor of `dmt`.
-pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "contact law",
-    name: "dmt",
-    summary: "DMT adhesive elastic contact (Derjaguin, Muller & Toporov 1975): Hertz force minus the constant \
-              pull-off 2π w R* (w the work of adhesion); Mindlin tangential with the LAMMPS critical force; E and ν \
-              from the materials; stability limit: the Rayleigh time",
-    params: PARAMS,
-};
-dem_core::register_descriptor!(DESCRIPTOR);
 
 impl DmtConfig {
     /// Checks every range; the message names the key and the allowed range.
@@ -117,13 +72,26 @@ impl DmtConfig {
     }
 }
 
-#[typetag::serde(name = "dmt")]
-impl ContactLawConfig for DmtConfig {
-    fn validate(&self) -> anyhow::Result<()> {
-        self.check()
-    }
-    fn build(&self, a: &Material, b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
-        Ok(Box::new(LawAdapter(self.law(a, b)?)))
+dem_core::plugin! {
+    /// Descriptor of `dmt`.
+    pub const DESCRIPTOR = "dmt";
+    summary = "DMT adhesive elastic contact (Derjaguin, Muller & Toporov 1975): Hertz force minus the constant \
+                pull-off 2π w R* (w the work of adhesion); Mindlin tangential with the LAMMPS critical force; E and ν \
+                from the materials; stability limit: the Rayleigh time";
+    params = &[
+        ParamDoc::required("work_of_adhesion", "J/m^2", "0.05", "work of adhesion w ≥ 0 (= 2γ for identical surfaces; not the surface energy γ)"),
+        ParamDoc::required("restitution", "-", "0.5", "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1"),
+        ParamDoc::optional("friction", "-", "0", "sliding friction μ ≥ 0; limit μ (F + 4π w R*)"),
+        ParamDoc::optional("rolling", "-", "{ model = \"none\" }", "rolling resistance limited by N_eff: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }"),
+        ParamDoc::optional("tangential_history", "-", "\"rescaled\"", "\"rescaled\" (force kept while S_t grows, scaled with S_t while it shrinks: energy-consistent) | \"total\" (−S_t(δ) ξ)"),
+    ];
+    impl ContactLawConfig for DmtConfig {
+        fn validate(&self) -> anyhow::Result<()> {
+            self.check()
+        }
+        fn build(&self, a: &Material, b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
+            Ok(Box::new(LawAdapter(self.law(a, b)?)))
+        }
     }
 }
 
@@ -167,7 +135,7 @@ impl PairLaw for Dmt {
     type History = DmtHistory;
 
     fn name(&self) -> &str {
-        "dmt"
+        DESCRIPTOR.name
     }
 
     #[inline(always)]

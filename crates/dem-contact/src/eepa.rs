@@ -59,7 +59,7 @@
 //!   (default; the elastic force is kept while S_t grows and scaled by S_t/S_t,old while it
 //!   shrinks, S_t,old from the overlap of the previous step `delta_prev`, already in the history)
 //!   or `"total"` (F_t = −S_t(δ) ξ on the accumulated displacement, not conservative).
-//! * Rolling: [`rolling_torque`] with F_N = N_eff and Sₙ of the active branch (§1.8).
+//! * Rolling: [`rolling_torque`](crate::rolling::rolling_torque) with F_N = N_eff and Sₙ of the active branch (§1.8).
 //!
 //! # Time step
 //!
@@ -71,7 +71,7 @@ use crate::cohesive_common::{check_nonneg, check_pos, Power};
 use crate::damping::{beta, TWO_SQRT_5_6};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
 use crate::tangential::{rescale_spring, spring_coulomb, TangentialHistory};
-use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
+use dem_core::law::{ContactModel, LawAdapter, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
 use dem_core::{Contact, ContactForce, Vec3};
 use serde::{Deserialize, Serialize};
@@ -189,118 +189,6 @@ impl Default for EepaConfig {
         }
     }
 }
-
-/// Parameters of `eepa`, for `dem models`.
-pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "k1",
-        unit: "N/m^n",
-        default: "4/3 E* R*^(2-n)",
-        doc: "virgin-loading stiffness k1 > 0; absent: from the materials, per contact",
-    },
-    ParamDoc {
-        name: "plasticity_ratio",
-        unit: "-",
-        default: "0.5",
-        doc: "contact plasticity ratio λp = 1 − k1/k2, 0 ≤ λp < 1 (exclusive with k2)",
-    },
-    ParamDoc {
-        name: "k2",
-        unit: "N/m^n",
-        default: "",
-        doc: "unloading stiffness k2 ≥ k1 (only with k1; exclusive with plasticity_ratio)",
-    },
-    ParamDoc {
-        name: "n",
-        unit: "-",
-        default: "1.5",
-        doc: "load/unload exponent, 1 ≤ n ≤ 3",
-    },
-    ParamDoc {
-        name: "x",
-        unit: "-",
-        default: "1.5",
-        doc: "adhesive-branch exponent, 1 ≤ x ≤ 3",
-    },
-    ParamDoc {
-        name: "pull_off_force",
-        unit: "N",
-        default: "0",
-        doc: "magnitude |f0| ≥ 0 of the constant pull-off force; the law adds f0 = −|f0| (attraction)",
-    },
-    ParamDoc {
-        name: "surface_energy",
-        unit: "J/m^2",
-        default: "",
-        doc: "surface energy Δγ ≥ 0: Δf_adh = 3/2 π Δγ a_p (exclusive with k_adh)",
-    },
-    ParamDoc {
-        name: "k_adh",
-        unit: "N/m^x",
-        default: "",
-        doc: "constant adhesive stiffness k_adh ≥ 0 (exclusive with surface_energy)",
-    },
-    ParamDoc {
-        name: "contact_radius",
-        unit: "-",
-        default: "\"geometric\"",
-        doc: "a_p of δp for Δγ: \"geometric\" (walls as half-spaces) | \"hertzian\" (√(R* δp))",
-    },
-    ParamDoc {
-        name: "restitution",
-        unit: "-",
-        default: "",
-        doc: "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1",
-    },
-    ParamDoc {
-        name: "friction",
-        unit: "-",
-        default: "0",
-        doc: "sliding friction μ ≥ 0; limit μ N_eff, N_eff = F_hys − f0 + k_adh δ^x",
-    },
-    ParamDoc {
-        name: "tangential",
-        unit: "-",
-        default: "\"mindlin\"",
-        doc: "\"mindlin\" (κt 8G*√(R*δ)) | \"linear\" (κt n k1 δ^(n−1))",
-    },
-    ParamDoc {
-        name: "tangential_stiffness_multiplier",
-        unit: "-",
-        default: "1 (mindlin), 2/7 (linear)",
-        doc: "κt ≥ 0",
-    },
-    ParamDoc {
-        name: "tangential_history",
-        unit: "-",
-        default: "\"rescaled\"",
-        doc: "\"rescaled\" (force kept while S_t grows, scaled with S_t while it shrinks: energy-consistent) | \"total\" (−S_t(δ) ξ)",
-    },
-    ParamDoc {
-        name: "rolling",
-        unit: "-",
-        default: "{ model = \"none\" }",
-        doc: "rolling resistance limited by N_eff: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }",
-    },
-    ParamDoc {
-        name: "dt_reference_overlap",
-        unit: "-",
-        default: "0.05",
-        doc: "δ_ref / r_min for the stability limit (n ≠ 1), 0 < value ≤ 1",
-    },
-];
-
-/// Descriptor of `eepa`.
-pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "contact law",
-    name: "eepa",
-    summary: "Edinburgh Elasto-Plastic Adhesion (Thakur et al. 2014, Morrissey 2013): hysteretic k1/k2 power-law \
-              spring with constant pull-off f0 and load-dependent adhesion (constant k_adh or surface energy Δγ \
-              through the plastic contact radius); two-variable plastic history; friction and rolling limited by \
-              the adhesion-shifted normal force; stability limit from the k2 branch",
-    params: PARAMS,
-};
-dem_core::register_descriptor!(DESCRIPTOR);
 
 /// Where the virgin-loading stiffness comes from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -439,13 +327,38 @@ impl EepaConfig {
     }
 }
 
-#[typetag::serde(name = "eepa")]
-impl ContactLawConfig for EepaConfig {
-    fn validate(&self) -> anyhow::Result<()> {
-        self.check()
-    }
-    fn build(&self, a: &Material, b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
-        Ok(Box::new(LawAdapter(self.law(a, b)?)))
+dem_core::plugin! {
+    /// Descriptor of `eepa`.
+    pub const DESCRIPTOR = "eepa";
+    summary = "Edinburgh Elasto-Plastic Adhesion (Thakur et al. 2014, Morrissey 2013): hysteretic k1/k2 power-law \
+                spring with constant pull-off f0 and load-dependent adhesion (constant k_adh or surface energy Δγ \
+                through the plastic contact radius); two-variable plastic history; friction and rolling limited by \
+                the adhesion-shifted normal force; stability limit from the k2 branch";
+    params = &[
+        ParamDoc::optional("k1", "N/m^n", "4/3 E* R*^(2-n)", "virgin-loading stiffness k1 > 0; absent: from the materials, per contact").with_example("1e5"),
+        ParamDoc::optional("plasticity_ratio", "-", "0.5", "contact plasticity ratio λp = 1 − k1/k2, 0 ≤ λp < 1 (exclusive with k2)"),
+        ParamDoc::optional("k2", "N/m^n", "none", "unloading stiffness k2 ≥ k1 (only with k1; exclusive with plasticity_ratio)").with_example("2e5"),
+        ParamDoc::optional("n", "-", "1.5", "load/unload exponent, 1 ≤ n ≤ 3"),
+        ParamDoc::optional("x", "-", "1.5", "adhesive-branch exponent, 1 ≤ x ≤ 3"),
+        ParamDoc::optional("pull_off_force", "N", "0", "magnitude |f0| ≥ 0 of the constant pull-off force; the law adds f0 = −|f0| (attraction)"),
+        ParamDoc::optional("surface_energy", "J/m^2", "none", "surface energy Δγ ≥ 0: Δf_adh = 3/2 π Δγ a_p (exclusive with k_adh)").with_example("0.05"),
+        ParamDoc::optional("k_adh", "N/m^x", "0", "constant adhesive stiffness k_adh ≥ 0 (exclusive with surface_energy)").with_example("1e3"),
+        ParamDoc::optional("contact_radius", "-", "\"geometric\"", "a_p of δp for Δγ: \"geometric\" (walls as half-spaces) | \"hertzian\" (√(R* δp))"),
+        ParamDoc::required("restitution", "-", "0.5", "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1"),
+        ParamDoc::optional("friction", "-", "0", "sliding friction μ ≥ 0; limit μ N_eff, N_eff = F_hys − f0 + k_adh δ^x"),
+        ParamDoc::optional("tangential", "-", "\"mindlin\"", "\"mindlin\" (κt 8G*√(R*δ)) | \"linear\" (κt n k1 δ^(n−1))"),
+        ParamDoc::optional("tangential_stiffness_multiplier", "-", "1 (mindlin), 2/7 (linear)", "κt ≥ 0").with_example("0.5"),
+        ParamDoc::optional("tangential_history", "-", "\"rescaled\"", "\"rescaled\" (force kept while S_t grows, scaled with S_t while it shrinks: energy-consistent) | \"total\" (−S_t(δ) ξ)"),
+        ParamDoc::optional("rolling", "-", "{ model = \"none\" }", "rolling resistance limited by N_eff: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }"),
+        ParamDoc::optional("dt_reference_overlap", "-", "0.05", "δ_ref / r_min for the stability limit (n ≠ 1), 0 < value ≤ 1"),
+    ];
+    impl ContactLawConfig for EepaConfig {
+        fn validate(&self) -> anyhow::Result<()> {
+            self.check()
+        }
+        fn build(&self, a: &Material, b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
+            Ok(Box::new(LawAdapter(self.law(a, b)?)))
+        }
     }
 }
 
@@ -658,7 +571,7 @@ impl PairLaw for Eepa {
     type History = EepaHistory;
 
     fn name(&self) -> &str {
-        "eepa"
+        DESCRIPTOR.name
     }
 
     #[inline(always)]

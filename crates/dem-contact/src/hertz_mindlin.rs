@@ -17,7 +17,7 @@
 use crate::damping::{beta, hertz_coefficient};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
 use crate::tangential::{mindlin_loading_ratio, spring_coulomb_scaled, TangentialHistory};
-use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
+use dem_core::law::{ContactModel, LawAdapter, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
 use dem_core::{Contact, ContactForce, Vec3};
 use serde::{Deserialize, Serialize};
@@ -38,46 +38,6 @@ pub struct HertzMindlinConfig {
     #[serde(default)]
     pub tangential_history: TangentialHistory,
 }
-
-/// Parameters of `hertz_mindlin`, for `dem models`.
-pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "restitution",
-        unit: "-",
-        default: "",
-        doc: "coefficient of restitution e, 0 ≤ e ≤ 1",
-    },
-    ParamDoc {
-        name: "friction",
-        unit: "-",
-        default: "0",
-        doc: "sliding friction coefficient μ ≥ 0",
-    },
-    ParamDoc {
-        name: "rolling",
-        unit: "-",
-        default: "{ model = \"none\" }",
-        doc: "rolling resistance: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }",
-    },
-    ParamDoc {
-        name: "tangential_history",
-        unit: "-",
-        default: "\"rescaled\"",
-        doc: "\"rescaled\" (force kept while S_t grows, scaled with S_t while it shrinks: energy-consistent) | \"total\" (−S_t(δ) ξ)",
-    },
-];
-
-/// Descriptor of `hertz_mindlin`.
-pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "contact law",
-    name: "hertz_mindlin",
-    summary: "Hertz normal force with Mindlin no-slip tangential spring (EDEM/LIGGGHTS form) whose force is kept \
-              on loading and rescaled with the stiffness on unloading (energy-consistent, Thornton / LAMMPS \
-              mindlin/rescale); damping from e; E and ν from the materials; stability limit: the Rayleigh time of \
-              the smallest particle",
-    params: PARAMS,
-};
-dem_core::register_descriptor!(DESCRIPTOR);
 
 impl HertzMindlinConfig {
     /// Checks ranges (e in [0, 1], μ ≥ 0, rolling parameters).
@@ -113,20 +73,33 @@ impl HertzMindlinConfig {
     }
 }
 
-#[typetag::serde(name = "hertz_mindlin")]
-impl ContactLawConfig for HertzMindlinConfig {
-    fn validate(&self) -> anyhow::Result<()> {
-        self.check()
-    }
-    fn build(&self, a: &Material, b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
-        let law = self.law(a, b)?;
-        // Without rolling resistance the rolling spring is never used: the 24-byte history
-        // of `HertzMindlinSliding` halves the history memory and its traffic per step.
-        Ok(if matches!(law.rolling, RollingConfig::None) {
-            Box::new(LawAdapter(HertzMindlinSliding(law)))
-        } else {
-            Box::new(LawAdapter(law))
-        })
+dem_core::plugin! {
+    /// Descriptor of `hertz_mindlin`.
+    pub const DESCRIPTOR = "hertz_mindlin";
+    summary = "Hertz normal force with Mindlin no-slip tangential spring (EDEM/LIGGGHTS form) whose force is kept \
+                on loading and rescaled with the stiffness on unloading (energy-consistent, Thornton / LAMMPS \
+                mindlin/rescale); damping from e; E and ν from the materials; stability limit: the Rayleigh time of \
+                the smallest particle";
+    params = &[
+        ParamDoc::required("restitution", "-", "0.5", "coefficient of restitution e, 0 ≤ e ≤ 1"),
+        ParamDoc::optional("friction", "-", "0", "sliding friction coefficient μ ≥ 0"),
+        ParamDoc::optional("rolling", "-", "{ model = \"none\" }", "rolling resistance: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }"),
+        ParamDoc::optional("tangential_history", "-", "\"rescaled\"", "\"rescaled\" (force kept while S_t grows, scaled with S_t while it shrinks: energy-consistent) | \"total\" (−S_t(δ) ξ)"),
+    ];
+    impl ContactLawConfig for HertzMindlinConfig {
+        fn validate(&self) -> anyhow::Result<()> {
+            self.check()
+        }
+        fn build(&self, a: &Material, b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
+            let law = self.law(a, b)?;
+            // Without rolling resistance the rolling spring is never used: the 24-byte history
+            // of `HertzMindlinSliding` halves the history memory and its traffic per step.
+            Ok(if matches!(law.rolling, RollingConfig::None) {
+                Box::new(LawAdapter(HertzMindlinSliding(law)))
+            } else {
+                Box::new(LawAdapter(law))
+            })
+        }
     }
 }
 
@@ -229,7 +202,7 @@ impl PairLaw for HertzMindlinSliding {
     type History = HertzMindlinSlidingHistory;
 
     fn name(&self) -> &str {
-        "hertz_mindlin"
+        DESCRIPTOR.name
     }
 
     #[inline(always)]
@@ -259,7 +232,7 @@ impl PairLaw for HertzMindlin {
     type History = HertzMindlinHistory;
 
     fn name(&self) -> &str {
-        "hertz_mindlin"
+        DESCRIPTOR.name
     }
 
     #[inline(always)]

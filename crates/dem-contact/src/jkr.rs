@@ -45,7 +45,7 @@ use crate::cohesive_common::{check_nonneg, check_pos, deformable, rayleigh_limit
 use crate::damping::{beta, TWO_SQRT_5_6};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
 use crate::tangential::{rescale_spring, spring_coulomb, TangentialHistory};
-use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
+use dem_core::law::{ContactModel, LawAdapter, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
 use dem_core::{Contact, ContactForce, Vec3};
 use serde::{Deserialize, Serialize};
@@ -77,57 +77,6 @@ pub struct JkrConfig {
 fn default_range_radius() -> f64 {
     1.0
 }
-
-/// Parameters of `jkr`, for `dem models`.
-pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "work_of_adhesion",
-        unit: "J/m^2",
-        default: "",
-        doc: "work of adhesion w ≥ 0 (= 2γ for identical surfaces; not the surface energy γ)",
-    },
-    ParamDoc {
-        name: "restitution",
-        unit: "-",
-        default: "",
-        doc: "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1",
-    },
-    ParamDoc {
-        name: "friction",
-        unit: "-",
-        default: "0",
-        doc: "sliding friction μ ≥ 0; limit μ (F + 3π w R*)",
-    },
-    ParamDoc {
-        name: "rolling",
-        unit: "-",
-        default: "{ model = \"none\" }",
-        doc: "rolling resistance limited by N_eff: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }",
-    },
-    ParamDoc {
-        name: "tangential_history",
-        unit: "-",
-        default: "\"rescaled\"",
-        doc: "\"rescaled\" (force kept while S_t grows, scaled with S_t while it shrinks: energy-consistent) | \"total\" (−S_t(δ) ξ)",
-    },
-    ParamDoc {
-        name: "range_radius",
-        unit: "m",
-        default: "1",
-        doc: "largest R* whose break-off overlap δc the interaction range covers, > 0",
-    },
-];
-
-/// Descriptor of `jkr`.
-pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "contact law",
-    name: "jkr",
-    summary: "JKR adhesive elastic contact (Johnson, Kendall & Roberts 1971) with the work of adhesion w; contact \
-              persists to the negative break-off overlap δc; Mindlin tangential with the LAMMPS critical force; \
-              E and ν from the materials; stability limit: the Rayleigh time",
-    params: PARAMS,
-};
-dem_core::register_descriptor!(DESCRIPTOR);
 
 impl JkrConfig {
     /// Checks every range; the message names the key and the allowed range.
@@ -163,13 +112,27 @@ impl JkrConfig {
     }
 }
 
-#[typetag::serde(name = "jkr")]
-impl ContactLawConfig for JkrConfig {
-    fn validate(&self) -> anyhow::Result<()> {
-        self.check()
-    }
-    fn build(&self, a: &Material, b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
-        Ok(Box::new(LawAdapter(self.law(a, b)?)))
+dem_core::plugin! {
+    /// Descriptor of `jkr`.
+    pub const DESCRIPTOR = "jkr";
+    summary = "JKR adhesive elastic contact (Johnson, Kendall & Roberts 1971) with the work of adhesion w; contact \
+                persists to the negative break-off overlap δc; Mindlin tangential with the LAMMPS critical force; \
+                E and ν from the materials; stability limit: the Rayleigh time";
+    params = &[
+        ParamDoc::required("work_of_adhesion", "J/m^2", "0.05", "work of adhesion w ≥ 0 (= 2γ for identical surfaces; not the surface energy γ)"),
+        ParamDoc::required("restitution", "-", "0.5", "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1"),
+        ParamDoc::optional("friction", "-", "0", "sliding friction μ ≥ 0; limit μ (F + 3π w R*)"),
+        ParamDoc::optional("rolling", "-", "{ model = \"none\" }", "rolling resistance limited by N_eff: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }"),
+        ParamDoc::optional("tangential_history", "-", "\"rescaled\"", "\"rescaled\" (force kept while S_t grows, scaled with S_t while it shrinks: energy-consistent) | \"total\" (−S_t(δ) ξ)"),
+        ParamDoc::optional("range_radius", "m", "1", "largest R* whose break-off overlap δc the interaction range covers, > 0"),
+    ];
+    impl ContactLawConfig for JkrConfig {
+        fn validate(&self) -> anyhow::Result<()> {
+            self.check()
+        }
+        fn build(&self, a: &Material, b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
+            Ok(Box::new(LawAdapter(self.law(a, b)?)))
+        }
     }
 }
 
@@ -281,7 +244,7 @@ impl PairLaw for Jkr {
     type History = JkrHistory;
 
     fn name(&self) -> &str {
-        "jkr"
+        DESCRIPTOR.name
     }
 
     #[inline(always)]

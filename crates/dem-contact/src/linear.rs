@@ -7,7 +7,7 @@
 use crate::damping::{beta, linear_coefficient};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
 use crate::tangential::spring_coulomb;
-use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
+use dem_core::law::{ContactModel, LawAdapter, PairLaw, ParamDoc};
 use dem_core::material::Material;
 use dem_core::{Contact, ContactForce, Vec3};
 use serde::{Deserialize, Serialize};
@@ -35,50 +35,6 @@ fn default_kt_ratio() -> f64 {
     2.0 / 7.0
 }
 
-/// Parameters of `linear`.
-pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "kn",
-        unit: "N/m",
-        default: "",
-        doc: "normal stiffness k_n > 0",
-    },
-    ParamDoc {
-        name: "kt_ratio",
-        unit: "-",
-        default: "0.285714",
-        doc: "k_t / k_n, ≥ 0 (2/7 gives equal periods)",
-    },
-    ParamDoc {
-        name: "restitution",
-        unit: "-",
-        default: "",
-        doc: "coefficient of restitution e, 0 ≤ e ≤ 1",
-    },
-    ParamDoc {
-        name: "friction",
-        unit: "-",
-        default: "0",
-        doc: "sliding friction coefficient μ ≥ 0",
-    },
-    ParamDoc {
-        name: "rolling",
-        unit: "-",
-        default: "{ model = \"none\" }",
-        doc: "rolling resistance: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }",
-    },
-];
-
-/// Descriptor of `linear`.
-pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "contact law",
-    name: "linear",
-    summary: "Linear spring-dashpot with tangential spring and Coulomb limit; damping from e (exact for the \
-              unclipped force); stability limit: one fifth of the undamped contact duration π√(m*/k_n)",
-    params: PARAMS,
-};
-dem_core::register_descriptor!(DESCRIPTOR);
-
 impl LinearConfig {
     /// Checks ranges.
     pub fn check(&self) -> anyhow::Result<()> {
@@ -92,20 +48,32 @@ impl LinearConfig {
     }
 }
 
-#[typetag::serde(name = "linear")]
-impl ContactLawConfig for LinearConfig {
-    fn validate(&self) -> anyhow::Result<()> {
-        self.check()
-    }
-    fn build(&self, _a: &Material, _b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
-        self.check()?;
-        Ok(Box::new(LawAdapter(LinearSpringDashpot {
-            kn: self.kn,
-            kt: self.kn * self.kt_ratio,
-            beta: beta(self.restitution),
-            friction: self.friction,
-            rolling: self.rolling,
-        })))
+dem_core::plugin! {
+    /// Descriptor of `linear`.
+    pub const DESCRIPTOR = "linear";
+    summary = "Linear spring-dashpot with tangential spring and Coulomb limit; damping from e (exact for the \
+                unclipped force); stability limit: one fifth of the undamped contact duration π√(m*/k_n)";
+    params = &[
+        ParamDoc::required("kn", "N/m", "1e5", "normal stiffness k_n > 0"),
+        ParamDoc::optional("kt_ratio", "-", "0.285714", "k_t / k_n, ≥ 0 (2/7 gives equal periods)"),
+        ParamDoc::required("restitution", "-", "0.5", "coefficient of restitution e, 0 ≤ e ≤ 1"),
+        ParamDoc::optional("friction", "-", "0", "sliding friction coefficient μ ≥ 0"),
+        ParamDoc::optional("rolling", "-", "{ model = \"none\" }", "rolling resistance: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }"),
+    ];
+    impl ContactLawConfig for LinearConfig {
+        fn validate(&self) -> anyhow::Result<()> {
+            self.check()
+        }
+        fn build(&self, _a: &Material, _b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
+            self.check()?;
+            Ok(Box::new(LawAdapter(LinearSpringDashpot {
+                kn: self.kn,
+                kt: self.kn * self.kt_ratio,
+                beta: beta(self.restitution),
+                friction: self.friction,
+                rolling: self.rolling,
+            })))
+        }
     }
 }
 
@@ -131,7 +99,7 @@ impl PairLaw for LinearSpringDashpot {
     type History = LinearHistory;
 
     fn name(&self) -> &str {
-        "linear"
+        DESCRIPTOR.name
     }
 
     #[inline(always)]

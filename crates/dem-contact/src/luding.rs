@@ -31,7 +31,7 @@
 //!   loading, k₂ otherwise), as recommended for EEPA (§1.6); the damped force may be tensile.
 //! * Tangential linear spring k_t = `kt_ratio`·k₁ with damping 2(−β)√(k_t m*), Coulomb limit
 //!   μ N_eff with N_eff = F_hys − f0 + k_c δ ≥ 0 (Luding's adhesion-shifted limit, §2.4).
-//! * Rolling: [`rolling_torque`] with F_N = N_eff and Sₙ.
+//! * Rolling: [`rolling_torque`](crate::rolling::rolling_torque) with F_N = N_eff and Sₙ.
 //!
 //! # Time step
 //!
@@ -41,7 +41,7 @@ use crate::cohesive_common::{check_nonneg, check_pos, spring_limit};
 use crate::damping::beta;
 use crate::rolling::{rolling_torque_hist, RollingConfig};
 use crate::tangential::spring_coulomb;
-use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
+use dem_core::law::{ContactModel, LawAdapter, PairLaw, ParamDoc};
 use dem_core::material::Material;
 use dem_core::{Contact, ContactForce, Vec3};
 use serde::{Deserialize, Serialize};
@@ -93,81 +93,6 @@ fn default_kt_ratio() -> f64 {
     2.0 / 7.0
 }
 
-/// Parameters of `luding`, for `dem models`.
-pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "k1",
-        unit: "N/m",
-        default: "",
-        doc: "loading stiffness k1 > 0",
-    },
-    ParamDoc {
-        name: "k2_max",
-        unit: "N/m",
-        default: "",
-        doc: "maximum unloading stiffness k̂2 ≥ k1",
-    },
-    ParamDoc {
-        name: "kc",
-        unit: "N/m",
-        default: "0",
-        doc: "adhesive stiffness kc ≥ 0",
-    },
-    ParamDoc {
-        name: "phi_f",
-        unit: "-",
-        default: "",
-        doc: "plastic-overlap depth φf, 0 ≤ φf ≤ 1 (δ*max = k̂2/(k̂2−k1) φf 2R*)",
-    },
-    ParamDoc {
-        name: "pull_off_force",
-        unit: "N",
-        default: "0",
-        doc: "magnitude |f0| ≥ 0 of a constant pull-off force; the law adds f0 = −|f0|",
-    },
-    ParamDoc {
-        name: "adhesive_update",
-        unit: "-",
-        default: "\"consistent\"",
-        doc: "\"consistent\" (quadratic, no jump) | \"constant_k2\" (MercuryDPM/Yade)",
-    },
-    ParamDoc {
-        name: "restitution",
-        unit: "-",
-        default: "",
-        doc: "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1",
-    },
-    ParamDoc {
-        name: "friction",
-        unit: "-",
-        default: "0",
-        doc: "sliding friction μ ≥ 0; limit μ (F_hys − f0 + kc δ)",
-    },
-    ParamDoc {
-        name: "kt_ratio",
-        unit: "-",
-        default: "0.285714",
-        doc: "k_t / k1 ≥ 0",
-    },
-    ParamDoc {
-        name: "rolling",
-        unit: "-",
-        default: "{ model = \"none\" }",
-        doc: "rolling resistance limited by N_eff: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }",
-    },
-];
-
-/// Descriptor of `luding`.
-pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "contact law",
-    name: "luding",
-    summary: "Luding (2008) linear elasto-plastic adhesive contact: k1 loading, history-dependent k2 up to k̂2, \
-              adhesive branch −kc δ with the consistent adhesive update, optional f0; friction and rolling limited \
-              by the adhesion-shifted force; stability limit from k̂2",
-    params: PARAMS,
-};
-dem_core::register_descriptor!(DESCRIPTOR);
-
 impl LudingConfig {
     /// Checks every range; the message names the key and the allowed range.
     pub fn check(&self) -> anyhow::Result<()> {
@@ -202,13 +127,31 @@ impl LudingConfig {
     }
 }
 
-#[typetag::serde(name = "luding")]
-impl ContactLawConfig for LudingConfig {
-    fn validate(&self) -> anyhow::Result<()> {
-        self.check()
-    }
-    fn build(&self, _a: &Material, _b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
-        Ok(Box::new(LawAdapter(self.law()?)))
+dem_core::plugin! {
+    /// Descriptor of `luding`.
+    pub const DESCRIPTOR = "luding";
+    summary = "Luding (2008) linear elasto-plastic adhesive contact: k1 loading, history-dependent k2 up to k̂2, \
+                adhesive branch −kc δ with the consistent adhesive update, optional f0; friction and rolling limited \
+                by the adhesion-shifted force; stability limit from k̂2";
+    params = &[
+        ParamDoc::required("k1", "N/m", "1e4", "loading stiffness k1 > 0"),
+        ParamDoc::required("k2_max", "N/m", "5e4", "maximum unloading stiffness k̂2 ≥ k1"),
+        ParamDoc::optional("kc", "N/m", "0", "adhesive stiffness kc ≥ 0"),
+        ParamDoc::required("phi_f", "-", "0.05", "plastic-overlap depth φf, 0 ≤ φf ≤ 1 (δ*max = k̂2/(k̂2−k1) φf 2R*)"),
+        ParamDoc::optional("pull_off_force", "N", "0", "magnitude |f0| ≥ 0 of a constant pull-off force; the law adds f0 = −|f0|"),
+        ParamDoc::optional("adhesive_update", "-", "\"consistent\"", "\"consistent\" (quadratic, no jump) | \"constant_k2\" (MercuryDPM/Yade)"),
+        ParamDoc::required("restitution", "-", "0.5", "coefficient of restitution e of the viscous damping, 0 ≤ e ≤ 1"),
+        ParamDoc::optional("friction", "-", "0", "sliding friction μ ≥ 0; limit μ (F_hys − f0 + kc δ)"),
+        ParamDoc::optional("kt_ratio", "-", "0.285714", "k_t / k1 ≥ 0"),
+        ParamDoc::optional("rolling", "-", "{ model = \"none\" }", "rolling resistance limited by N_eff: none | constant { mu_r } | epsd { mu_r, eta_r = 0.3 }"),
+    ];
+    impl ContactLawConfig for LudingConfig {
+        fn validate(&self) -> anyhow::Result<()> {
+            self.check()
+        }
+        fn build(&self, _a: &Material, _b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
+            Ok(Box::new(LawAdapter(self.law()?)))
+        }
     }
 }
 
@@ -330,7 +273,7 @@ impl PairLaw for Luding {
     type History = LudingHistory;
 
     fn name(&self) -> &str {
-        "luding"
+        DESCRIPTOR.name
     }
 
     #[inline(always)]

@@ -74,4 +74,15 @@ pub trait ForceHook: Send + Sync {
     /// happened; each event is reported once. The runner calls it after every step and
     /// writes the events to `events.csv`. Default: no events.
     fn drain_events(&mut self, _out: &mut Vec<HookEvent>) {}
+    /// Whether the hook draws its elements (bonds as lines) in the runner's snapshots:
+    /// `bonds_SSSSSSSSS.vtu` beside each `particles_SSSSSSSSS.vtu`, listed in `bonds.pvd`.
+    /// Default false.
+    fn has_snapshot(&self) -> bool {
+        false
+    }
+    /// The hook's elements now as a `.vtu` file (bytes), at simulated time `time` (s); called
+    /// only when [`has_snapshot`](Self::has_snapshot) is true. `domain` gives the periodic axes.
+    fn snapshot_vtu(&self, _particles: &Particles, _domain: &crate::Domain, _time: f64) -> anyhow::Result<Vec<u8>> {
+        anyhow::bail!("hook `{}` draws no snapshot", self.name())
+    }
 }

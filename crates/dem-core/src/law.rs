@@ -17,7 +17,8 @@
 //! the law's interaction range.
 //!
 //! Descriptors ([`LawDescriptor`]) are collected with `inventory` so that `dem models` lists every
-//! law (and wall and bond type) linked into the binary.
+//! law (and wall and bond type) linked into the binary. [`plugin!`](crate::plugin!) writes a
+//! law's descriptor and its `typetag` implementation from one name (guide: `docs/plugins.md`).
 
 use crate::material::Material;
 use crate::particles::Particles;
@@ -25,6 +26,7 @@ use crate::scatter::{scatter_pass, ForceSink};
 use crate::wall::WallPoint;
 use crate::Vec3;
 use rayon::prelude::*;
+use std::marker::PhantomData;
 
 /// Geometry and kinematics of one contact, built by the core for the law.
 ///
@@ -195,7 +197,89 @@ pub trait ContactModel: Send + Sync {
 }
 
 /// Wraps a [`PairLaw`] into a [`ContactModel`] with monomorphic, parallel loops.
+///
+/// Building the model checks the layout of the law's history at compile time
+/// ([`HistoryLayout`]).
 pub struct LawAdapter<L: PairLaw>(pub L);
+
+/// Compile-time layout check of a contact-law history type `H` ([`PairLaw::History`]).
+///
+/// The core keeps a law's histories in one flat `Vec<f64>` per law (a
+/// [`ContactStore`](crate::store::ContactStore) with `stride` `f64`s per contact, also the
+/// checkpoint format) and views it as `&mut [H]` with `bytemuck::cast_slice_mut`. That view is
+/// exact only when `size_of::<H>()` is a whole number of `f64`s and `align_of::<H>() ≤ 8`;
+/// `bytemuck::Pod` (a `#[repr(C)]` struct without padding) is required by the trait bound.
+/// Reading [`WORDS`](Self::WORDS), which [`LawAdapter`] does for every law it wraps, fails to
+/// compile (error E0080, when the binary is built) for any other layout:
+///
+/// ```compile_fail,E0080
+/// use dem_core::law::{ContactModel, LawAdapter, PairLaw};
+/// use dem_core::{Contact, ContactForce};
+///
+/// /// 4 bytes: not a whole number of f64 words.
+/// #[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+/// #[repr(C)]
+/// struct Hist {
+///     /// Largest overlap so far (m), in single precision.
+///     delta_max: f32,
+/// }
+///
+/// struct Law;
+/// impl PairLaw for Law {
+///     type History = Hist;
+///     fn name(&self) -> &str {
+///         "f32_history"
+///     }
+///     fn interact(&self, _c: &Contact, _h: &mut Hist) -> ContactForce {
+///         ContactForce::default()
+///     }
+///     fn max_time_step(&self, _r_min: f64, _m_min: f64) -> f64 {
+///         1.0
+///     }
+/// }
+///
+/// let model: Box<dyn ContactModel> = Box::new(LawAdapter(Law));
+/// assert_eq!(model.history_len(), 0);
+/// ```
+///
+/// With `delta_max: [f32; 2]` (8 bytes) or `f64` the same code builds; a `#[repr(C,
+/// align(16))]` history fails like the one above.
+///
+/// ```
+/// # use dem_core::law::{ContactModel, LawAdapter, PairLaw};
+/// # use dem_core::{Contact, ContactForce};
+/// #[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+/// #[repr(C)]
+/// struct Hist {
+///     /// Largest overlap so far (m), in single precision, and a spare word.
+///     delta_max: [f32; 2],
+/// }
+/// # struct Law;
+/// # impl PairLaw for Law {
+/// #     type History = Hist;
+/// #     fn name(&self) -> &str { "f32_history" }
+/// #     fn interact(&self, _c: &Contact, _h: &mut Hist) -> ContactForce { ContactForce::default() }
+/// #     fn max_time_step(&self, _r_min: f64, _m_min: f64) -> f64 { 1.0 }
+/// # }
+/// let model: Box<dyn ContactModel> = Box::new(LawAdapter(Law));
+/// assert_eq!(model.history_len(), 1);
+/// ```
+pub struct HistoryLayout<H>(PhantomData<H>);
+
+impl<H: bytemuck::Pod> HistoryLayout<H> {
+    /// Number of `f64` words of one history value (0 for `()`).
+    pub const WORDS: usize = {
+        assert!(
+            std::mem::size_of::<H>() / 8 * 8 == std::mem::size_of::<H>(),
+            "a contact-law history must be a whole number of f64 words (size a multiple of 8 bytes)"
+        );
+        assert!(
+            std::mem::align_of::<H>() <= 8,
+            "a contact-law history must have an alignment of at most 8 bytes"
+        );
+        std::mem::size_of::<H>() / 8
+    };
+}
 
 /// The contact geometry of the pair (i, j) of `p` (minimum image with box lengths `len` on
 /// `periodic` axes), as the core builds it for the laws; `None` beyond `rᵢ + rⱼ + range`.
@@ -378,7 +462,7 @@ impl<L: PairLaw> ContactModel for LawAdapter<L> {
         self.0.name()
     }
     fn history_len(&self) -> usize {
-        std::mem::size_of::<L::History>() / 8
+        HistoryLayout::<L::History>::WORDS
     }
     fn history_names(&self) -> Vec<String> {
         self.0.history_names()
@@ -422,6 +506,7 @@ impl<L: PairLaw> ContactModel for LawAdapter<L> {
         sink: &mut ForceSink<'_>,
         record: Option<&mut [PairOut]>,
     ) {
+        let _ = HistoryLayout::<L::History>::WORDS; // the compile-time layout check
         let law = &self.0;
         let env = PairEnv::new(inp, law.range());
         let eval = move |pr, h: &mut L::History| eval_pair(law, &env, pr, h);
@@ -435,6 +520,7 @@ impl<L: PairLaw> ContactModel for LawAdapter<L> {
         }
     }
     fn wall_pass(&self, p: &Particles, dt: f64, parts: &[u32], points: &[WallPoint], hist: &mut [f64], out: &mut [WallOut]) {
+        let _ = HistoryLayout::<L::History>::WORDS; // the compile-time layout check
         let law = &self.0;
         let range = law.range();
         if std::mem::size_of::<L::History>() == 0 {
@@ -479,6 +565,66 @@ pub struct ParamDoc {
     pub default: &'static str,
     /// Meaning and allowed range.
     pub doc: &'static str,
+    /// A value the parameter may take, as written in TOML (`1e5`, `"platen"`, `[0, 0, 1]`), or
+    /// "" for none. A plugin's *minimal table* holds the parameters without a default that
+    /// have an example: every required parameter, and one key of each group of alternatives
+    /// (`ge` / `le`). The plugin test (`crates/dem-cli/tests/plugins.rs`) deserialises every
+    /// plugin from its minimal table, and from that table plus each optional parameter at its
+    /// default and at its example; `docs/plugins.md` explains the rules.
+    pub example: &'static str,
+}
+
+impl ParamDoc {
+    /// A required parameter: its key `name`, SI `unit` ("-" when dimensionless), an
+    /// `example` value as written in TOML, and `doc` (meaning and allowed range).
+    pub const fn required(name: &'static str, unit: &'static str, example: &'static str, doc: &'static str) -> Self {
+        Self {
+            name,
+            unit,
+            default: "",
+            doc,
+            example,
+        }
+    }
+
+    /// An optional parameter with its `default` as written in TOML (`0`, `"rescaled"`,
+    /// `{ model = "none" }`), or a short phrase for a default worked out at build time (`the
+    /// wall's area`, `none`); SI `unit` ("-" when dimensionless) and `doc` as for
+    /// [`required`](Self::required).
+    pub const fn optional(name: &'static str, unit: &'static str, default: &'static str, doc: &'static str) -> Self {
+        Self {
+            name,
+            unit,
+            default,
+            doc,
+            example: "",
+        }
+    }
+
+    /// One key of a group of alternatives without a default (`ge` or `le`, `target_stress` or
+    /// `target_force`): listed as required; give an `example` (TOML) to exactly one key of the
+    /// group (it goes into the minimal table), "" to the others. SI `unit` and `doc` as for
+    /// [`required`](Self::required).
+    pub const fn alternative(name: &'static str, unit: &'static str, example: &'static str, doc: &'static str) -> Self {
+        Self {
+            name,
+            unit,
+            default: "",
+            doc,
+            example,
+        }
+    }
+
+    /// The same parameter with `example`, a value as written in TOML (for an optional
+    /// parameter: a value other than the default that it accepts, checked by the plugin test).
+    pub const fn with_example(self, example: &'static str) -> Self {
+        Self { example, ..self }
+    }
+
+    /// True when the parameter has no default (required, or one of a group of alternatives).
+    pub const fn is_required(&self) -> bool {
+        self.default.is_empty()
+    }
 }
 
 /// Description of a registered plugin (contact law, wall type, bond model), collected with

@@ -25,6 +25,7 @@ pub mod law;
 pub mod material;
 pub mod neighbour;
 pub mod particles;
+pub mod plugin;
 #[allow(unsafe_code)] // the one module with unsafe code: see its safety argument
 pub(crate) mod scatter;
 pub mod simulation;

@@ -38,10 +38,12 @@
 
 mod actions;
 mod conditions;
+pub mod measure;
 pub mod monitor;
 
 pub use actions::{RecordReading, RemoveWall, RestoreWall, SetTimeStep};
 pub use conditions::{ParticleCount, PeakPassed, WallForceCondition, WallStrain, WallStressCondition, WallTravel};
+pub use measure::{bed_height, BedSettled};
 pub use monitor::{Monitor, MonitorState};
 
 use crate::law::ParamDoc;
@@ -172,6 +174,15 @@ impl WallProbe {
     /// Index of the wall; the error lists the named walls.
     pub fn index(&self, sim: &Simulation) -> anyhow::Result<usize> {
         sim.wall_named(&self.wall).context("key `wall`")
+    }
+
+    /// The unit normal given with `normal`, else the wall's current normal; `None` when
+    /// neither exists (a mesh wall without `normal`).
+    pub fn normal_if_any(&self, sim: &Simulation) -> anyhow::Result<Option<Vec3>> {
+        match self.normal {
+            Some(_) => self.normal(sim).map(Some),
+            None => Ok(sim.walls[self.index(sim)?].normal()),
+        }
     }
 
     /// The unit normal used (explicit, or the wall's current normal).

@@ -14,7 +14,7 @@ use crate::motion::{Kinematics, Motion, ServoConfig};
 use crate::{CylinderWall, MeshWall, PlaneWall, PlatenWall};
 use anyhow::{bail, Context};
 use dem_core::law::ParamDoc;
-use dem_core::stage::{ActionContext, StageAction, StageDescriptor, WallProbe};
+use dem_core::stage::{ActionContext, WallProbe};
 use dem_core::{Simulation, Vec3, Wall};
 use serde::{Deserialize, Serialize};
 
@@ -106,19 +106,27 @@ pub struct SetMotion {
     pub motion: Motion,
 }
 
-#[typetag::serde(name = "set_motion")]
-impl StageAction for SetMotion {
-    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
-        let i = wall_index(sim, &self.wall)?;
-        let rotation = !matches!(sim.walls[i].type_name(), "plane");
-        self.motion.validate(sim.walls[i].type_name(), rotation).context("key `motion`")
-    }
-    fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
-        let i = wall_index(sim, &self.wall)?;
-        // a new law moves nothing: no neighbour rebuild
-        let mut w = sim.wall_dyn_mut(i)?.keep_neighbours();
-        let k = kinematics_mut(&mut *w).context("wall kinematics")?;
-        set_motion(k, self.motion.clone()).with_context(|| format!("wall `{}`", self.wall))
+dem_core::plugin! {
+    /// Descriptor of `set_motion`.
+    pub const SET_MOTION = "set_motion";
+    summary = "A new motion law for the wall from now on, as in a wall's `motion` key; times inside it are simulation times.";
+    params = &[
+        ParamDoc::required("wall", "-", "\"platen\"", "name of the wall"),
+        ParamDoc::required("motion", "-", "{ kind = \"velocity\", velocity = [0, 0, -0.01] }", "{ kind = \"fixed\" | \"velocity\" | \"velocity_table\" | \"position_table\" | \"rotation\" | \"servo\" | \"withdraw\", ... }"),
+    ];
+    impl StageAction for SetMotion {
+        fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+            let i = wall_index(sim, &self.wall)?;
+            let rotation = !matches!(sim.walls[i].type_name(), "plane");
+            self.motion.validate(sim.walls[i].type_name(), rotation).context("key `motion`")
+        }
+        fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+            let i = wall_index(sim, &self.wall)?;
+            // a new law moves nothing: no neighbour rebuild
+            let mut w = sim.wall_dyn_mut(i)?.keep_neighbours();
+            let k = kinematics_mut(&mut *w).context("wall kinematics")?;
+            set_motion(k, self.motion.clone()).with_context(|| format!("wall `{}`", self.wall))
+        }
     }
 }
 
@@ -126,10 +134,14 @@ fn default_skin_fraction() -> f64 {
     0.1
 }
 
-/// `servo = { wall, target_stress | target_force, gain, integral_time?, max_velocity?,
-/// skin_fraction?, direction?, area? }`: PI control of the wall to a compressive stress (Pa)
-/// or force (N), starting now with a zero integral (see [`ServoConfig`] for the control law and
-/// the choice of gain). `direction` defaults to the wall's normal (the wall advances into
+/// `servo = { wall, target_stress | target_force, gain | (stiffness, time_constant),
+/// integral_time?, max_velocity?, skin_fraction?, direction?, area? }`: PI control of the wall
+/// to a compressive stress (Pa) or force (N), starting now with a zero integral (see
+/// [`ServoConfig`] for the control law and the choice of gain). Instead of a `gain` the servo
+/// may be tuned to the bed: `stiffness` names a reading holding the bed's loading stiffness
+/// (Pa/m for a stress target, N/m for a force target — e.g. the `_slope` of a `wall_stress`
+/// monitor of the loading stage) and `time_constant` (s) the closed-loop time constant τ;
+/// then gain = 1/(τ · stiffness), so an error decays as e^(−t/τ). `direction` defaults to the wall's normal (the wall advances into
 /// the particles to raise its load) and `area` to the wall's area.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -142,8 +154,20 @@ pub struct Servo {
     /// Target stress (Pa), > 0.
     #[serde(default)]
     pub target_stress: Option<f64>,
-    /// Proportional gain (m/s per Pa or per N), > 0.
-    pub gain: f64,
+    /// Proportional gain (m/s per Pa or per N), > 0 (or `stiffness` and `time_constant`).
+    #[serde(default)]
+    pub gain: Option<f64>,
+    /// Name of the reading holding the bed's loading stiffness (Pa/m or N/m), > 0.
+    #[serde(default)]
+    pub stiffness: Option<String>,
+    /// Closed-loop time constant (s), > 0, with `stiffness`.
+    #[serde(default)]
+    pub time_constant: Option<f64>,
+    /// Never faster than the wall moved when the servo took over (a platen that was driven at
+    /// a strain rate keeps that speed as its limit; recorded as the reading
+    /// `<wall>_servo_speed_limit`, m/s); default false.
+    #[serde(default)]
+    pub limit_to_current_speed: bool,
     /// Integral time (s), > 0; absent: proportional only.
     #[serde(default)]
     pub integral_time: Option<f64>,
@@ -162,7 +186,37 @@ pub struct Servo {
 }
 
 impl Servo {
-    fn config(&self, sim: &Simulation) -> anyhow::Result<ServoConfig> {
+    /// The proportional gain: `gain`, or 1/(τ k) from the stiffness reading (1 while checking,
+    /// before the reading exists: `readings = None`).
+    fn gain(&self, readings: Option<&dem_core::stage::Readings>) -> anyhow::Result<f64> {
+        match (self.gain, &self.stiffness, self.time_constant) {
+            (Some(g), None, None) => Ok(g),
+            (None, Some(name), Some(tau)) => {
+                if !(tau > 0.0 && tau.is_finite()) {
+                    bail!("key `time_constant` = {tau} s; allowed: a finite value > 0");
+                }
+                let Some(rd) = readings else { return Ok(1.0) };
+                let k = *rd.get(name.as_str()).with_context(|| {
+                    format!("key `stiffness`: no reading `{name}` has been recorded yet; record it (or a monitor's `_slope`) in an earlier stage")
+                })?;
+                if !(k > 0.0 && k.is_finite()) {
+                    bail!("key `stiffness`: the reading `{name}` is {k}; allowed: a finite stiffness > 0 (did the loading stage load the bed?)");
+                }
+                Ok(1.0 / (tau * k))
+            }
+            (None, None, None) => bail!("key `gain` is missing; allowed: `gain`, or `stiffness` with `time_constant`"),
+            _ => bail!("keys `gain`, `stiffness`, `time_constant`: give `gain` alone, or `stiffness` with `time_constant`"),
+        }
+    }
+
+    /// The servo's configuration; `current_speed` is the speed limit of
+    /// `limit_to_current_speed` (m/s) when applying.
+    fn config(
+        &self,
+        sim: &Simulation,
+        readings: Option<&dem_core::stage::Readings>,
+        current_speed: Option<f64>,
+    ) -> anyhow::Result<ServoConfig> {
         let probe = WallProbe {
             wall: self.wall.clone(),
             normal: self.direction,
@@ -180,14 +234,18 @@ impl Servo {
             Some(_) => Some(probe.area(sim)?),
             None => self.area,
         };
+        let mut max_velocity = self.max_velocity;
+        if let Some(v) = current_speed {
+            max_velocity = Some(max_velocity.map_or(v, |m| m.min(v)));
+        }
         let cfg = ServoConfig {
             direction: [n.x, n.y, n.z],
             target_force: self.target_force,
             target_stress: self.target_stress,
             area,
-            gain: self.gain,
+            gain: self.gain(readings)?,
             integral_time: self.integral_time,
-            max_velocity: self.max_velocity,
+            max_velocity,
             skin_fraction: self.skin_fraction,
             start: sim.time,
         };
@@ -197,18 +255,49 @@ impl Servo {
     }
 }
 
-#[typetag::serde(name = "servo")]
-impl StageAction for Servo {
-    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
-        wall_index(sim, &self.wall)?;
-        self.config(sim).map(|_| ())
-    }
-    fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
-        let i = wall_index(sim, &self.wall)?;
-        let cfg = self.config(sim)?;
-        let mut w = sim.wall_dyn_mut(i)?.keep_neighbours();
-        let k = kinematics_mut(&mut *w).context("wall kinematics")?;
-        set_motion(k, Motion::Servo(cfg))
+dem_core::plugin! {
+    /// Descriptor of `servo`.
+    pub const SERVO = "servo";
+    summary = "PI control of the wall to a compressive stress or force from now on (integral reset); u = gain·(e + ∫e dt/integral_time), clipped to min(max_velocity, skin_fraction·skin/dt).";
+    params = &[
+        ParamDoc::required("wall", "-", "\"platen\"", "name of the wall"),
+        ParamDoc::alternative("target_stress", "Pa", "2e4", "target compressive stress, > 0 (or target_force)"),
+        ParamDoc::alternative("target_force", "N", "", "target compressive force, > 0 (or target_stress)"),
+        ParamDoc::alternative("gain", "m/s per Pa or N", "1e-6", "proportional gain, > 0 (or stiffness with time_constant)"),
+        ParamDoc::optional("stiffness", "-", "none", "name of the reading holding the bed's loading stiffness (Pa/m or N/m, e.g. a wall_stress monitor's `_slope`): gain = 1/(time_constant · stiffness)").with_example("\"k_bed\""),
+        ParamDoc::optional("time_constant", "s", "none", "closed-loop time constant, > 0, with stiffness").with_example("0.01"),
+        ParamDoc::optional("limit_to_current_speed", "-", "false", "never faster than the wall moved when the servo took over").with_example("true"),
+        ParamDoc::optional("integral_time", "s", "none", "integral time, > 0").with_example("0.01"),
+        ParamDoc::optional("max_velocity", "m/s", "unlimited", "largest speed, > 0").with_example("0.1"),
+        ParamDoc::optional("skin_fraction", "-", "0.1", "largest step as a fraction of the skin, in (0, 1]"),
+        ParamDoc::optional("direction", "-", "the wall's normal", "direction of advance").with_example("[0, 0, -1]"),
+        ParamDoc::optional("area", "m²", "the wall's area", "area for target_stress, > 0").with_example("1e-4"),
+    ];
+    impl StageAction for Servo {
+        fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+            wall_index(sim, &self.wall)?;
+            self.config(sim, None, None).map(|_| ())
+        }
+        fn apply(&self, sim: &mut Simulation, ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+            let i = wall_index(sim, &self.wall)?;
+            let speed = if self.limit_to_current_speed {
+            // the wall's speed now, recorded (`<wall>_servo_speed_limit`, m/s) so that the
+            // replay on resume uses it
+            let v = crate::drive::measured(sim, ctx, &format!("{}_servo_speed_limit", self.wall), |sim| {
+                Ok(kinematics(sim.walls[i].as_ref()).map_or(0.0, |k| k.velocity.norm()))
+            })?;
+            if v.is_nan() || v <= 0.0 {
+                bail!("key `limit_to_current_speed`: wall `{}` is at rest; allowed only for a moving wall", self.wall);
+            }
+            Some(v)
+        } else {
+            None
+        };
+        let cfg = self.config(sim, Some(ctx.readings), speed)?;
+            let mut w = sim.wall_dyn_mut(i)?.keep_neighbours();
+            let k = kinematics_mut(&mut *w).context("wall kinematics")?;
+            set_motion(k, Motion::Servo(cfg))
+        }
     }
 }
 
@@ -224,61 +313,28 @@ pub struct MoveWall {
     pub by: [f64; 3],
 }
 
-#[typetag::serde(name = "move_wall")]
-impl StageAction for MoveWall {
-    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
-        wall_index(sim, &self.wall)?;
-        if !self.by.iter().all(|c| c.is_finite()) {
-            bail!("key `by` = {:?} m; allowed: three finite numbers", self.by);
+dem_core::plugin! {
+    /// Descriptor of `move_wall`.
+    pub const MOVE_WALL = "move_wall";
+    summary = "Teleports the wall by a displacement now, keeping its motion law; the neighbour lists are rebuilt.";
+    params = &[
+        ParamDoc::required("wall", "-", "\"platen\"", "name of the wall"),
+        ParamDoc::required("by", "m", "[0, 0, -0.001]", "displacement, finite"),
+    ];
+    impl StageAction for MoveWall {
+        fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+            wall_index(sim, &self.wall)?;
+            if !self.by.iter().all(|c| c.is_finite()) {
+                bail!("key `by` = {:?} m; allowed: three finite numbers", self.by);
+            }
+            Ok(())
         }
-        Ok(())
-    }
-    fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
-        let i = wall_index(sim, &self.wall)?;
-        let mut w = sim.wall_dyn_mut(i)?;
-        let k = kinematics_mut(&mut *w).context("wall kinematics")?;
-        k.offset += Vec3::from(self.by);
-        Ok(())
-    }
-}
-
-dem_core::__private::inventory::submit! {
-    StageDescriptor {
-        kind: "stage action",
-        name: "set_motion",
-        summary: "A new motion law for the wall from now on, as in a wall's `motion` key; times inside it are simulation times.",
-        params: &[
-            ParamDoc { name: "wall", unit: "-", default: "", doc: "name of the wall" },
-            ParamDoc { name: "motion", unit: "-", default: "", doc: "{ kind = \"fixed\" | \"velocity\" | \"velocity_table\" | \"position_table\" | \"rotation\" | \"servo\" | \"withdraw\", ... }" },
-        ],
-    }
-}
-dem_core::__private::inventory::submit! {
-    StageDescriptor {
-        kind: "stage action",
-        name: "servo",
-        summary: "PI control of the wall to a compressive stress or force from now on (integral reset); u = gain·(e + ∫e dt/integral_time), clipped to min(max_velocity, skin_fraction·skin/dt).",
-        params: &[
-            ParamDoc { name: "wall", unit: "-", default: "", doc: "name of the wall" },
-            ParamDoc { name: "target_stress", unit: "Pa", default: "", doc: "target compressive stress, > 0 (or target_force)" },
-            ParamDoc { name: "target_force", unit: "N", default: "", doc: "target compressive force, > 0 (or target_stress)" },
-            ParamDoc { name: "gain", unit: "m/s per Pa or N", default: "", doc: "proportional gain, > 0" },
-            ParamDoc { name: "integral_time", unit: "s", default: "none", doc: "integral time, > 0" },
-            ParamDoc { name: "max_velocity", unit: "m/s", default: "unlimited", doc: "largest speed, > 0" },
-            ParamDoc { name: "skin_fraction", unit: "-", default: "0.1", doc: "largest step as a fraction of the skin, in (0, 1]" },
-            ParamDoc { name: "direction", unit: "-", default: "the wall's normal", doc: "direction of advance" },
-            ParamDoc { name: "area", unit: "m²", default: "the wall's area", doc: "area for target_stress, > 0" },
-        ],
-    }
-}
-dem_core::__private::inventory::submit! {
-    StageDescriptor {
-        kind: "stage action",
-        name: "move_wall",
-        summary: "Teleports the wall by a displacement now, keeping its motion law; the neighbour lists are rebuilt.",
-        params: &[
-            ParamDoc { name: "wall", unit: "-", default: "", doc: "name of the wall" },
-            ParamDoc { name: "by", unit: "m", default: "", doc: "displacement, finite" },
-        ],
+        fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+            let i = wall_index(sim, &self.wall)?;
+            let mut w = sim.wall_dyn_mut(i)?;
+            let k = kinematics_mut(&mut *w).context("wall kinematics")?;
+            k.offset += Vec3::from(self.by);
+            Ok(())
+        }
     }
 }

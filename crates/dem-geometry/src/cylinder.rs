@@ -5,8 +5,8 @@
 //! continuous when a particle passes the end of the die (the die slides past a sample).
 
 use crate::motion::{Kinematics, Motion};
-use dem_core::law::{LawDescriptor, ParamDoc};
-use dem_core::wall::{Wall, WallConfig, WallPoint};
+use dem_core::law::ParamDoc;
+use dem_core::wall::{Wall, WallPoint};
 use dem_core::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -50,85 +50,39 @@ pub struct CylinderConfig {
     pub remove_at: Option<f64>,
 }
 
-/// Parameters of `cylinder`.
-pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "material",
-        unit: "-",
-        default: "",
-        doc: "material name",
-    },
-    ParamDoc {
-        name: "centre",
-        unit: "m",
-        default: "",
-        doc: "centre of the base circle",
-    },
-    ParamDoc {
-        name: "axis",
-        unit: "-",
-        default: "",
-        doc: "axis direction, non-zero",
-    },
-    ParamDoc {
-        name: "radius",
-        unit: "m",
-        default: "",
-        doc: "radius > 0",
-    },
-    ParamDoc {
-        name: "length",
-        unit: "m",
-        default: "",
-        doc: "length along the axis > 0",
-    },
-    ParamDoc {
-        name: "side",
-        unit: "-",
-        default: "\"inside\"",
-        doc: "inside | outside: where the particles are",
-    },
-    ParamDoc {
-        name: "motion",
-        unit: "-",
-        default: "{ kind = \"fixed\" }",
-        doc: "fixed | velocity | velocity_table | position_table | rotation | servo | withdraw",
-    },
-    ParamDoc {
-        name: "remove_at",
-        unit: "s",
-        default: "none",
-        doc: "time from which the wall is inactive",
-    },
-];
-
-/// Descriptor of `cylinder`.
-pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "wall",
-    name: "cylinder",
-    summary: "Finite open cylinder (die or pin), contact from inside or outside, rim edges included; any motion",
-    params: PARAMS,
-};
-dem_core::register_descriptor!(DESCRIPTOR);
-
-#[typetag::serde(name = "cylinder")]
-impl WallConfig for CylinderConfig {
-    fn material(&self) -> &str {
-        &self.material
-    }
-    fn name(&self) -> Option<&str> {
-        self.name.as_deref()
-    }
-    fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
-        let w = CylinderWall::new(
-            Vec3::from(self.centre),
-            Vec3::from(self.axis),
-            self.radius,
-            self.length,
-            self.side,
-            material,
-        )?;
-        Ok(Box::new(w.with_motion(self.motion.clone(), self.remove_at)?))
+dem_core::plugin! {
+    /// Descriptor of `cylinder`.
+    pub const DESCRIPTOR = "cylinder";
+    summary = "Finite open cylinder (die or pin), contact from inside or outside, rim edges included; any motion";
+    params = &[
+        ParamDoc::required("material", "-", "\"steel\"", "material name"),
+        ParamDoc::optional("name", "-", "none", "name by which stage conditions and actions refer to the wall, unique").with_example("\"platen\""),
+        ParamDoc::required("centre", "m", "[0, 0, 0]", "centre of the base circle"),
+        ParamDoc::required("axis", "-", "[0, 0, 1]", "axis direction, non-zero"),
+        ParamDoc::required("radius", "m", "0.005", "radius > 0"),
+        ParamDoc::required("length", "m", "0.02", "length along the axis > 0"),
+        ParamDoc::optional("side", "-", "\"inside\"", "inside | outside: where the particles are"),
+        ParamDoc::optional("motion", "-", "{ kind = \"fixed\" }", "fixed | velocity | velocity_table | position_table | rotation | servo | withdraw"),
+        ParamDoc::optional("remove_at", "s", "none", "time from which the wall is inactive"),
+    ];
+    impl WallConfig for CylinderConfig {
+        fn material(&self) -> &str {
+            &self.material
+        }
+        fn name(&self) -> Option<&str> {
+            self.name.as_deref()
+        }
+        fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
+            let w = CylinderWall::new(
+                Vec3::from(self.centre),
+                Vec3::from(self.axis),
+                self.radius,
+                self.length,
+                self.side,
+                material,
+            )?;
+            Ok(Box::new(w.with_motion(self.motion.clone(), self.remove_at)?))
+        }
     }
 }
 
@@ -224,7 +178,7 @@ impl CylinderWall {
 impl Wall for CylinderWall {
     crate::motion::delegate_kinematics!();
     fn type_name(&self) -> &str {
-        "cylinder"
+        DESCRIPTOR.name
     }
     fn material(&self) -> u16 {
         self.material

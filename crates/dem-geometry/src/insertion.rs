@@ -1,9 +1,10 @@
 //! Particle insertion: size distributions sampled with a seeded, portable RNG (PCG64 "Mcg"),
 //! random sequential insertion without overlaps in a box or a cylinder (a cell grid makes it
-//! O(n)), and pouring at a rate between steps.
+//! O(n)), pouring at a rate between steps ([`Pourer`]) and insertion at a mass or number rate
+//! over a time window with checkpointable state ([`RateSource`]).
 //!
-//! Radii are in m, masses in kg, densities in kg/m³, rates in particles/s. Every sample is a
-//! deterministic function of the seed.
+//! Radii are in m, masses in kg, densities in kg/m³, rates in particles/s or kg/s. Every
+//! sample is a deterministic function of the seed.
 
 use dem_core::{Particles, Simulation, Vec3};
 use rand_core::{Rng as _, SeedableRng};
@@ -28,7 +29,11 @@ impl Rng {
     }
 }
 
+mod ks;
+mod rate;
 mod size;
+pub use ks::*;
+pub use rate::*;
 pub use size::*;
 
 /// Where particles are inserted; a particle of radius r is placed with its whole sphere inside.
@@ -112,6 +117,33 @@ impl Region {
                 let e = Vec3::from_fn(|i, _| radius * (1.0 - a[i] * a[i]).max(0.0).sqrt());
                 (c0.inf(&c1) - e, c0.sup(&c1) + e)
             }
+        }
+    }
+
+    /// Is the point `x` (m) inside the region (boundary included)? A deletion region removes
+    /// the particles whose centre it contains.
+    pub fn contains(&self, x: &Vec3) -> bool {
+        match self {
+            Region::Box { lo, hi } => (0..3).all(|a| x[a] >= lo[a] && x[a] <= hi[a]),
+            Region::Cylinder {
+                centre,
+                axis,
+                radius,
+                height,
+            } => {
+                let a = Vec3::from(*axis).normalize();
+                let d = x - Vec3::from(*centre);
+                let z = d.dot(&a);
+                z >= 0.0 && z <= *height && (d - a * z).norm_squared() <= radius * radius
+            }
+        }
+    }
+
+    /// Does a sphere of radius `r` (m) fit inside the region at all?
+    pub fn fits(&self, r: f64) -> bool {
+        match self {
+            Region::Box { lo, hi } => (0..3).all(|a| hi[a] - lo[a] >= 2.0 * r),
+            Region::Cylinder { radius, height, .. } => *radius >= r && *height >= 2.0 * r,
         }
     }
 
@@ -327,6 +359,22 @@ pub fn place_spheres(
     rng: &mut Rng,
     max_attempts: usize,
 ) -> anyhow::Result<(Vec<Sphere>, Vec<f64>)> {
+    place_spheres_where(region, radii, existing, rng, max_attempts, usize::MAX, &|_, _| true)
+}
+
+/// [`place_spheres`] with one more test and a bound on the work: a candidate centre `x` (m)
+/// for a sphere of radius `r` (m) is taken only when `accept(x, r)` holds as well (e.g. clear
+/// of every wall), and at most `max_total` candidates are tried in all; the radii not placed
+/// when it runs out (or after `max_attempts` tries each) are returned as failed.
+pub fn place_spheres_where(
+    region: &Region,
+    radii: &[f64],
+    existing: &[Sphere],
+    rng: &mut Rng,
+    max_attempts: usize,
+    max_total: usize,
+    accept: &dyn Fn(&Vec3, f64) -> bool,
+) -> anyhow::Result<(Vec<Sphere>, Vec<f64>)> {
     region.validate()?;
     if let Some(r) = radii.iter().find(|r| !(**r > 0.0 && r.is_finite())) {
         anyhow::bail!("insertion: radius {r} m; allowed: finite values > 0");
@@ -353,12 +401,17 @@ pub fn place_spheres(
     let mut order: Vec<usize> = (0..radii.len()).collect();
     order.sort_by(|&a, &b| radii[b].total_cmp(&radii[a]).then(a.cmp(&b)));
     let mut failed = Vec::new();
+    let mut left = max_total;
     for k in order {
         let r = radii[k];
         let mut ok = false;
         for _ in 0..max_attempts {
+            if left == 0 {
+                break;
+            }
+            left -= 1;
             let Some(x) = region.sample_centre(r, rng) else { break };
-            if !grid.overlaps(&x, r, &all) {
+            if !grid.overlaps(&x, r, &all) && accept(&x, r) {
                 grid.insert(&x, all.len() as u32);
                 all.push(Sphere { pos: x, radius: r });
                 ok = true;

@@ -19,6 +19,7 @@
 
 pub mod control;
 pub mod cylinder;
+pub mod drive;
 pub mod insertion;
 pub mod load;
 pub mod mesh;

@@ -22,8 +22,8 @@
 //! face) so that each face contributes its own contact.
 
 use crate::motion::{Kinematics, Motion};
-use dem_core::law::{LawDescriptor, ParamDoc};
-use dem_core::wall::{Wall, WallConfig, WallPoint};
+use dem_core::law::ParamDoc;
+use dem_core::wall::{Wall, WallPoint};
 use dem_core::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -58,83 +58,47 @@ fn one() -> f64 {
     1.0
 }
 
-/// Parameters of `mesh`.
-pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "material",
-        unit: "-",
-        default: "",
-        doc: "material name",
-    },
-    ParamDoc {
-        name: "file",
-        unit: "-",
-        default: "",
-        doc: "STL file (binary or ASCII), relative to the scenario file's folder",
-    },
-    ParamDoc {
-        name: "scale",
-        unit: "m/unit",
-        default: "1",
-        doc: "scale from file units to m, > 0",
-    },
-    ParamDoc {
-        name: "translate",
-        unit: "m",
-        default: "[0, 0, 0]",
-        doc: "translation after scaling",
-    },
-    ParamDoc {
-        name: "motion",
-        unit: "-",
-        default: "{ kind = \"fixed\" }",
-        doc: "fixed | velocity | velocity_table | position_table | rotation | servo | withdraw",
-    },
-    ParamDoc {
-        name: "remove_at",
-        unit: "s",
-        default: "none",
-        doc: "time from which the wall is inactive",
-    },
-];
-
-/// Descriptor of `mesh`.
-pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "wall",
-    name: "mesh",
-    summary: "Triangle mesh from STL; single nearest point over all triangles (face, edge, vertex; BVH); \
-              one contact per particle, so concave corners need separate walls",
-    params: PARAMS,
-};
-dem_core::register_descriptor!(DESCRIPTOR);
-
-#[typetag::serde(name = "mesh")]
-impl WallConfig for MeshConfig {
-    fn material(&self) -> &str {
-        &self.material
-    }
-    fn name(&self) -> Option<&str> {
-        self.name.as_deref()
-    }
-    fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
-        if !(self.scale > 0.0 && self.scale.is_finite()) {
-            anyhow::bail!("mesh: `scale` = {}; allowed: a finite value > 0", self.scale);
+dem_core::plugin! {
+    /// Descriptor of `mesh`.
+    pub const DESCRIPTOR = "mesh";
+    summary = "Triangle mesh from STL; single nearest point over all triangles (face, edge, vertex; BVH); \
+                one contact per particle, so concave corners need separate walls";
+    params = &[
+        ParamDoc::required("material", "-", "\"steel\"", "material name"),
+        ParamDoc::optional("name", "-", "none", "name by which stage conditions and actions refer to the wall, unique").with_example("\"platen\""),
+        ParamDoc::required("file", "-", "\"tool.stl\"", "STL file (binary or ASCII), relative to the scenario file's folder"),
+        ParamDoc::optional("scale", "m/unit", "1", "scale from file units to m, > 0"),
+        ParamDoc::optional("translate", "m", "[0, 0, 0]", "translation after scaling"),
+        ParamDoc::optional("motion", "-", "{ kind = \"fixed\" }", "fixed | velocity | velocity_table | position_table | rotation | servo | withdraw"),
+        ParamDoc::optional("remove_at", "s", "none", "time from which the wall is inactive"),
+    ];
+    impl WallConfig for MeshConfig {
+        fn material(&self) -> &str {
+            &self.material
         }
-        let t = Vec3::from(self.translate);
-        if !t.iter().all(|c| c.is_finite()) {
-            anyhow::bail!("mesh: `translate` = {:?}; allowed: finite numbers", self.translate);
+        fn name(&self) -> Option<&str> {
+            self.name.as_deref()
         }
-        let tris: Vec<[Vec3; 3]> = read_stl(&self.file)?.into_iter().map(|tr| tr.map(|p| p * self.scale + t)).collect();
-        let w = MeshWall::new(tris, material).map_err(|e| {
-            let m = e.to_string();
-            anyhow::anyhow!(
-                "mesh: `file` = {:?} (scaled by `scale` = {:e}): {}",
-                self.file,
-                self.scale,
-                m.strip_prefix("mesh: ").unwrap_or(&m)
-            )
-        })?;
-        Ok(Box::new(w.with_motion(self.motion.clone(), self.remove_at)?))
+        fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
+            if !(self.scale > 0.0 && self.scale.is_finite()) {
+                anyhow::bail!("mesh: `scale` = {}; allowed: a finite value > 0", self.scale);
+            }
+            let t = Vec3::from(self.translate);
+            if !t.iter().all(|c| c.is_finite()) {
+                anyhow::bail!("mesh: `translate` = {:?}; allowed: finite numbers", self.translate);
+            }
+            let tris: Vec<[Vec3; 3]> = read_stl(&self.file)?.into_iter().map(|tr| tr.map(|p| p * self.scale + t)).collect();
+            let w = MeshWall::new(tris, material).map_err(|e| {
+                let m = e.to_string();
+                anyhow::anyhow!(
+                    "mesh: `file` = {:?} (scaled by `scale` = {:e}): {}",
+                    self.file,
+                    self.scale,
+                    m.strip_prefix("mesh: ").unwrap_or(&m)
+                )
+            })?;
+            Ok(Box::new(w.with_motion(self.motion.clone(), self.remove_at)?))
+        }
     }
 }
 
@@ -464,7 +428,7 @@ impl MeshWall {
 impl Wall for MeshWall {
     crate::motion::delegate_kinematics!();
     fn type_name(&self) -> &str {
-        "mesh"
+        DESCRIPTOR.name
     }
     fn material(&self) -> u16 {
         self.material

@@ -2,8 +2,8 @@
 //! plane has no bounded surface speed).
 
 use crate::motion::{Kinematics, Motion};
-use dem_core::law::{LawDescriptor, ParamDoc};
-use dem_core::wall::{Wall, WallConfig, WallPoint};
+use dem_core::law::ParamDoc;
+use dem_core::wall::{Wall, WallPoint};
 use dem_core::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -34,81 +34,45 @@ pub struct PlaneConfig {
     pub remove_at: Option<f64>,
 }
 
-/// Parameters of `plane`.
-pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "material",
-        unit: "-",
-        default: "",
-        doc: "material name",
-    },
-    ParamDoc {
-        name: "point",
-        unit: "m",
-        default: "",
-        doc: "a point of the plane [x, y, z]",
-    },
-    ParamDoc {
-        name: "normal",
-        unit: "-",
-        default: "",
-        doc: "normal pointing towards the particles, non-zero",
-    },
-    ParamDoc {
-        name: "velocity",
-        unit: "m/s",
-        default: "[0, 0, 0]",
-        doc: "constant translation velocity (shorthand; zero when `motion` is given)",
-    },
-    ParamDoc {
-        name: "motion",
-        unit: "-",
-        default: "{ kind = \"fixed\" }",
-        doc: "fixed | velocity | velocity_table | position_table | servo | withdraw (no rotation)",
-    },
-    ParamDoc {
-        name: "remove_at",
-        unit: "s",
-        default: "none",
-        doc: "time from which the wall is inactive",
-    },
-];
-
-/// Descriptor of `plane`.
-pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "wall",
-    name: "plane",
-    summary: "Infinite plane (half-space), fixed, translating, table-driven, servo-controlled or withdrawn",
-    params: PARAMS,
-};
-dem_core::register_descriptor!(DESCRIPTOR);
-
-#[typetag::serde(name = "plane")]
-impl WallConfig for PlaneConfig {
-    fn material(&self) -> &str {
-        &self.material
-    }
-    fn name(&self) -> Option<&str> {
-        self.name.as_deref()
-    }
-    fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
-        let v = Vec3::from(self.velocity);
-        if v != Vec3::zeros() && self.motion != Motion::Fixed {
-            anyhow::bail!(
-                "plane: `velocity` = {:?} and `motion` are both given; allowed: one of them",
-                self.velocity
-            );
+dem_core::plugin! {
+    /// Descriptor of `plane`.
+    pub const DESCRIPTOR = "plane";
+    summary = "Infinite plane (half-space), fixed, translating, table-driven, servo-controlled or withdrawn";
+    params = &[
+        ParamDoc::required("material", "-", "\"steel\"", "material name"),
+        ParamDoc::optional("name", "-", "none", "name by which stage conditions and actions refer to the wall, unique").with_example("\"platen\""),
+        ParamDoc::required("point", "m", "[0, 0, 0]", "a point of the plane [x, y, z]"),
+        ParamDoc::required("normal", "-", "[0, 0, 1]", "normal pointing towards the particles, non-zero"),
+        ParamDoc::optional("velocity", "m/s", "[0, 0, 0]", "constant translation velocity (shorthand; zero when `motion` is given)"),
+        ParamDoc::optional("motion", "-", "{ kind = \"fixed\" }", "fixed | velocity | velocity_table | position_table | servo | withdraw (no rotation)"),
+        ParamDoc::optional("remove_at", "s", "none", "time from which the wall is inactive"),
+    ];
+    impl WallConfig for PlaneConfig {
+        fn material(&self) -> &str {
+            &self.material
         }
-        let mut w = PlaneWall::new(Vec3::from(self.point), Vec3::from(self.normal), v, material)?;
-        if self.motion != Motion::Fixed || self.remove_at.is_some() {
-            let m = if self.motion == Motion::Fixed && v != Vec3::zeros() {
-                Motion::Velocity { velocity: self.velocity }
-            } else {
-                self.motion.clone()
-            };
-            w = w.with_motion(m, self.remove_at)?;
+        fn name(&self) -> Option<&str> {
+            self.name.as_deref()
         }
-        Ok(Box::new(w))
+        fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
+            let v = Vec3::from(self.velocity);
+            if v != Vec3::zeros() && self.motion != Motion::Fixed {
+                anyhow::bail!(
+                    "plane: `velocity` = {:?} and `motion` are both given; allowed: one of them",
+                    self.velocity
+                );
+            }
+            let mut w = PlaneWall::new(Vec3::from(self.point), Vec3::from(self.normal), v, material)?;
+            if self.motion != Motion::Fixed || self.remove_at.is_some() {
+                let m = if self.motion == Motion::Fixed && v != Vec3::zeros() {
+                    Motion::Velocity { velocity: self.velocity }
+                } else {
+                    self.motion.clone()
+                };
+                w = w.with_motion(m, self.remove_at)?;
+            }
+            Ok(Box::new(w))
+        }
     }
 }
 
@@ -171,7 +135,7 @@ impl PlaneWall {
 impl Wall for PlaneWall {
     crate::motion::delegate_kinematics!();
     fn type_name(&self) -> &str {
-        "plane"
+        DESCRIPTOR.name
     }
     fn normal(&self) -> Option<Vec3> {
         Some(self.normal)

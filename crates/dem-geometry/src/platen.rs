@@ -4,8 +4,8 @@
 //! continuous when a particle slides over the rim.
 
 use crate::motion::{Kinematics, Motion};
-use dem_core::law::{LawDescriptor, ParamDoc};
-use dem_core::wall::{Wall, WallConfig, WallLoad, WallPoint};
+use dem_core::law::ParamDoc;
+use dem_core::wall::{Wall, WallLoad, WallPoint};
 use dem_core::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -79,141 +79,64 @@ pub struct RectangleConfig {
 
 const MOTION_DOC: &str = "fixed | velocity | velocity_table | position_table | rotation | servo | withdraw";
 
-/// Parameters of `disc`.
-pub const DISC_PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "material",
-        unit: "-",
-        default: "",
-        doc: "material name",
-    },
-    ParamDoc {
-        name: "centre",
-        unit: "m",
-        default: "",
-        doc: "centre of the disc",
-    },
-    ParamDoc {
-        name: "normal",
-        unit: "-",
-        default: "",
-        doc: "normal towards the particles, non-zero",
-    },
-    ParamDoc {
-        name: "radius",
-        unit: "m",
-        default: "",
-        doc: "radius > 0",
-    },
-    ParamDoc {
-        name: "motion",
-        unit: "-",
-        default: "{ kind = \"fixed\" }",
-        doc: MOTION_DOC,
-    },
-    ParamDoc {
-        name: "remove_at",
-        unit: "s",
-        default: "none",
-        doc: "time from which the wall is inactive",
-    },
-];
-
-/// Parameters of `rectangle`.
-pub const RECT_PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "material",
-        unit: "-",
-        default: "",
-        doc: "material name",
-    },
-    ParamDoc {
-        name: "centre",
-        unit: "m",
-        default: "",
-        doc: "centre of the rectangle",
-    },
-    ParamDoc {
-        name: "normal",
-        unit: "-",
-        default: "",
-        doc: "normal towards the particles, non-zero",
-    },
-    ParamDoc {
-        name: "u_axis",
-        unit: "-",
-        default: "",
-        doc: "direction of the first side, not parallel to the normal",
-    },
-    ParamDoc {
-        name: "size",
-        unit: "m",
-        default: "",
-        doc: "side lengths [along u, along normal × u], > 0",
-    },
-    ParamDoc {
-        name: "motion",
-        unit: "-",
-        default: "{ kind = \"fixed\" }",
-        doc: MOTION_DOC,
-    },
-    ParamDoc {
-        name: "remove_at",
-        unit: "s",
-        default: "none",
-        doc: "time from which the wall is inactive",
-    },
-];
-
-/// Descriptor of `disc`.
-pub const DISC_DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "wall",
-    name: "disc",
-    summary: "Finite disc platen (thin, two-sided, rim contact), with any motion incl. servo control",
-    params: DISC_PARAMS,
-};
-dem_core::register_descriptor!(DISC_DESCRIPTOR);
-
-/// Descriptor of `rectangle`.
-pub const RECT_DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "wall",
-    name: "rectangle",
-    summary: "Finite rectangular platen (thin, two-sided, edge and corner contact), with any motion incl. servo control",
-    params: RECT_PARAMS,
-};
-dem_core::register_descriptor!(RECT_DESCRIPTOR);
-
-#[typetag::serde(name = "disc")]
-impl WallConfig for DiscConfig {
-    fn material(&self) -> &str {
-        &self.material
-    }
-    fn name(&self) -> Option<&str> {
-        self.name.as_deref()
-    }
-    fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
-        let w = PlatenWall::disc(Vec3::from(self.centre), Vec3::from(self.normal), self.radius, material)?;
-        Ok(Box::new(w.with_motion(self.motion.clone(), self.remove_at)?))
+dem_core::plugin! {
+    /// Descriptor of `disc`.
+    pub const DISC_DESCRIPTOR = "disc";
+    summary = "Finite disc platen (thin, two-sided, rim contact), with any motion incl. servo control";
+    params = &[
+        ParamDoc::required("material", "-", "\"steel\"", "material name"),
+        ParamDoc::optional("name", "-", "none", "name by which stage conditions and actions refer to the wall, unique").with_example("\"platen\""),
+        ParamDoc::required("centre", "m", "[0, 0, 0.01]", "centre of the disc"),
+        ParamDoc::required("normal", "-", "[0, 0, -1]", "normal towards the particles, non-zero"),
+        ParamDoc::required("radius", "m", "0.005", "radius > 0"),
+        ParamDoc::optional("motion", "-", "{ kind = \"fixed\" }", MOTION_DOC),
+        ParamDoc::optional("remove_at", "s", "none", "time from which the wall is inactive"),
+    ];
+    impl WallConfig for DiscConfig {
+        fn material(&self) -> &str {
+            &self.material
+        }
+        fn name(&self) -> Option<&str> {
+            self.name.as_deref()
+        }
+        fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
+            let w = PlatenWall::disc(Vec3::from(self.centre), Vec3::from(self.normal), self.radius, material)?;
+            Ok(Box::new(w.with_motion(self.motion.clone(), self.remove_at)?))
+        }
     }
 }
 
-#[typetag::serde(name = "rectangle")]
-impl WallConfig for RectangleConfig {
-    fn material(&self) -> &str {
-        &self.material
-    }
-    fn name(&self) -> Option<&str> {
-        self.name.as_deref()
-    }
-    fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
-        let w = PlatenWall::rectangle(
-            Vec3::from(self.centre),
-            Vec3::from(self.normal),
-            Vec3::from(self.u_axis),
-            self.size,
-            material,
-        )?;
-        Ok(Box::new(w.with_motion(self.motion.clone(), self.remove_at)?))
+dem_core::plugin! {
+    /// Descriptor of `rectangle`.
+    pub const RECT_DESCRIPTOR = "rectangle";
+    summary = "Finite rectangular platen (thin, two-sided, edge and corner contact), with any motion incl. servo control";
+    params = &[
+        ParamDoc::required("material", "-", "\"steel\"", "material name"),
+        ParamDoc::optional("name", "-", "none", "name by which stage conditions and actions refer to the wall, unique").with_example("\"platen\""),
+        ParamDoc::required("centre", "m", "[0, 0, 0.01]", "centre of the rectangle"),
+        ParamDoc::required("normal", "-", "[0, 0, -1]", "normal towards the particles, non-zero"),
+        ParamDoc::required("u_axis", "-", "[1, 0, 0]", "direction of the first side, not parallel to the normal"),
+        ParamDoc::required("size", "m", "[0.01, 0.01]", "side lengths [along u, along normal × u], > 0"),
+        ParamDoc::optional("motion", "-", "{ kind = \"fixed\" }", MOTION_DOC),
+        ParamDoc::optional("remove_at", "s", "none", "time from which the wall is inactive"),
+    ];
+    impl WallConfig for RectangleConfig {
+        fn material(&self) -> &str {
+            &self.material
+        }
+        fn name(&self) -> Option<&str> {
+            self.name.as_deref()
+        }
+        fn build(&self, material: u16) -> anyhow::Result<Box<dyn Wall>> {
+            let w = PlatenWall::rectangle(
+                Vec3::from(self.centre),
+                Vec3::from(self.normal),
+                Vec3::from(self.u_axis),
+                self.size,
+                material,
+            )?;
+            Ok(Box::new(w.with_motion(self.motion.clone(), self.remove_at)?))
+        }
     }
 }
 
@@ -382,8 +305,8 @@ impl Wall for PlatenWall {
     }
     fn type_name(&self) -> &str {
         match self.shape {
-            PlatenShape::Disc { .. } => "disc",
-            PlatenShape::Rect { .. } => "rectangle",
+            PlatenShape::Disc { .. } => DISC_DESCRIPTOR.name,
+            PlatenShape::Rect { .. } => RECT_DESCRIPTOR.name,
         }
     }
     fn material(&self) -> u16 {

@@ -7,7 +7,8 @@
 //! | `scenario.toml` | a copy of the scenario (identifies the folder's owner) |
 //! | `particles.pvd`, `particles_SSSSSSSSS.vtu` | particle snapshots (see [`crate::vtu`]), named by step `S` (9 digits, more past 10⁹) |
 //! | `walls.pvd`, `walls_SSSSSSSSS.vtu` | wall meshes at the same steps (when there are walls) |
-//! | `series.csv` | step, time (s), kinetic energy (J), contacts, coordination, per wall its force (N), then per wall its torque about its reference point (N·m) and the reference point (m) |
+//! | `bonds.pvd`, `bonds_SSSSSSSSS.vtu` | the bonds, intact and broken, as lines at the same steps (when the scenario has `[[bond]]`; see `dem_bond::vtu`) |
+//! | `series.csv` | step, time (s), kinetic energy (J), contacts, coordination, per wall its force (N), then per wall its torque about its reference point (N·m) and the reference point (m), then per wall its compressive normal load `wall{k}_fn` (N, summed over its contacts along the local normal: a die's radial load; [`dem_core::Simulation::wall_normal_force`]), then the `[output] series` columns by name |
 //! | `events.csv` | what force hooks report (a bond breaking): step, time (s), hook, kind, the two particle ids, position (m), value (SI); only when the scenario has hooks (bonds) |
 //! | `contacts.pvd`, `contacts_SSSSSSSSS.vtu`, `cg_particles_SSSSSSSSS.csv`, `cg_contacts_SSSSSSSSS.csv` | contact networks and `dem cg` dumps, with `[output] contacts_*` (see [`contacts`]) |
 //! | `checkpoint.ckpt` | the latest checkpoint (see [`crate::checkpoint`]) |
@@ -37,6 +38,7 @@
 //! - Every I/O error names its path.
 
 mod contacts;
+mod files;
 mod program;
 mod rows;
 
@@ -88,6 +90,7 @@ const NONE: u64 = u64::MAX;
 
 pub use crate::outdir::{check_out_dir, check_run_dir, OutDirError};
 pub use contacts::{cg_dump_names, contacts_vtu_name, CONTACTS_PVD};
+pub use files::{bonds_name, BONDS_PVD};
 
 /// One progress report, sent every few steps.
 #[derive(Clone, Debug)]
@@ -138,6 +141,7 @@ pub struct Runner {
     stop_after: Option<u64>,
     wall_before: f64,
     has_walls: bool,
+    has_bonds: bool,
     manifest: Manifest,
     // held while the runner lives; removed on drop
     _lock: OutLock,
@@ -152,6 +156,10 @@ fn open_out(out: &Path) -> anyhow::Result<OutLock> {
 /// The fixed file names a run writes.
 fn fixed_names(has_walls: bool, has_hooks: bool, has_contacts: bool) -> Vec<&'static str> {
     let mut v = vec![SCENARIO_COPY, SERIES, PARTICLES_PVD, CHECKPOINT, SUMMARY];
+    // a scenario with hooks may draw bonds (`bonds.pvd`); claimed with the events
+    if has_hooks {
+        v.push(BONDS_PVD);
+    }
     if has_contacts {
         v.push(CONTACTS_PVD);
     }
@@ -204,7 +212,7 @@ impl Runner {
         manifest.remove_all()?;
         manifest.claim(&fixed_names(has_walls, has_hooks, has_contacts))?;
         write_atomic(&out.join(SCENARIO_COPY), scenario.text.as_bytes())?;
-        let has_walls = !scenario.sim.walls.is_empty();
+        let has_bonds = scenario.sim.hooks.iter().any(|h| h.has_snapshot());
         let t0 = scenario.sim.time;
         let mut r = Self {
             state: RunState {
@@ -222,6 +230,7 @@ impl Runner {
             stop_after: None,
             wall_before: 0.0,
             has_walls,
+            has_bonds,
             manifest,
             _lock: lock,
         };
@@ -231,6 +240,8 @@ impl Runner {
         if let Some(st) = r.scenario.stages.first() {
             r.program = Program::start(st, &mut r.scenario.sim, &mut r.state.readings)?;
         }
+        // insertion and deletion at step 0 ([[insertion]] starting at t = 0 pours at once)
+        r.scenario.insert_and_delete(&mut r.state.readings)?;
         r.write_vtu()?;
         r.write_csv_row()?;
         r.advance_schedules();
@@ -268,9 +279,13 @@ impl Runner {
             .into_iter()
             .map(String::from)
             .collect();
+        let has_bonds = sc.sim.hooks.iter().any(|h| h.has_snapshot());
         for (_, p, w) in &state.snapshots {
             names.push(p.clone());
             names.push(w.clone());
+            if has_bonds {
+                names.push(bonds_name(p));
+            }
         }
         for &(_, step) in &state.contact_steps {
             let (p, c) = cg_dump_names(step);
@@ -297,6 +312,7 @@ impl Runner {
             stop_after: None,
             wall_before,
             has_walls,
+            has_bonds,
             manifest,
             _lock: lock,
         };
@@ -324,147 +340,6 @@ impl Runner {
             r.flush()?;
         }
         Ok(())
-    }
-
-    /// Appends the events the hooks reported in the last step to `events.csv`.
-    fn write_events(&mut self) -> anyhow::Result<()> {
-        let Some(w) = self.events.as_mut() else {
-            return Ok(());
-        };
-        let mut ev = Vec::new();
-        self.scenario.sim.drain_hook_events(&mut ev);
-        let step = self.scenario.sim.step_count;
-        for e in ev {
-            let clean = |s: &str| s.replace([',', '\n', '\r'], " ");
-            let num = |x: f64| if x.is_finite() { format!("{x:e}") } else { String::new() };
-            let row = format!(
-                "{step},{},{},{},{},{},{},{},{},{}\n",
-                num(e.time),
-                clean(&e.hook),
-                clean(&e.kind),
-                e.ids[0],
-                e.ids[1],
-                num(e.position[0]),
-                num(e.position[1]),
-                num(e.position[2]),
-                num(e.value)
-            );
-            w.write(&row)?;
-        }
-        Ok(())
-    }
-
-    fn csv_header(&self) -> String {
-        let mut h = String::from("step,time,kinetic_energy,contacts,coordination");
-        for k in 0..self.scenario.sim.walls.len() {
-            h += &format!(",wall{k}_fx,wall{k}_fy,wall{k}_fz");
-        }
-        for k in 0..self.scenario.sim.walls.len() {
-            h += &format!(",wall{k}_tx,wall{k}_ty,wall{k}_tz,wall{k}_x,wall{k}_y,wall{k}_z");
-        }
-        h
-    }
-
-    fn write_csv_row(&mut self) -> anyhow::Result<()> {
-        check_finite_state(&self.scenario.sim, &format!("a row of {}", self.out.join(SERIES).display()))?;
-        let sim = &self.scenario.sim;
-        let mut row = format!(
-            "{},{:e},{:e},{},{:e}",
-            sim.step_count,
-            sim.time,
-            sim.particles.kinetic_energy(),
-            sim.n_contacts(),
-            sim.coordination()
-        );
-        for l in &sim.wall_loads {
-            row += &format!(",{:e},{:e},{:e}", l.force.x, l.force.y, l.force.z);
-        }
-        for (l, w) in sim.wall_loads.iter().zip(&sim.walls) {
-            let x = w.reference_point();
-            row += &format!(",{:e},{:e},{:e},{:e},{:e},{:e}", l.torque.x, l.torque.y, l.torque.z, x.x, x.y, x.z);
-        }
-        if let Some(bad) = row.split(',').find(|f| f.parse::<f64>().is_ok_and(|x| !x.is_finite())) {
-            // finite positions and velocities whose sums overflow (v ~ 1e300 m/s): a blow-up
-            // of the fastest particle
-            let p = &sim.particles;
-            let k = (0..p.len())
-                .max_by(|&a, &b| p.vel[a].amax().total_cmp(&p.vel[b].amax()))
-                .unwrap_or(0);
-            return Err(dem_core::BlowUp {
-                id: p.id.get(k).copied().unwrap_or(0),
-                step: sim.step_count,
-                time: sim.time,
-                kind: dem_core::BlowUpKind::Velocity,
-                value: p.vel.get(k).map(|v| v.amax()).unwrap_or(f64::NAN),
-                radius: p.radius.get(k).copied().unwrap_or(f64::NAN),
-                count: 1,
-                cause: format!(
-                    "a column of {} would be {bad} (the kinetic energy or a wall force overflows): the velocities are far \
-                     too large to be physical; check the initial velocities and the time step. Nothing was written from this state",
-                    self.out.join(SERIES).display()
-                ),
-            }
-            .into());
-        }
-        row.push('\n');
-        if let Some(w) = self.csv.as_mut() {
-            w.write(&row)?;
-        }
-        self.state.last_step[CSV] = sim.step_count;
-        Ok(())
-    }
-
-    fn write_pvds(&self) -> anyhow::Result<()> {
-        let parts: Vec<(f64, String)> = self.state.snapshots.iter().map(|(t, p, _)| (*t, p.clone())).collect();
-        vtu::write_pvd(&self.out.join(PARTICLES_PVD), &parts)?;
-        if self.has_walls {
-            let walls: Vec<(f64, String)> = self
-                .state
-                .snapshots
-                .iter()
-                .filter(|s| !s.2.is_empty())
-                .map(|(t, _, w)| (*t, w.clone()))
-                .collect();
-            vtu::write_pvd(&self.out.join(WALLS_PVD), &walls)?;
-        }
-        if self.scenario.output.contacts.is_some() {
-            let c: Vec<(f64, String)> = self.state.contact_steps.iter().map(|&(t, s)| (t, contacts_vtu_name(s))).collect();
-            vtu::write_pvd(&self.out.join(CONTACTS_PVD), &c)?;
-        }
-        Ok(())
-    }
-
-    /// Writes the contact network and the `dem cg` dumps of the current step (see [`contacts`]).
-    fn write_contacts(&mut self) -> anyhow::Result<()> {
-        let sim = &self.scenario.sim;
-        let step = sim.step_count;
-        check_finite_state(sim, &self.out.join(contacts_vtu_name(step)).display().to_string())?;
-        let (p, c) = cg_dump_names(step);
-        self.manifest.claim(&[&contacts_vtu_name(step), &p, &c])?;
-        self.state.contact_steps.retain(|(_, s)| *s != step);
-        self.state.contact_steps.push((sim.time, step));
-        let series: Vec<(f64, String)> = self.state.contact_steps.iter().map(|&(t, s)| (t, contacts_vtu_name(s))).collect();
-        contacts::write(sim, &self.out, &series)?;
-        self.state.last_step[CONTACTS] = step;
-        Ok(())
-    }
-
-    fn write_vtu(&mut self) -> anyhow::Result<()> {
-        let sim = &self.scenario.sim;
-        let step = sim.step_count;
-        let pname = particles_vtu_name(step);
-        let wname = if self.has_walls { walls_vtu_name(step) } else { String::new() };
-        check_finite_state(sim, &self.out.join(&pname).display().to_string())?;
-        self.manifest.claim(&[&pname, &wname])?;
-        vtu::write_particles_vtu(&self.out.join(&pname), sim)?;
-        if self.has_walls {
-            vtu::write_walls_vtu(&self.out.join(&wname), sim)?;
-        }
-        // a file is listed once: a second snapshot at one step replaces the entry
-        self.state.snapshots.retain(|(_, p, _)| *p != pname);
-        self.state.snapshots.push((sim.time, pname, wname));
-        self.state.last_step[VTU] = step;
-        self.write_pvds()
     }
 
     /// Makes [`run`](Self::run) stop after step `step` (the total step count) as if a signal
@@ -614,7 +489,8 @@ impl Runner {
         let first_step = self.scenario.sim.step_count;
         let mut reported = Instant::now();
         while self.state.stage < self.scenario.stages.len() {
-            if let Err(e) = self.scenario.sim.step() {
+            let stepped = self.scenario.sim.step();
+            if let Err(e) = stepped.and_then(|_| self.scenario.insert_and_delete(&mut self.state.readings)) {
                 self.record_failure(&e);
                 return Err(e);
             }

@@ -43,6 +43,17 @@
 //! # or: file = "bed.csv"                        # CSV id,x,y,z[,r], relative to this file
 //! radius_range = [0.9e-3, 1.1e-3]               # m, or radius = 1e-3
 //!
+//! [[template]]                                  # a particle kind for insertions
+//! name = "beads"
+//! material = "glass"
+//! psd = { basis = "mass", passing = [[1.0e-3, 0.0], [1.5e-3, 0.6], [2.0e-3, 1.0]] }  # d (m), fraction
+//!
+//! [[insertion]]                                 # pour during the run (and [[deletion]]: an outlet)
+//! template = "beads"
+//! region = { shape = "box", lo = [0, 0, 0.04], hi = [0.02, 0.02, 0.05] }
+//! mass_rate = 0.02                              # kg/s, over [start, end]
+//! end = 0.2                                     # s
+//!
 //! [[stage]]
 //! name = "settle"
 //! time = 0.5                                    # s, upper bound (or steps = N)
@@ -59,9 +70,11 @@
 //! vtu_interval = 0.01                           # s (or vtu_every = steps)
 //! csv_every = 100                               # steps (or csv_interval = s)
 //! checkpoint_interval = 0.1                     # s (or checkpoint_every = steps)
+//! series = [{ name = "gauge", quantity = "group_z", ids = [0, 99] }]   # extra series.csv columns
 //! ```
 //!
-//! Bonds: `[[bond]]` tables with `type = "timoshenko"` and the model's parameters, created
+//! Templates, insertion at a rate and deletion regions: [`insertion`] (the keys and the
+//! decisions) and [`feed`] (what happens between steps). Bonds: `[[bond]]` tables with `type = "timoshenko"` and the model's parameters, created
 //! after the particles (see `dem models`). Stage conditions and actions: [`dem_core::stage`]
 //! and the run's order of events: [`crate::run`].
 //!
@@ -82,16 +95,21 @@
 #![allow(clippy::useless_vec)]
 
 mod csv;
+pub mod feed;
+pub mod insertion;
 mod keys;
 pub mod pairs;
 pub mod particles;
 mod plan;
+mod plugins;
 #[cfg(test)]
 mod tests;
 pub mod wall_files;
 
 pub use keys::KEYS;
-pub use plan::{Every, OutputPlan, OutputSpec, Stage, StageSpec};
+pub use plan::{builtin_series_columns, Every, OutputPlan, OutputSpec, Stage, StageSpec};
+pub(crate) use plugins::located_plugin_error;
+use plugins::{plugin_message, wall_names};
 
 use crate::at;
 use crate::locate::{backticked, path_string, suggest, ScenarioError, Seg, Source};
@@ -140,6 +158,15 @@ pub struct ScenarioFile {
     /// Particle sources, in order.
     #[serde(rename = "particles", default)]
     pub particles: Vec<ParticleSource>,
+    /// Particle templates (material and size distribution) for `[[insertion]]`.
+    #[serde(rename = "template", default)]
+    pub templates: Vec<insertion::TemplateSpec>,
+    /// Insertion sources during the run.
+    #[serde(rename = "insertion", default)]
+    pub insertions: Vec<insertion::InsertionSpec>,
+    /// Deletion regions during the run.
+    #[serde(rename = "deletion", default)]
+    pub deletions: Vec<insertion::DeletionSpec>,
     /// Bond models (`type` selects the model, see `dem models`), attached after the particles
     /// are generated, in order.
     #[serde(rename = "bond", default)]
@@ -293,6 +320,10 @@ pub struct Scenario {
     pub description: Option<String>,
     /// What happens to particles that leave a non-periodic axis (`[domain] lost_particles`).
     pub lost_particles: LostPolicy,
+    /// Insertion sources and deletion regions (`[[insertion]]`, `[[deletion]]`), if any.
+    pub feed: Option<feed::Feed>,
+    /// The extra `series.csv` columns (`[output] series`).
+    pub series: Vec<dem_core::stage::RecordReading>,
 }
 
 impl std::fmt::Debug for Scenario {
@@ -334,7 +365,10 @@ pub(crate) fn toml_error(src: &Source, e: &toml::de::Error) -> ScenarioError {
         let key = if msg.starts_with("unknown field") { Some(bad) } else { None };
         let found = match key {
             Some(k) => src.find_key_in_span(k, &span),
-            None => src.find_key_in_span("type", &span).or_else(|| src.find_key_in_span("model", &span)),
+            None => src
+                .find_key_in_span("type", &span)
+                .or_else(|| src.find_key_in_span("model", &span))
+                .or_else(|| src.find_key_in_span("shape", &span)),
         };
         if let Some((p, s)) = found {
             offset = s.start;
@@ -589,8 +623,11 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
             .map_err(|err| located_plugin_error(src, at!["bond", i], &err, "bond"))?;
     }
     let (stages, output) = plan::stages_and_output(src, &spec)?;
+    let series = spec.output.series.clone();
+    let feed_plan = insertion::plan(src, &spec, &domain, &mat_index)?;
     // every pair that can touch has an interaction (before the possibly slow generation)
     let mut particle_materials: BTreeSet<u16> = spec.particles.iter().filter_map(|s| mat_index.get(&s.material).copied()).collect();
+    particle_materials.extend(feed_plan.iter().flat_map(|f| f.materials()));
     if let Some(p) = &particles {
         particle_materials.extend(p.material.iter().copied());
     }
@@ -611,9 +648,30 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
             p
         }
     };
-    if particles.is_empty() {
-        return Err(src.error_at_offset(0, "the scenario has no particles: add a [[particles]] table"));
+    let inserts = feed_plan.as_ref().is_some_and(|f| !f.insertions.is_empty());
+    if particles.is_empty() && !inserts {
+        return Err(src.error_at_offset(0, "the scenario has no particles: add a [[particles]] or an [[insertion]] table"));
     }
+    // the inserted particles' stability limit; the time step and skin of a scenario that
+    // starts empty come from them
+    let feed_limit = match &feed_plan {
+        Some(f) => f.time_step_limit(src, &spec, &mat_index)?,
+        None => (f64::INFINITY, String::new()),
+    };
+    if let (Some(dt), false) = (spec.dt, spec.force_dt) {
+        if dt > feed_limit.0 {
+            return Err(e(
+                at!["dt"],
+                format!(
+                    "key `dt` = {dt:.4e} s is above the stability limit {:.4e} s set by {}; allowed: dt ≤ {:.4e} s, or set \
+                     `force_dt = true` to run it anyway",
+                    feed_limit.0, feed_limit.1, feed_limit.0
+                ),
+            ));
+        }
+    }
+    let starts_empty = particles.is_empty();
+    let next_id = particles.id.iter().max().map_or(Some(1), |m| m.checked_add(1));
     // build
     let mut b = SimulationBuilder::new(domain);
     for m in &spec.materials {
@@ -647,6 +705,24 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         }
     }
     b.set_particles(particles).gravity(Vec3::from(gravity)).force_dt(force_dt);
+    let feed = match (feed_plan, next_id) {
+        (Some(f), Some(id)) => Some(feed::Feed::attach(f, &mut b, id)),
+        (Some(_), None) => {
+            return Err(src.error_at(
+                &at!["insertion"],
+                format!("particle ids run past {}: no id is left for inserted particles", u64::MAX),
+            ))
+        }
+        (None, _) => None,
+    };
+    if let (true, Some(f)) = (starts_empty, &feed) {
+        if dt.is_none() && feed_limit.0.is_finite() {
+            b.dt(0.2 * feed_limit.0);
+        }
+        if skin.is_none() {
+            b.skin(0.2 * f.plan.mean_radius());
+        }
+    }
     for (i, ps) in spec_particles.iter().enumerate() {
         if ps.force.is_some() || ps.torque.is_some() {
             b.hook(Box::new(dem_core::body_force::ConstantLoad::new(
@@ -692,7 +768,15 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
     }
     sim.set_lost_policy(lost_particles);
     plan::check_stage_plugins(src, &stages, &sim)?;
-    let stability_limit = sim.stability_limit();
+    plan::check_series(src, &series, &plan::builtin_series_columns(sim.walls.len()), &sim)?;
+    let mut stability_limit = sim.stability_limit();
+    if feed_limit.0 < stability_limit.0 {
+        if !has_dt && sim.dt > 0.2 * feed_limit.0 {
+            sim.set_dt(0.2 * feed_limit.0, false)
+                .map_err(|err| src.error_at_offset(0, format!("{err:#}")))?;
+        }
+        stability_limit = feed_limit;
+    }
     if sim.dt > stability_limit.0 {
         tracing::warn!(
             "dt = {:.4e} s is above the stability limit {:.4e} s (force_dt = true)",
@@ -710,55 +794,9 @@ fn build(src: &Source, spec: ScenarioFile, base: &Path, particles: Option<Partic
         stability_limit,
         description,
         lost_particles,
+        feed,
+        series,
     })
-}
-
-/// The `name` of each wall, checked: non-empty and unique.
-fn wall_names(src: &Source, spec: &ScenarioFile) -> Result<Vec<Option<String>>, ScenarioError> {
-    let mut names: Vec<Option<String>> = Vec::new();
-    for (i, w) in spec.walls.iter().enumerate() {
-        let n = w.name().map(str::to_string);
-        if let Some(n) = &n {
-            if n.trim().is_empty() {
-                return Err(src.error_at(
-                    &at!["wall", i, "name"],
-                    "key `name` is empty; allowed: a non-empty name, unique among the walls",
-                ));
-            }
-            if let Some(j) = names.iter().position(|m| m.as_deref() == Some(n.as_str())) {
-                return Err(src.error_at(
-                    &at!["wall", i, "name"],
-                    format!("key `name` = \"{n}\" is already the name of wall[{j}]; allowed: a name unique among the walls"),
-                ));
-            }
-        }
-        names.push(n);
-    }
-    Ok(names)
-}
-
-/// The error of a plugin table `path` (`[[bond]]`, ...), pointing at the key its message names.
-pub(crate) fn located_plugin_error(src: &Source, path: Vec<Seg>, err: &anyhow::Error, fallback: &str) -> ScenarioError {
-    let msg = format!("{err:#}");
-    let located = backticked(&msg).into_iter().find_map(|k| src.find_key_under(&path, k));
-    let m = format!("{} ({})", plugin_message(&msg, &located, fallback), path_string(&path));
-    src.error_at(&located.map(|x| x.0).unwrap_or(path), m)
-}
-
-/// A plugin's validation message as "key `k`: ..." when the key it names was found.
-fn plugin_message(msg: &str, located: &Option<(Vec<Seg>, std::ops::Range<usize>)>, fallback: &str) -> String {
-    if msg.starts_with("key `") {
-        return msg.to_string();
-    }
-    let key = match located.as_ref().and_then(|(p, _)| p.last()) {
-        Some(Seg::Key(k)) => k.clone(),
-        _ => return format!("key `{fallback}`: {msg}"),
-    };
-    if msg.starts_with(&format!("`{key}`")) || msg.starts_with(&format!("`rolling.{key}`")) {
-        format!("key {msg}")
-    } else {
-        format!("key `{key}`: {msg}")
-    }
 }
 
 /// The resolved absolute directory of a scenario file (for relative particle files).

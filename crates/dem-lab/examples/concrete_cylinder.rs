@@ -10,10 +10,12 @@
 //! 4. a Brazilian disc (D 100 mm × t 50 mm, §5.7) packed the same way: σ_t = 2P/(πDt), and
 //!    UCS/σ_t beside the Eurocode 2 relation (§5.6, §5.7);
 //! 5. prints every figure and the run times and writes `summary.json`;
-//! 6. writes the bonds, intact and broken, as VTU lines (crack maps; cell data `intact`, `mode`,
-//!    `break_time`, `axial_force`, `radius`) after bonding, at the peak and at the end:
-//!    `bonds_NNNNNN.vtu` (NNNNNN = step) and `bonds.pvd` for the compression test, the same in
-//!    `brazilian/` for the disc (`--no-vtu`: none).
+//! 6. runs both tests as stage programs in `OUT/compression/` and `OUT/brazilian/` (each with
+//!    its `program.toml`, `specimen.csv`, `series.csv`, `events.csv`, `summary.json` and a
+//!    checkpoint: `dem resume OUT/compression` continues an interrupted test; running the
+//!    example again reads a finished one back), with the particles and the bonds, intact and
+//!    broken, as VTU (crack maps; cell data `intact`, `mode`, `break_time`, `axial_force`,
+//!    `radius`) at the start and at the end: `particles.pvd`, `bonds.pvd` (`--no-vtu`: none).
 //!
 //! `cargo run --release -p dem-lab --example concrete_cylinder -- [--small | --scale S] [--out DIR]
 //! [--speed V] [--normal-cov C] [--lambda L] [--platen-friction MU] [--seed S] [--no-vtu]`.
@@ -237,7 +239,7 @@ fn main() -> anyhow::Result<()> {
     }));
     std::fs::create_dir_all(&out)?;
     if vtu {
-        params.vtu_dir = Some(out.clone());
+        params.vtu = true;
     }
     let mut log = |s: &str| println!("{s}");
     let strength_law = match params.normal_cov {
@@ -293,7 +295,7 @@ fn main() -> anyhow::Result<()> {
         t_mu.elapsed().as_secs_f64()
     );
     // 3. compression
-    let c = pipeline::compression(p, &params, mu, &mut log)?;
+    let c = pipeline::compression(p, &params, mu, &out.join("compression"), &mut log)?;
     let (e_aff, nu_aff) = params.affine_estimate(c.z, 1.0 - rep.porosity);
     let peak = &c.samples[c.i_peak];
     println!(
@@ -340,7 +342,7 @@ fn main() -> anyhow::Result<()> {
     );
     let (mu_d, z_d) = pipeline::choose_multiplier(&pd, &params, pipeline::TARGET_Z)?;
     println!("bonding (disc): μ_c = {mu_d:.4} gives Z = {z_d:.3}");
-    let b = pipeline::brazilian(pd, &params, mu_d, d, t, &mut log)?;
+    let b = pipeline::brazilian(pd, &params, mu_d, d, t, &out.join("brazilian"), &mut log)?;
     let (fctm, fctsp) = pipeline::eurocode_tensile(c.ucs);
     let ratio = c.ucs / b.sigma_t;
     println!(

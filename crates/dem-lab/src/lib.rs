@@ -9,6 +9,7 @@ pub mod blade;
 pub mod concrete;
 pub mod ept;
 pub mod plot;
+pub mod program_run;
 mod rig;
 
 pub use ept::{EptMaterial, RunResult, Sweep};

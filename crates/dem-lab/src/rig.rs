@@ -84,17 +84,6 @@ pub(crate) fn set_wall_motion<T: Wall + 'static>(sim: &mut Simulation, id: WallI
     change_law(sim, id, |k| set_motion(k, motion))
 }
 
-/// Stops driving the wall `id` (motion law `Motion::Fixed`) but leaves it the velocity it last
-/// had, which its contacts keep seeing while it rests — what the powder tester has always done
-/// after unloading; [`set_wall_motion`] with `Motion::Fixed` would zero the velocity and change
-/// the results. No neighbour rebuild is scheduled (see [`change_law`]).
-pub(crate) fn halt_wall<T: Wall + 'static>(sim: &mut Simulation, id: WallId<T>) -> anyhow::Result<()> {
-    change_law(sim, id, |k| {
-        k.motion = Motion::Fixed;
-        Ok(())
-    })
-}
-
 /// Changes the motion law of wall `id` through the guard without a neighbour rebuild
 /// ([`WallMut::keep_neighbours`](dem_core::WallMut::keep_neighbours)): a new law moves nothing,
 /// and the drivers' results were computed without a rebuild there.

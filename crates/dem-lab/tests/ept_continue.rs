@@ -25,6 +25,13 @@ pull_off_force = 2.0e-4
 restitution = 0.5
 friction = 0.5
 
+# a frictionless, non-adhesive die (as the shipped materials): an adhesive die dragging the
+# outer particles down as it slides off would crush this 40-sphere sample
+[die_law]
+type = "hertz_mindlin"
+restitution = 0.5
+friction = 0.0
+
 [test]
 die_diameter = 0.005
 consolidation_stresses = [5.0e3, 20.0e3]

@@ -1,15 +1,21 @@
 //! The settled fill is carried into consolidation whole (issue "The powder tester's readings,
-//! made trustworthy", item 2): the tester of a run is an exact copy of the fill's simulation
-//! (same state hash: particles, velocities, contact history, walls), the cohesive fill of
-//! examples/ept/small.toml meets a settle criterion, and in the first 1000 steps of
+//! made trustworthy", item 2): the powder tester's stage program runs the fill and the
+//! consolidation in one simulation (nothing is copied or rebuilt between them), the cohesive
+//! fill of examples/ept/small.toml meets a settle criterion, and in the first 1000 steps of
 //! consolidation, before the platen touches the bed, the bed's mean displacement is below 1 %
-//! of the mean particle radius (a rebuilt simulation re-settled by ~3 µm, 0.6 % of r̄, and its
-//! fill porosity was measured before that).
+//! of the mean particle radius.
 #![allow(clippy::unwrap_used)]
 
-use dem_lab::ept::fill::{mean_displacement, positions_by_id};
-use dem_lab::ept::Stop;
+use dem_core::stage::measure::mean_displacement;
+use dem_io::run::{Outcome, Runner};
 use std::path::Path;
+use std::sync::atomic::AtomicUsize;
+
+fn by_id(p: &dem_core::Particles) -> Vec<(u64, dem_core::Vec3)> {
+    let mut v: Vec<(u64, dem_core::Vec3)> = (0..p.len()).map(|k| (p.id[k], p.pos[k])).collect();
+    v.sort_by_key(|e| e.0);
+    v
+}
 
 #[test]
 fn the_fill_is_continued_not_rebuilt() {
@@ -17,40 +23,46 @@ fn the_fill_is_continued_not_rebuilt() {
     dem_geometry::link();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/ept/small.toml");
     let m = dem_lab::EptMaterial::from_file(&path).unwrap();
-    let f = dem_lab::ept::fill(&m, 1, &Stop::never()).unwrap();
-    eprintln!(
-        "fill: settled {} after {:.4} s ({} steps), E_kin ratio {:.2e}, displacement {:.2e} r̄ per check, porosity {:.4}",
-        f.settled, f.time, f.steps, f.ke_ratio, f.displacement_ratio, f.porosity
-    );
-    assert!(f.settled, "the cohesive fill must meet a settle criterion");
-    assert!(f.porosity > 0.35 && f.porosity < 0.8, "fill porosity {}", f.porosity);
-
-    let copy = f.simulation(&m).unwrap();
-    assert_eq!(copy.state_hash(), f.state_hash(), "the copy is the fill's state");
-    assert_eq!(copy.step_count, f.steps);
-
-    let mut sim = f.tester(&m).unwrap();
-    let r_mean = sim.particles.radius.iter().sum::<f64>() / sim.particles.len() as f64;
-    // the platen descends as in consolidation (strain rate × h₀); 1000 steps leave it short of
-    // the bed (it starts 0.05 d̄ above the highest particle)
-    let v_c = m.test.consolidation_strain_rate * f.height;
-    {
-        // wall 2 is the platen; a new motion law moves nothing, so no neighbour rebuild
-        let mut w = sim.wall_dyn_mut(2).unwrap().keep_neighbours();
-        let k = dem_geometry::control::kinematics_mut(&mut *w).unwrap();
-        dem_geometry::control::set_motion(
-            k,
-            dem_geometry::Motion::Velocity {
-                velocity: [0.0, 0.0, -v_c],
-            },
-        )
-        .unwrap();
+    let dir = std::env::temp_dir().join(format!("dem_ept_fill_state_{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    dem_lab::ept::write_program(&m, 5e3, 1, &dir).unwrap();
+    let prog = dir.join(dem_lab::ept::PROGRAM_FILE);
+    let sc = dem_io::load(&prog).unwrap();
+    let mut runner = Runner::new(sc, &prog, &dir).unwrap();
+    let never = AtomicUsize::new(0);
+    // the fill is tested for settling every 500 steps: step in blocks of 500 until the
+    // consolidation stage has started
+    while runner.state.stage == 0 {
+        let s = runner.scenario.sim.step_count + 500;
+        runner.stop_after(s);
+        assert!(matches!(runner.run(&never, &mut |_| {}).unwrap(), Outcome::Interrupted { .. }));
     }
-    let before = positions_by_id(&sim.particles);
-    sim.run(1000).unwrap();
+    let (name, end_step, end_time, why) = runner.state.finished[0].clone();
+    eprintln!("{name}: ended at step {end_step} (t = {end_time:.4} s): {why}");
+    assert!(!why.starts_with("time"), "the cohesive fill must meet a settle criterion: {why}");
+    assert_eq!(runner.scenario.sim.step_count, end_step, "stopped at the end of the fill");
+    let h0 = runner.state.readings["fill_height"];
+    let p = &runner.scenario.sim.particles;
+    let v_s: f64 = p.radius.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r).sum();
+    let area = std::f64::consts::PI * 0.25 * m.test.die_diameter * m.test.die_diameter;
+    let porosity = 1.0 - v_s / (area * h0);
+    assert!(porosity > 0.35 && porosity < 0.8, "fill porosity {porosity}");
+
+    let r_mean = p.radius.iter().sum::<f64>() / p.len() as f64;
+    let before = by_id(p);
+    let s = runner.scenario.sim.step_count + 1000;
+    runner.stop_after(s);
+    runner.run(&never, &mut |_| {}).unwrap();
+    assert_eq!(runner.state.stage, 1, "still consolidating");
+    let sim = &runner.scenario.sim;
     let platen = sim.wall_loads[2].force.norm();
     assert_eq!(platen, 0.0, "the platen has not touched the bed yet");
     let d = mean_displacement(&before, &sim.particles);
-    eprintln!("mean displacement in 1000 steps: {d:.3e} m = {:.3e} r̄", d / r_mean);
+    eprintln!(
+        "fill porosity {porosity:.4}; mean displacement in 1000 steps: {d:.3e} m = {:.3e} r̄",
+        d / r_mean
+    );
     assert!(d < 0.01 * r_mean, "mean displacement {d:e} m ≥ 1 % of r̄ = {r_mean:e} m");
+    drop(runner);
+    std::fs::remove_dir_all(&dir).ok();
 }

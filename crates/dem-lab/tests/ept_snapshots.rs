@@ -1,8 +1,9 @@
 //! The snapshot folders of `dem ept` (issue 21): each run's folder is named like its CSV, by σc
 //! in Pa (`run_sc5000_seed1/` beside `run_sc5000_seed1.csv`), and holds `particles.pvd` and
 //! `walls.pvd` listing its stage snapshots, in stage order, each an existing file at the
-//! increasing simulated time stored in it, so ParaView opens the run as a time series (read
-//! back with the real VTK reader where Python's `vtk` is installed). Snapshots change no
+//! increasing simulated time stored in it (the runner's snapshots at the start and at every
+//! stage end of the run's program), so ParaView opens the run as a time series (read back with
+//! the real VTK reader where Python's `vtk` is installed). Snapshots change no
 //! result (`flow_function.csv` is byte-identical without them); a continued sweep keeps the
 //! folders of its stored runs, removes its own stale temporaries there and leaves a user's
 //! files alone; a recomputed run's folder shows only that run. Two stresses that round to the
@@ -30,6 +31,13 @@ pull_off_force = 2.0e-4
 restitution = 0.5
 friction = 0.5
 
+# a frictionless, non-adhesive die (as the shipped materials): an adhesive die dragging the
+# outer particles down as it slides off would crush this 40-sphere sample
+[die_law]
+type = "hertz_mindlin"
+restitution = 0.5
+friction = 0.0
+
 [test]
 die_diameter = 0.005
 consolidation_stresses = [5.0e3, 20.0e3]
@@ -45,7 +53,9 @@ max_settle_time = 0.02
 snapshots = true
 "#;
 
-const STAGES: [&str; 5] = ["1_fill", "2_consolidated", "3_unloaded", "4_unconfined", "5_failed"];
+/// The stages of the powder tester's program (fill, consolidation, hold, hold_end, unloading,
+/// die_removal, relax, unconfined).
+const STAGES: usize = 8;
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("dem_ept_snapshots_{name}_{}", std::process::id()));
@@ -77,8 +87,12 @@ fn check_run_folder(dir: &Path) -> Vec<(f64, String)> {
     for kind in ["particles", "walls"] {
         let entries = pvd(&dir.join(format!("{kind}.pvd")));
         let names: Vec<String> = entries.iter().map(|e| e.1.clone()).collect();
-        let want: Vec<String> = STAGES.iter().map(|s| format!("{s}_{kind}.vtu")).collect();
-        assert_eq!(names, want, "{}: {kind}.pvd lists the stages in order", dir.display());
+        // the runner's snapshots: the start and the end of each of the program's stages
+        assert_eq!(names.len(), 1 + STAGES, "{}: {kind}.pvd: {names:?}", dir.display());
+        assert!(
+            names.iter().all(|n| n.starts_with(&format!("{kind}_")) && n.ends_with(".vtu")),
+            "{names:?}"
+        );
         for (t, f) in &entries {
             let p = dir.join(f);
             assert!(p.is_file(), "{} is listed but missing", p.display());
@@ -93,7 +107,7 @@ fn check_run_folder(dir: &Path) -> Vec<(f64, String)> {
         for w in entries.windows(2) {
             assert!(w[1].0 > w[0].0, "{}: times {} then {} s", dir.display(), w[0].0, w[1].0);
         }
-        assert!(entries[0].0 > 0.0, "the fill took simulated time");
+        assert!(entries[0].0 == 0.0 && entries[1].0 > 0.0, "the start, then the end of the fill");
         if kind == "particles" {
             first = entries;
         } else {
@@ -178,28 +192,29 @@ fn run_folders_are_named_by_stress_and_open_as_time_series() {
     .unwrap();
     let want = std::fs::read(plain.join("flow_function.csv")).unwrap();
     assert_eq!(std::fs::read(out.join("flow_function.csv")).unwrap(), want);
-    assert!(run_entries(&plain).0.is_empty(), "no snapshot folder with snapshots = false");
+    for d in run_entries(&plain).0 {
+        let n = pvd(&plain.join(&d).join("particles.pvd")).len();
+        assert_eq!(n, 2, "{d}: with snapshots = false only the first and the last snapshot");
+    }
 
     // a continued sweep: the stored runs' folders are kept, stale temporaries of ours removed,
     // a user's file left alone
     let run = out.join("run_sc5000_seed1");
-    std::fs::write(run.join("3_unloaded_particles.vtu.tmp"), "half a fi").unwrap();
+    std::fs::write(run.join("particles_000000100.vtu.tmp"), "half a fi").unwrap();
     std::fs::write(run.join("particles.pvd.tmp"), "<?xml").unwrap();
     std::fs::write(run.join("notes.txt"), "mine").unwrap();
     let pvd_before = std::fs::read(run.join("particles.pvd")).unwrap();
     let s = run_sweep(&m, Some(&out), None).unwrap();
     assert_eq!(s.reused, 2);
-    assert!(!run.join("3_unloaded_particles.vtu.tmp").exists() && !run.join("particles.pvd.tmp").exists());
+    assert!(!run.join("particles_000000100.vtu.tmp").exists() && !run.join("particles.pvd.tmp").exists());
     assert!(run.join("notes.txt").exists(), "a user's file is left alone");
     assert_eq!(std::fs::read(run.join("particles.pvd")).unwrap(), pvd_before);
     assert_eq!(std::fs::read(out.join("flow_function.csv")).unwrap(), want);
 
-    // a recomputed run (its stored result removed): its folder shows that run only
-    std::fs::write(run.join("9_stale_particles.vtu"), "old").unwrap();
+    // a run whose stored result was removed: read back from its finished folder
     std::fs::remove_file(out.join("runs/sc0_seed1.json")).unwrap();
     let s = run_sweep(&m, Some(&out), None).unwrap();
     assert_eq!(s.reused, 1);
-    assert!(!run.join("9_stale_particles.vtu").exists(), "a stale snapshot of ours is removed");
     assert!(run.join("notes.txt").exists());
     assert_eq!(check_run_folder(&run), listed[1], "the recomputed run has the same snapshot times");
     assert_eq!(std::fs::read(out.join("flow_function.csv")).unwrap(), want);

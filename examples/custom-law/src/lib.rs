@@ -2,24 +2,27 @@
 //!
 //! An example plugin crate: it defines and registers a new contact law, with a per-contact
 //! history of its own, **without touching `dem-core` or `dem-contact`**. It shows every piece a
-//! law author writes:
+//! law author writes (the guide is `docs/plugins.md`):
 //!
-//! 1. a scenario configuration ([`CustomHystereticLinearConfig`]) implementing
-//!    [`ContactLawConfig`] through `#[typetag::serde(name = "...")]`, so that a scenario file can
-//!    say `type = "custom_hysteretic_linear"`;
+//! 1. a scenario configuration ([`CustomHystereticLinearConfig`], `serde` with
+//!    `deny_unknown_fields`) and its registration with [`dem_core::plugin!`]: the scenario name
+//!    (`type = "custom_hysteretic_linear"`), the summary and the parameter docs (units,
+//!    defaults, an example value for each required key) are written once; the macro emits the
+//!    `typetag` implementation of [`ContactLawConfig`](dem_core::ContactLawConfig) around
+//!    `validate` and `build` and the [`DESCRIPTOR`] listed by `dem_core::law::registered()`
+//!    (and `dem models`) — this crate needs no `typetag` dependency;
 //! 2. a runtime law ([`CustomHystereticLinear`]) implementing [`PairLaw`] with a `#[repr(C)]`
-//!    `Pod` history struct ([`MaxOverlapHistory`]), wrapped in [`LawAdapter`] so that the core's
-//!    per-contact loop is monomorphic;
-//! 3. a [`LawDescriptor`] registered with `dem_core::register_descriptor!`, listed by
-//!    `dem_core::law::registered()` (and `dem models`);
-//! 4. a [`link`] function that a binary calls so that the linker keeps the registrations.
+//!    `Pod` history struct ([`MaxOverlapHistory`], a whole number of `f64`s: checked at
+//!    compile time), wrapped in [`LawAdapter`] so that the core's per-contact loop is
+//!    monomorphic; its runtime name is `DESCRIPTOR.name`;
+//! 3. a [`link`] function that a binary calls so that the linker keeps the registrations.
 //!
 //! The law is a linear spring with a maximum-overlap memory (Walton & Braun 1986 without
 //! adhesion): loading F = k_load δ while δ ≥ δmax; unloading and reloading
 //! F = max(k_unload (δ − δ₀), 0) with δ₀ = (1 − k_load/k_unload) δmax. Forces in N, positive
 //! repulsive; no tangential force. The history is reset at separation.
 
-use dem_core::law::{ContactLawConfig, ContactModel, LawAdapter, LawDescriptor, PairLaw, ParamDoc};
+use dem_core::law::{ContactModel, LawAdapter, PairLaw, ParamDoc};
 use dem_core::{Contact, ContactForce, Material, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -32,32 +35,6 @@ pub struct CustomHystereticLinearConfig {
     /// Unloading/reloading stiffness k_unload (N/m), ≥ k_load.
     pub k_unload: f64,
 }
-
-/// Parameters of `custom_hysteretic_linear`.
-pub const PARAMS: &[ParamDoc] = &[
-    ParamDoc {
-        name: "k_load",
-        unit: "N/m",
-        default: "",
-        doc: "loading stiffness > 0",
-    },
-    ParamDoc {
-        name: "k_unload",
-        unit: "N/m",
-        default: "",
-        doc: "unloading stiffness ≥ k_load",
-    },
-];
-
-/// Descriptor of `custom_hysteretic_linear`.
-pub const DESCRIPTOR: LawDescriptor = LawDescriptor {
-    kind: "contact law",
-    name: "custom_hysteretic_linear",
-    summary: "Example plugin (examples/custom-law): linear hysteretic spring with a maximum-overlap memory \
-              (Walton & Braun 1986, no adhesion); stability limit from k_unload",
-    params: PARAMS,
-};
-dem_core::register_descriptor!(DESCRIPTOR);
 
 /// Call once from a binary so that the linker keeps this crate's registrations.
 #[inline(never)]
@@ -82,17 +59,26 @@ impl CustomHystereticLinearConfig {
     }
 }
 
-#[typetag::serde(name = "custom_hysteretic_linear")]
-impl ContactLawConfig for CustomHystereticLinearConfig {
-    fn validate(&self) -> anyhow::Result<()> {
-        self.check()
-    }
-    fn build(&self, _a: &Material, _b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
-        self.check()?;
-        Ok(Box::new(LawAdapter(CustomHystereticLinear {
-            k_load: self.k_load,
-            k_unload: self.k_unload,
-        })))
+dem_core::plugin! {
+    /// Descriptor of `custom_hysteretic_linear`.
+    pub const DESCRIPTOR = "custom_hysteretic_linear";
+    summary = "Example plugin (examples/custom-law): linear hysteretic spring with a maximum-overlap memory \
+                (Walton & Braun 1986, no adhesion); stability limit from k_unload";
+    params = &[
+        ParamDoc::required("k_load", "N/m", "1e3", "loading stiffness > 0"),
+        ParamDoc::required("k_unload", "N/m", "4e3", "unloading stiffness ≥ k_load"),
+    ];
+    impl ContactLawConfig for CustomHystereticLinearConfig {
+        fn validate(&self) -> anyhow::Result<()> {
+            self.check()
+        }
+        fn build(&self, _a: &Material, _b: &Material) -> anyhow::Result<Box<dyn ContactModel>> {
+            self.check()?;
+            Ok(Box::new(LawAdapter(CustomHystereticLinear {
+                k_load: self.k_load,
+                k_unload: self.k_unload,
+            })))
+        }
     }
 }
 
@@ -117,7 +103,7 @@ impl PairLaw for CustomHystereticLinear {
     type History = MaxOverlapHistory;
 
     fn name(&self) -> &str {
-        "custom_hysteretic_linear"
+        DESCRIPTOR.name
     }
 
     fn interact(&self, c: &Contact, h: &mut MaxOverlapHistory) -> ContactForce {

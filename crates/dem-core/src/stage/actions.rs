@@ -1,7 +1,7 @@
 //! The built-in stage actions of dem-core: remove or restore a wall, record a reading, change
 //! the time step. Motion and servo actions live with the wall types (dem-geometry).
 
-use super::{ActionContext, StageAction, StageDescriptor, WallProbe};
+use super::{ActionContext, WallProbe};
 use crate::law::ParamDoc;
 use crate::Simulation;
 use anyhow::{bail, Context};
@@ -24,33 +24,55 @@ fn set_active(sim: &mut Simulation, name: &str, active: bool) -> anyhow::Result<
     w.set_active(active).with_context(|| format!("wall `{name}`"))
 }
 
-#[typetag::serde(name = "remove_wall")]
-impl StageAction for RemoveWall {
-    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
-        sim.wall_named(&self.0).map(|_| ())
-    }
-    fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
-        set_active(sim, &self.0, false)
+crate::plugin! {
+    /// Descriptor of `remove_wall`.
+    pub const REMOVE_WALL = "remove_wall";
+    summary = "`remove_wall = \"name\"`: the wall stops taking part in contacts (a die lifted off a sample).";
+    params = &[
+        ParamDoc::required("value", "-", "\"die\"", "name of the wall"),
+    ];
+    impl StageAction for RemoveWall {
+        fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+            sim.wall_named(&self.0).map(|_| ())
+        }
+        fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+            set_active(sim, &self.0, false)
+        }
     }
 }
 
-#[typetag::serde(name = "restore_wall")]
-impl StageAction for RestoreWall {
-    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
-        sim.wall_named(&self.0).map(|_| ())
-    }
-    fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
-        set_active(sim, &self.0, true)
+crate::plugin! {
+    /// Descriptor of `restore_wall`.
+    pub const RESTORE_WALL = "restore_wall";
+    summary = "`restore_wall = \"name\"`: a removed wall takes part in contacts again.";
+    params = &[
+        ParamDoc::required("value", "-", "\"die\"", "name of the wall"),
+    ];
+    impl StageAction for RestoreWall {
+        fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+            sim.wall_named(&self.0).map(|_| ())
+        }
+        fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+            set_active(sim, &self.0, true)
+        }
     }
 }
 
 /// `record = { name, quantity, wall?, normal?, area?, id? }`: stores a reading under `name`
 /// in the run's readings (summary.json). Quantities: `time` (s), `step`, `particles`,
-/// `kinetic_energy` (J); with `wall`: `wall_force` (N, compressive), `wall_stress` (Pa),
+/// `kinetic_energy` (J), `coordination` (particle-particle contacts per particle, −),
+/// `bed_height` (mean top z + r of the highest 5 % of the particles, m; see
+/// [`super::measure::bed_height`]), `mean_pull_off` (mean pull-off force magnitude of the
+/// particle contacts, N); with `wall`: `wall_normal_force` (the compressive normal load summed
+/// over the wall's contacts, N: a die's radial load; [`Simulation::wall_normal_force`]), `wall_force` (N, compressive), `wall_stress` (Pa),
 /// `wall_x`, `wall_y`, `wall_z` (reference point, m), `wall_fx`, `wall_fy`, `wall_fz` (the
 /// force of the particles on the wall, N, world axes); with `id` (a particle's stable id):
 /// `particle_x`, `particle_y`, `particle_z` (centre, m), `particle_vx`, `particle_vy`,
-/// `particle_vz` (m/s).
+/// `particle_vz` (m/s); with `ids = [first, last]` (the particles whose stable id is in that
+/// inclusive range, e.g. a strain gauge's layer): `group_x`, `group_y`, `group_z` (mean centre,
+/// m), `group_radial` (mean distance of their centres from the line through the group's
+/// centroid along `axis`, default z, m: a lateral gauge — its relative change is the lateral
+/// strain, extension positive), `group_count`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RecordReading {
@@ -70,14 +92,28 @@ pub struct RecordReading {
     /// Stable id of the particle, for particle quantities.
     #[serde(default)]
     pub id: Option<u64>,
+    /// Inclusive range of stable ids, for group quantities.
+    #[serde(default)]
+    pub ids: Option<[u64; 2]>,
+    /// Axis of `group_radial` (normalised; default `[0, 0, 1]`).
+    #[serde(default)]
+    pub axis: Option<[f64; 3]>,
+    /// Monitors only: the `_slope` reading is taken over the last `window` samples (a local
+    /// tangent, e.g. a bed's stiffness at the end of its loading) instead of the whole stage.
+    #[serde(default)]
+    pub window: Option<u64>,
 }
 
 /// Quantities [`RecordReading`] knows.
-pub const QUANTITIES: [&str; 18] = [
+pub const QUANTITIES: [&str; 27] = [
     "time",
     "step",
     "particles",
     "kinetic_energy",
+    "coordination",
+    "bed_height",
+    "mean_pull_off",
+    "wall_normal_force",
     "wall_force",
     "wall_stress",
     "wall_x",
@@ -92,6 +128,11 @@ pub const QUANTITIES: [&str; 18] = [
     "particle_vx",
     "particle_vy",
     "particle_vz",
+    "group_x",
+    "group_y",
+    "group_z",
+    "group_radial",
+    "group_count",
 ];
 
 impl RecordReading {
@@ -125,7 +166,19 @@ impl RecordReading {
     }
 
     /// The quantity's current value (see the type's docs for the units).
-    pub(crate) fn value(&self, sim: &Simulation) -> anyhow::Result<f64> {
+    pub fn value(&self, sim: &Simulation) -> anyhow::Result<f64> {
+        if self.axis.is_some() && self.quantity != "group_radial" {
+            bail!("key `axis`: only quantity `group_radial` takes an axis; leave it out");
+        }
+        match (self.quantity.strip_prefix("group_"), self.ids) {
+            (Some(rest), Some([a, b])) => return super::measure::group_value(sim, rest, a, b, self.axis),
+            (Some(_), None) => bail!(
+                "key `ids`: quantity `{}` needs `ids = [first, last]` (stable ids, inclusive)",
+                self.quantity
+            ),
+            (None, Some(_)) => bail!("key `ids`: quantity `{}` is not a group quantity; leave `ids` out", self.quantity),
+            (None, None) => {}
+        }
         let k = self.particle(sim)?;
         let pk = || k.context("key `id` missing");
         if let Some(rest) = self.quantity.strip_prefix("particle_") {
@@ -151,6 +204,10 @@ impl RecordReading {
             "step" => sim.step_count as f64,
             "particles" => sim.particles.len() as f64,
             "kinetic_energy" => sim.particles.kinetic_energy(),
+            "coordination" => sim.coordination(),
+            "bed_height" => super::measure::bed_height(&sim.particles),
+            "mean_pull_off" => sim.mean_pull_off(),
+            "wall_normal_force" => sim.wall_normal_force(p()?.index(sim)?),
             "wall_force" => p()?.force(sim)?,
             "wall_stress" => p()?.stress(sim)?,
             "wall_x" => p()?.position(sim)?.x,
@@ -169,27 +226,55 @@ impl RecordReading {
     }
 }
 
-#[typetag::serde(name = "record")]
-impl StageAction for RecordReading {
-    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
-        if self.name.trim().is_empty() {
-            bail!("key `name`: empty; allowed: a non-empty name for the reading");
+crate::plugin! {
+    /// Descriptor of `record`.
+    pub const RECORD = "record";
+    summary = "Stores a reading in the run's readings (summary.json `readings`).";
+    params = &[
+        ParamDoc::required("name", "-", "\"sigma_peak\"", "name of the reading"),
+        ParamDoc::required("quantity", "-", "\"time\"", "time, step, particles, kinetic_energy (J), coordination, bed_height (m), mean_pull_off (N), wall_normal_force (N), wall_force (N), wall_stress (Pa), wall_x, wall_y, wall_z (m), wall_fx, wall_fy, wall_fz (N), particle_x, particle_y, particle_z (m), particle_vx, particle_vy, particle_vz (m/s), group_x, group_y, group_z, group_radial (m), group_count"),
+        ParamDoc::optional("wall", "-", "none", "the wall, for wall quantities (and only for them)").with_example("\"platen\""),
+        ParamDoc::optional("normal", "-", "the wall's normal", "unit normal towards the particles").with_example("[0, 0, -1]"),
+        ParamDoc::optional("area", "m²", "the wall's area", "area for wall_stress, > 0").with_example("1e-4"),
+        ParamDoc::optional("id", "-", "none", "stable id of the particle, for particle quantities (and only for them)").with_example("1"),
+        ParamDoc::optional("ids", "-", "none", "[first, last]: inclusive stable-id range, for group quantities (and only for them)").with_example("[0, 99]"),
+        ParamDoc::optional("axis", "-", "[0, 0, 1]", "axis of group_radial").with_example("[0, 0, 1]"),
+        ParamDoc::optional("window", "-", "none", "monitors only (refused here): the `_slope` reading over the last `window` samples, ≥ 1"),
+    ];
+    impl StageAction for RecordReading {
+        fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+            if self.name.trim().is_empty() {
+                bail!("key `name`: empty; allowed: a non-empty name for the reading");
+            }
+            if self.window.is_some() {
+                bail!("key `window`: only a stage monitor takes a slope window; leave it out of `record`");
+            }
+            if !QUANTITIES.contains(&self.quantity.as_str())
+                || self.quantity.starts_with("particle_")
+                || self.quantity.starts_with("group_")
+                || self.ids.is_some()
+                || self.axis.is_some()
+            {
+                self.value(sim)?;
+            }
+            if let Some(p) = self.probe()? {
+                if self.quantity == "wall_normal_force" {
+                    // summed along each contact's own normal: no wall normal needed
+                    p.index(sim)?;
+                } else {
+                    p.check(sim, self.quantity == "wall_stress")?;
+                }
+            }
+            Ok(())
         }
-        if !QUANTITIES.contains(&self.quantity.as_str()) || self.quantity.starts_with("particle_") {
-            self.value(sim)?;
+        fn apply(&self, sim: &mut Simulation, ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+            if ctx.replay {
+                return Ok(());
+            }
+            let v = self.value(sim)?;
+            ctx.readings.insert(self.name.clone(), v);
+            Ok(())
         }
-        if let Some(p) = self.probe()? {
-            p.check(sim, self.quantity == "wall_stress")?;
-        }
-        Ok(())
-    }
-    fn apply(&self, sim: &mut Simulation, ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
-        if ctx.replay {
-            return Ok(());
-        }
-        let v = self.value(sim)?;
-        ctx.readings.insert(self.name.clone(), v);
-        Ok(())
     }
 }
 
@@ -205,68 +290,33 @@ pub struct SetTimeStep {
     pub force: bool,
 }
 
-#[typetag::serde(name = "set_dt")]
-impl StageAction for SetTimeStep {
-    fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
-        if !(self.dt > 0.0 && self.dt.is_finite()) {
-            bail!("key `dt` = {} s; allowed: a finite value > 0", self.dt);
+crate::plugin! {
+    /// Descriptor of `set_dt`.
+    pub const SET_DT = "set_dt";
+    summary = "Changes the time step, refused above the stability limit unless `force = true`.";
+    params = &[
+        ParamDoc::required("dt", "s", "1e-6", "time step, > 0"),
+        ParamDoc::optional("force", "-", "false", "accept a step above the stability limit"),
+    ];
+    impl StageAction for SetTimeStep {
+        fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
+            if !(self.dt > 0.0 && self.dt.is_finite()) {
+                bail!("key `dt` = {} s; allowed: a finite value > 0", self.dt);
+            }
+            let (limit, by) = sim.time_step_limit();
+            if self.dt > limit && !self.force {
+                bail!(
+                    "key `dt` = {:.4e} s is above the stability limit {limit:.4e} s set by {by} (for the particles at the start); \
+                     allowed: dt ≤ {limit:.4e} s, or `force = true` to run it anyway",
+                    self.dt
+                );
+            }
+            Ok(())
         }
-        let (limit, by) = sim.time_step_limit();
-        if self.dt > limit && !self.force {
-            bail!(
-                "key `dt` = {:.4e} s is above the stability limit {limit:.4e} s set by {by} (for the particles at the start); \
-                 allowed: dt ≤ {limit:.4e} s, or `force = true` to run it anyway",
-                self.dt
-            );
+        /// On replay (resume) the step is set without the stability check: the run checked it
+        /// when the action first ran, and the checkpoint restores the step afterwards.
+        fn apply(&self, sim: &mut Simulation, ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+            sim.set_dt(self.dt, self.force || ctx.replay).context("key `dt`")
         }
-        Ok(())
-    }
-    /// On replay (resume) the step is set without the stability check: the run checked it
-    /// when the action first ran, and the checkpoint restores the step afterwards.
-    fn apply(&self, sim: &mut Simulation, ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
-        sim.set_dt(self.dt, self.force || ctx.replay).context("key `dt`")
-    }
-}
-
-inventory::submit! {
-    StageDescriptor {
-        kind: "stage action",
-        name: "remove_wall",
-        summary: "`remove_wall = \"name\"`: the wall stops taking part in contacts (a die lifted off a sample).",
-        params: &[ParamDoc { name: "value", unit: "-", default: "", doc: "name of the wall" }],
-    }
-}
-inventory::submit! {
-    StageDescriptor {
-        kind: "stage action",
-        name: "restore_wall",
-        summary: "`restore_wall = \"name\"`: a removed wall takes part in contacts again.",
-        params: &[ParamDoc { name: "value", unit: "-", default: "", doc: "name of the wall" }],
-    }
-}
-inventory::submit! {
-    StageDescriptor {
-        kind: "stage action",
-        name: "record",
-        summary: "Stores a reading in the run's readings (summary.json `readings`).",
-        params: &[
-            ParamDoc { name: "name", unit: "-", default: "", doc: "name of the reading" },
-            ParamDoc { name: "quantity", unit: "-", default: "", doc: "time, step, particles, kinetic_energy, wall_force (N), wall_stress (Pa), wall_x, wall_y, wall_z (m), wall_fx, wall_fy, wall_fz (N), particle_x, particle_y, particle_z (m), particle_vx, particle_vy, particle_vz (m/s)" },
-            ParamDoc { name: "wall", unit: "-", default: "", doc: "the wall, for wall quantities" },
-            ParamDoc { name: "normal", unit: "-", default: "the wall's normal", doc: "unit normal towards the particles" },
-            ParamDoc { name: "area", unit: "m²", default: "the wall's area", doc: "area for wall_stress, > 0" },
-            ParamDoc { name: "id", unit: "-", default: "", doc: "stable id of the particle, for particle quantities" },
-        ],
-    }
-}
-inventory::submit! {
-    StageDescriptor {
-        kind: "stage action",
-        name: "set_dt",
-        summary: "Changes the time step, refused above the stability limit unless `force = true`.",
-        params: &[
-            ParamDoc { name: "dt", unit: "s", default: "", doc: "time step, > 0" },
-            ParamDoc { name: "force", unit: "-", default: "false", doc: "accept a step above the stability limit" },
-        ],
     }
 }

@@ -1,30 +1,35 @@
 //! The built-in stage conditions: wall stress, force, travel and strain thresholds, a peak
 //! passed, and a particle count.
 
-use super::{meets, one_threshold, threshold_text, StageClock, StageCondition, StageConditionConfig, StageDescriptor, WallProbe};
+use super::{meets, one_threshold, threshold_text, StageClock, StageCondition, WallProbe};
 use crate::law::ParamDoc;
 use crate::{Simulation, Vec3};
 use anyhow::bail;
 use serde::{Deserialize, Serialize};
 
-const WALL: ParamDoc = ParamDoc {
-    name: "wall",
-    unit: "-",
-    default: "",
-    doc: "name of the wall (`[[wall]] name = ...`)",
-};
-const NORMAL: ParamDoc = ParamDoc {
-    name: "normal",
-    unit: "-",
-    default: "the wall's normal",
-    doc: "unit normal towards the particles (needed for walls without a single normal)",
-};
-const AREA: ParamDoc = ParamDoc {
-    name: "area",
-    unit: "m²",
-    default: "the wall's area",
-    doc: "area over which the stress is measured, > 0 (needed for unbounded walls)",
-};
+const WALL: ParamDoc = ParamDoc::required("wall", "-", "\"platen\"", "name of the wall (`[[wall]] name = ...`)");
+const NORMAL: ParamDoc = ParamDoc::optional(
+    "normal",
+    "-",
+    "the wall's normal",
+    "unit normal towards the particles (needed for walls without a single normal)",
+)
+.with_example("[0, 0, -1]");
+const AREA: ParamDoc = ParamDoc::optional(
+    "area",
+    "m²",
+    "the wall's area",
+    "area over which the stress is measured, > 0 (needed for unbounded walls)",
+)
+.with_example("1e-4");
+/// `area` of the conditions that read no stress: accepted (the probe is shared), not used.
+const UNUSED_AREA: ParamDoc = ParamDoc::optional(
+    "area",
+    "m²",
+    "the wall's area",
+    "accepted for symmetry with `wall_stress`, not used by this condition",
+)
+.with_example("1e-4");
 
 fn probe(wall: &str, normal: Option<[f64; 3]>, area: Option<f64>) -> WallProbe {
     WallProbe {
@@ -35,20 +40,10 @@ fn probe(wall: &str, normal: Option<[f64; 3]>, area: Option<f64>) -> WallProbe {
 }
 
 const fn ge(unit: &'static str) -> ParamDoc {
-    ParamDoc {
-        name: "ge",
-        unit,
-        default: "",
-        doc: "holds when the value is at least this (give `ge` or `le`)",
-    }
+    ParamDoc::alternative("ge", unit, "1", "holds when the value is at least this (give `ge` or `le`)")
 }
 const fn le(unit: &'static str) -> ParamDoc {
-    ParamDoc {
-        name: "le",
-        unit,
-        default: "",
-        doc: "holds when the value is at most this (give `ge` or `le`)",
-    }
+    ParamDoc::alternative("le", unit, "", "holds when the value is at most this (give `ge` or `le`)")
 }
 
 /// `wall_stress = { wall, ge | le, normal?, area? }`: the wall's compressive stress `−F·n/A`
@@ -94,17 +89,28 @@ impl StageCondition for Threshold {
     }
 }
 
-#[typetag::serde(name = "wall_stress")]
-impl StageConditionConfig for WallStressCondition {
-    fn build(&self, sim: &Simulation) -> anyhow::Result<Box<dyn StageCondition>> {
-        one_threshold(self.ge, self.le, "Pa")?;
-        probe(&self.wall, self.normal, self.area).check(sim, true)?;
-        Ok(Box::new(Threshold {
-            probe: probe(&self.wall, self.normal, self.area),
-            ge: self.ge,
-            le: self.le,
-            stress: true,
-        }))
+crate::plugin! {
+    /// Descriptor of `wall_stress`.
+    pub const WALL_STRESS = "wall_stress";
+    summary = "Ends the stage when the wall's compressive stress −F·n/A (Pa) reaches a threshold.";
+    params = &[
+        WALL,
+        ge("Pa"),
+        le("Pa"),
+        NORMAL,
+        AREA,
+    ];
+    impl StageConditionConfig for WallStressCondition {
+        fn build(&self, sim: &Simulation) -> anyhow::Result<Box<dyn StageCondition>> {
+            one_threshold(self.ge, self.le, "Pa")?;
+            probe(&self.wall, self.normal, self.area).check(sim, true)?;
+            Ok(Box::new(Threshold {
+                probe: probe(&self.wall, self.normal, self.area),
+                ge: self.ge,
+                le: self.le,
+                stress: true,
+            }))
+        }
     }
 }
 
@@ -129,17 +135,28 @@ pub struct WallForceCondition {
     pub le: Option<f64>,
 }
 
-#[typetag::serde(name = "wall_force")]
-impl StageConditionConfig for WallForceCondition {
-    fn build(&self, sim: &Simulation) -> anyhow::Result<Box<dyn StageCondition>> {
-        one_threshold(self.ge, self.le, "N")?;
-        probe(&self.wall, self.normal, self.area).check(sim, false)?;
-        Ok(Box::new(Threshold {
-            probe: probe(&self.wall, self.normal, self.area),
-            ge: self.ge,
-            le: self.le,
-            stress: false,
-        }))
+crate::plugin! {
+    /// Descriptor of `wall_force`.
+    pub const WALL_FORCE = "wall_force";
+    summary = "Ends the stage when the wall's compressive force −F·n (N) reaches a threshold.";
+    params = &[
+        WALL,
+        ge("N"),
+        le("N"),
+        NORMAL,
+        UNUSED_AREA,
+    ];
+    impl StageConditionConfig for WallForceCondition {
+        fn build(&self, sim: &Simulation) -> anyhow::Result<Box<dyn StageCondition>> {
+            one_threshold(self.ge, self.le, "N")?;
+            probe(&self.wall, self.normal, self.area).check(sim, false)?;
+            Ok(Box::new(Threshold {
+                probe: probe(&self.wall, self.normal, self.area),
+                ge: self.ge,
+                le: self.le,
+                stress: false,
+            }))
+        }
     }
 }
 
@@ -248,46 +265,70 @@ impl StageCondition for Travel {
     }
 }
 
-#[typetag::serde(name = "wall_travel")]
-impl StageConditionConfig for WallTravel {
-    fn build(&self, sim: &Simulation) -> anyhow::Result<Box<dyn StageCondition>> {
-        one_threshold(self.ge, self.le, "m")?;
-        probe(&self.wall, self.normal, self.area).check(sim, false)?;
-        Ok(Box::new(Travel {
-            probe: probe(&self.wall, self.normal, self.area),
-            ge: self.ge,
-            le: self.le,
-            length: None,
-            from: None,
-            start: Vec3::zeros(),
-            gauge: 1.0,
-        }))
+crate::plugin! {
+    /// Descriptor of `wall_travel`.
+    pub const WALL_TRAVEL = "wall_travel";
+    summary = "Ends the stage when the wall has advanced along its normal (into the particles) by a distance since the stage started (m).";
+    params = &[
+        WALL,
+        ge("m"),
+        le("m"),
+        NORMAL,
+        UNUSED_AREA,
+    ];
+    impl StageConditionConfig for WallTravel {
+        fn build(&self, sim: &Simulation) -> anyhow::Result<Box<dyn StageCondition>> {
+            one_threshold(self.ge, self.le, "m")?;
+            probe(&self.wall, self.normal, self.area).check(sim, false)?;
+            Ok(Box::new(Travel {
+                probe: probe(&self.wall, self.normal, self.area),
+                ge: self.ge,
+                le: self.le,
+                length: None,
+                from: None,
+                start: Vec3::zeros(),
+                gauge: 1.0,
+            }))
+        }
     }
 }
 
-#[typetag::serde(name = "wall_strain")]
-impl StageConditionConfig for WallStrain {
-    fn build(&self, sim: &Simulation) -> anyhow::Result<Box<dyn StageCondition>> {
-        one_threshold(self.ge, self.le, "-")?;
-        probe(&self.wall, self.normal, self.area).check(sim, false)?;
-        match (&self.length, &self.from) {
-            (Some(l), None) if *l > 0.0 && l.is_finite() => {}
-            (Some(l), None) => bail!("key `length` = {l} m; allowed: a finite value > 0"),
-            (None, Some(w)) => {
-                sim.wall_named(w).map_err(|e| anyhow::anyhow!("key `from`: {e:#}"))?;
+crate::plugin! {
+    /// Descriptor of `wall_strain`.
+    pub const WALL_STRAIN = "wall_strain";
+    summary = "Ends the stage when the wall's advance since the stage started, divided by `length` or by the gap to the wall `from` at the start, reaches a threshold (-).";
+    params = &[
+        WALL,
+        ge("-"),
+        le("-"),
+        ParamDoc::alternative("length", "m", "0.01", "reference length, > 0 (or `from`)"),
+        ParamDoc::alternative("from", "-", "", "name of the opposite wall: the reference length is the gap to it at the stage start (or `length`)"),
+        NORMAL,
+        UNUSED_AREA,
+    ];
+    impl StageConditionConfig for WallStrain {
+        fn build(&self, sim: &Simulation) -> anyhow::Result<Box<dyn StageCondition>> {
+            one_threshold(self.ge, self.le, "-")?;
+            probe(&self.wall, self.normal, self.area).check(sim, false)?;
+            match (&self.length, &self.from) {
+                (Some(l), None) if *l > 0.0 && l.is_finite() => {}
+                (Some(l), None) => bail!("key `length` = {l} m; allowed: a finite value > 0"),
+                (None, Some(w)) => {
+                    sim.wall_named(w).map_err(|e| anyhow::anyhow!("key `from`: {e:#}"))?;
+                }
+                (Some(_), Some(_)) => bail!("keys `length` and `from` are both given; allowed: one of them"),
+                (None, None) => bail!("no reference length: give `length = ...` (m) or `from = \"other wall\"`"),
             }
-            (Some(_), Some(_)) => bail!("keys `length` and `from` are both given; allowed: one of them"),
-            (None, None) => bail!("no reference length: give `length = ...` (m) or `from = \"other wall\"`"),
+            Ok(Box::new(Travel {
+                probe: probe(&self.wall, self.normal, self.area),
+                ge: self.ge,
+                le: self.le,
+                length: self.length,
+                from: self.from.clone(),
+                start: Vec3::zeros(),
+                gauge: 1.0,
+            }))
         }
-        Ok(Box::new(Travel {
-            probe: probe(&self.wall, self.normal, self.area),
-            ge: self.ge,
-            le: self.le,
-            length: self.length,
-            from: self.from.clone(),
-            start: Vec3::zeros(),
-            gauge: 1.0,
-        }))
     }
 }
 
@@ -354,21 +395,32 @@ impl StageCondition for Peak {
     }
 }
 
-#[typetag::serde(name = "peak_passed")]
-impl StageConditionConfig for PeakPassed {
-    fn build(&self, sim: &Simulation) -> anyhow::Result<Box<dyn StageCondition>> {
-        if !(self.fraction > 0.0 && self.fraction < 1.0) {
-            bail!("key `fraction` = {}; allowed: 0 < fraction < 1", self.fraction);
+crate::plugin! {
+    /// Descriptor of `peak_passed`.
+    pub const PEAK_PASSED = "peak_passed";
+    summary = "Ends the stage once the wall's compressive stress has fallen below `fraction` of its running maximum in the stage (post-peak stop), after the maximum exceeded `min_stress`.";
+    params = &[
+        WALL,
+        ParamDoc::required("fraction", "-", "0.7", "fraction of the peak, 0 < f < 1"),
+        ParamDoc::optional("min_stress", "Pa", "0", "the peak counts only above this stress, ≥ 0"),
+        NORMAL,
+        AREA,
+    ];
+    impl StageConditionConfig for PeakPassed {
+        fn build(&self, sim: &Simulation) -> anyhow::Result<Box<dyn StageCondition>> {
+            if !(self.fraction > 0.0 && self.fraction < 1.0) {
+                bail!("key `fraction` = {}; allowed: 0 < fraction < 1", self.fraction);
+            }
+            if !(self.min_stress >= 0.0 && self.min_stress.is_finite()) {
+                bail!("key `min_stress` = {} Pa; allowed: a finite value ≥ 0", self.min_stress);
+            }
+            probe(&self.wall, self.normal, self.area).check(sim, true)?;
+            Ok(Box::new(Peak {
+                probe: probe(&self.wall, self.normal, self.area),
+                cfg: self.clone(),
+                max: f64::NEG_INFINITY,
+            }))
         }
-        if !(self.min_stress >= 0.0 && self.min_stress.is_finite()) {
-            bail!("key `min_stress` = {} Pa; allowed: a finite value ≥ 0", self.min_stress);
-        }
-        probe(&self.wall, self.normal, self.area).check(sim, true)?;
-        Ok(Box::new(Peak {
-            probe: probe(&self.wall, self.normal, self.area),
-            cfg: self.clone(),
-            max: f64::NEG_INFINITY,
-        }))
     }
 }
 
@@ -395,67 +447,18 @@ impl StageCondition for ParticleCount {
     }
 }
 
-#[typetag::serde(name = "particle_count")]
-impl StageConditionConfig for ParticleCount {
-    fn build(&self, _sim: &Simulation) -> anyhow::Result<Box<dyn StageCondition>> {
-        one_threshold(self.ge, self.le, "particles")?;
-        Ok(Box::new(self.clone()))
-    }
-}
-
-macro_rules! describe {
-    ($name:literal, $summary:literal, [$($p:expr),* $(,)?]) => {
-        inventory::submit! {
-            StageDescriptor {
-                kind: "stage condition",
-                name: $name,
-                summary: $summary,
-                params: &[$($p),*],
-            }
-        }
-    };
-}
-
-describe!(
-    "wall_stress",
-    "Ends the stage when the wall's compressive stress −F·n/A (Pa) reaches a threshold.",
-    [WALL, ge("Pa"), le("Pa"), NORMAL, AREA]
-);
-describe!(
-    "wall_force",
-    "Ends the stage when the wall's compressive force −F·n (N) reaches a threshold.",
-    [WALL, ge("N"), le("N"), NORMAL]
-);
-describe!(
-    "wall_travel",
-    "Ends the stage when the wall has advanced along its normal (into the particles) by a distance since the stage started (m).",
-    [WALL, ge("m"), le("m"), NORMAL]
-);
-describe!(
-    "wall_strain",
-    "Ends the stage when the wall's advance since the stage started, divided by `length` or by the gap to the wall `from` at the start, reaches a threshold (-).",
-    [
-        WALL,
+crate::plugin! {
+    /// Descriptor of `particle_count`.
+    pub const PARTICLE_COUNT = "particle_count";
+    summary = "Ends the stage when the number of particles reaches a threshold.";
+    params = &[
         ge("-"),
         le("-"),
-        ParamDoc { name: "length", unit: "m", default: "", doc: "reference length, > 0 (or `from`)" },
-        ParamDoc { name: "from", unit: "-", default: "", doc: "name of the opposite wall: the reference length is the gap to it at the stage start" },
-        NORMAL
-    ]
-);
-describe!(
-    "peak_passed",
-    "Ends the stage once the wall's compressive stress has fallen below `fraction` of its running maximum in the stage (post-peak stop), after the maximum exceeded `min_stress`.",
-    [
-        WALL,
-        ParamDoc { name: "fraction", unit: "-", default: "", doc: "fraction of the peak, 0 < f < 1" },
-        ParamDoc { name: "min_stress", unit: "Pa", default: "0", doc: "the peak counts only above this stress, ≥ 0" },
-        NORMAL,
-        AREA
-    ]
-);
-describe!(
-    "particle_count",
-    "Ends the stage when the number of particles reaches a threshold.",
-    [ge("-"), le("-")]
-);
+    ];
+    impl StageConditionConfig for ParticleCount {
+        fn build(&self, _sim: &Simulation) -> anyhow::Result<Box<dyn StageCondition>> {
+            one_threshold(self.ge, self.le, "particles")?;
+            Ok(Box::new(self.clone()))
+        }
+    }
+}

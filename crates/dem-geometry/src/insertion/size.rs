@@ -388,6 +388,29 @@ impl SizeDistribution {
         self.quantile(rng.open01())
     }
 
+    /// Smallest possible radius (m); 0 for a log-normal without `min`.
+    pub fn min_radius(&self) -> f64 {
+        match self {
+            Self::Constant { radius } => *radius,
+            Self::Uniform { min, .. } | Self::Normal { min, .. } => *min,
+            Self::LogNormal { min, .. } => min.unwrap_or(0.0),
+            Self::Discrete { radii, .. } | Self::CumulativePassing { radii, .. } => radii.iter().copied().fold(f64::INFINITY, f64::min),
+        }
+    }
+
+    /// Mean sphere volume by number, E[4/3 π R³] (m³): the mean particle mass divided by the
+    /// density. Midpoint rule on the quantile function with 4096 points (exact for one size).
+    pub fn mean_volume(&self) -> f64 {
+        if let Self::Constant { radius } = self {
+            return super::sphere_volume(*radius);
+        }
+        const N: usize = 4096;
+        (0..N)
+            .map(|k| super::sphere_volume(self.quantile((k as f64 + 0.5) / N as f64)))
+            .sum::<f64>()
+            / N as f64
+    }
+
     /// Largest possible radius (m), `∞` for an untruncated log-normal.
     pub fn max_radius(&self) -> f64 {
         match self {

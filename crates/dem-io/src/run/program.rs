@@ -164,7 +164,10 @@ pub(crate) fn end(stage: &Stage, sim: &mut Simulation, readings: &mut Readings) 
 /// `state` has applied (see the module docs); `t0` is the simulated time the run started at.
 /// The caller restores the checkpoint afterwards.
 pub(crate) fn replay(stages: &[Stage], state: &RunState, sim: &mut Simulation, t0: f64) -> anyhow::Result<()> {
-    let mut scratch = Readings::new();
+    // the readings as the checkpoint holds them: an action that reads one (a strain rate
+    // relative to a measured height, a servo tuned to a measured stiffness) sees the value it
+    // saw when it first ran, as long as no later `record` reuses the name
+    let mut scratch: Readings = state.readings.clone();
     let saved_time = sim.time;
     let mut start = t0;
     for (k, st) in stages.iter().enumerate().take(state.stage + 1) {

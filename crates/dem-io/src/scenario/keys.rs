@@ -180,6 +180,100 @@ pub const KEYS: &[(&str, &str, &str, &str, &str)] = &[
         "none",
         "constant external torque on each particle of the source (world frame)",
     ),
+    (
+        "[[template]]",
+        "name",
+        "-",
+        "required",
+        "a particle kind (material and size distribution) that `[[insertion]]` tables name; non-empty, unique",
+    ),
+    ("[[template]]", "material", "-", "required", "material name (the particles' density is the material's)"),
+    (
+        "[[template]]",
+        "diameter",
+        "m",
+        "-",
+        "one diameter, > 0 (give `diameter` or `psd`; template sizes are diameters, `[[particles]]` sizes radii)",
+    ),
+    (
+        "[[template]]",
+        "psd.basis",
+        "-",
+        "required",
+        "what the fractions of `psd` count: `\"mass\"` the mass (a sieve analysis: the mass fraction below a size; particles are \
+         drawn by number with n(d) ∝ m(d)/d³) or `\"number\"` the particle count; no default",
+    ),
+    (
+        "[[template]]",
+        "psd.passing",
+        "m, -",
+        "-",
+        "cumulative passing curve `[[d, F], ...]`: diameters strictly increasing, F non-decreasing from 0 to 1, linear in d \
+         between rows",
+    ),
+    (
+        "[[template]]",
+        "psd.fractions",
+        "m, -",
+        "-",
+        "discrete sizes `[[d, w], ...]`: distinct increasing diameters, fractions ≥ 0 summing to 1 (LIGGGHTS \
+         `particledistribution/discrete` by mass)",
+    ),
+    (
+        "[[insertion]]",
+        "name",
+        "-",
+        "insertion<index>",
+        "name for the readings `NAME_inserted_mass` (kg), `NAME_inserted_count`, `NAME_mass_rate` (kg/s, once the window \
+         closed); unique among insertions and deletions",
+    ),
+    ("[[insertion]]", "template", "-", "required", "the `[[template]]` whose particles are inserted"),
+    (
+        "[[insertion]]",
+        "region",
+        "m",
+        "required",
+        "`{ shape = \"box\", lo, hi }` or `{ shape = \"cylinder\", centre, axis, radius, height }` inside the domain; whole \
+         particles are placed at random in it, clear of every particle and wall",
+    ),
+    ("[[insertion]]", "mass_rate", "kg/s", "-", "mass inserted per second, > 0 (give `mass_rate` or `number_rate`)"),
+    ("[[insertion]]", "number_rate", "1/s", "-", "particles inserted per second, > 0 (⌊rate × elapsed⌋ due)"),
+    ("[[insertion]]", "start", "s", "0", "start of the insertion window, ≥ 0"),
+    (
+        "[[insertion]]",
+        "end",
+        "s",
+        "required",
+        "end of the window, > start; a last batch at the first step at or after it brings the total to rate × (end − start)",
+    ),
+    ("[[insertion]]", "velocity", "m/s", "[0, 0, 0]", "velocity of the inserted particles"),
+    ("[[insertion]]", "every", "-", "100", "steps between insertion batches, ≥ 1"),
+    (
+        "[[insertion]]",
+        "max_attempts",
+        "-",
+        "100",
+        "placement tries per particle per batch, 1 to 10⁵ (and 2·10⁵ per batch in all); a particle that finds no place waits \
+         for the next batch (at most 1000 or two batches' worth wait: then the region is full, drawing stops and a warning \
+         says so)",
+    ),
+    ("[[insertion]]", "seed", "-", "seed + 1000 + index", "seed of the source (batches are seeded by it and the step)"),
+    (
+        "[[deletion]]",
+        "name",
+        "-",
+        "deletion<index>",
+        "name for the readings `NAME_deleted_mass` (kg) and `NAME_deleted_count`; unique among insertions and deletions",
+    ),
+    (
+        "[[deletion]]",
+        "region",
+        "m",
+        "required",
+        "as for `[[insertion]]`; every free particle (not `fixed`) whose centre is inside is removed, checked after every step",
+    ),
+    ("[[deletion]]", "start", "s", "0", "active from this time, ≥ 0"),
+    ("[[deletion]]", "end", "s", "never", "active until this time, > start"),
     ("[[stage]]", "name", "-", "stage N", "name for reports"),
     (
         "[[stage]]",

@@ -87,6 +87,12 @@ pub struct OutputSpec {
     /// Contact network and `dem cg` dumps at the last step only (default false).
     #[serde(default)]
     pub contacts_at_end: bool,
+    /// Extra `series.csv` columns, after the built-in ones: each a quantity of the `record`
+    /// action (`{ name, quantity, wall?, id?, ids?, ... }`, see
+    /// [`dem_core::stage::RecordReading`]), sampled at every row, its column named `name`
+    /// (e.g. a strain gauge: `{ name = "gauge_lo", quantity = "group_z", ids = [0, 99] }`).
+    #[serde(default)]
+    pub series: Vec<dem_core::stage::RecordReading>,
 }
 
 /// How often one kind of output is written.
@@ -413,4 +419,58 @@ pub(super) fn check_stage_plugins(src: &Source, stages: &[Stage], sim: &dem_core
         }
     }
     Ok(())
+}
+
+/// Checks the `[output] series` columns against the built simulation: unique names that a CSV
+/// header can hold, none equal to a built-in column, and quantities that the simulation can
+/// measure now (wall names, ids); the error points at the entry.
+pub(super) fn check_series(
+    src: &Source,
+    series: &[dem_core::stage::RecordReading],
+    builtin: &[String],
+    sim: &dem_core::Simulation,
+) -> Result<(), ScenarioError> {
+    for (j, c) in series.iter().enumerate() {
+        let name = c.name.trim();
+        let bad = |m: String| src.error_at(&at!["output", "series", j], m);
+        if name.is_empty() || name.contains([',', '"', '\n', '\r']) || name != c.name {
+            return Err(bad(format!(
+                "key `name` = {:?}; allowed: a non-empty column name without commas, quotes, line breaks or surrounding spaces",
+                c.name
+            )));
+        }
+        if builtin.iter().any(|b| b == name) {
+            return Err(bad(format!(
+                "key `name` = \"{name}\" is a built-in column of series.csv; allowed: another name"
+            )));
+        }
+        if series[..j].iter().any(|o| o.name == c.name) {
+            return Err(bad(format!("key `name` = \"{name}\" is given twice; allowed: a name per column")));
+        }
+        if let Err(err) = dem_core::StageAction::check(c, sim) {
+            return Err(super::located_plugin_error(src, at!["output", "series", j], &err, "series"));
+        }
+    }
+    Ok(())
+}
+
+/// The built-in columns of `series.csv` for `n_walls` walls, in order: step, time (s), kinetic
+/// energy (J), contacts, coordination; per wall its force (N); per wall its torque about its
+/// reference point (N·m) and the reference point (m); per wall its compressive normal load (N).
+pub fn builtin_series_columns(n_walls: usize) -> Vec<String> {
+    let mut h: Vec<String> = ["step", "time", "kinetic_energy", "contacts", "coordination"]
+        .map(String::from)
+        .to_vec();
+    for k in 0..n_walls {
+        h.extend([format!("wall{k}_fx"), format!("wall{k}_fy"), format!("wall{k}_fz")]);
+    }
+    for k in 0..n_walls {
+        for c in ["tx", "ty", "tz", "x", "y", "z"] {
+            h.push(format!("wall{k}_{c}"));
+        }
+    }
+    for k in 0..n_walls {
+        h.push(format!("wall{k}_fn"));
+    }
+    h
 }

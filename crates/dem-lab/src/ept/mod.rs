@@ -64,21 +64,23 @@
 //!   recompute).
 //! - **Atomic files** ([`output`]): every file is written through a temporary and a rename.
 
-pub mod fill;
 mod locate;
 pub mod material;
 pub mod output;
+pub mod peak;
 pub mod plan;
+pub mod point;
+pub mod program;
 pub mod reading;
-pub mod stages;
 pub mod store;
 pub mod sweep;
 mod tester;
 
-pub use fill::{fill, Fill};
 pub use material::{EptMaterial, EptTest, ParticleSpec, WallSpec};
 pub use output::{write_atomic, write_outputs};
+pub use peak::SmoothedPeakPassed;
+pub use point::{read_run, run_point, write_program, PointOutcome, RunResult, PROGRAM_FILE};
+pub use program::{program, Program};
 pub use reading::{inertial_number, Reading, ReadingConfig};
-pub use stages::{run_from_fill, RunResult, Stop, Stopped, POLL_STEPS};
 pub use sweep::{linear_fit, run_sweep, run_sweep_until, FlowPoint, LineProgress, Progress, Sweep, SweepState};
 pub use tester::Row;

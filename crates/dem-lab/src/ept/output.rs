@@ -1,6 +1,7 @@
 //! The files of a sweep, every one written atomically (a temporary name, `fsync`, a rename):
-//! per-run CSVs, `flow_function.csv`, two PNG plots and `summary.json`, and in each run's
-//! snapshot folder the PVD time series of its stage snapshots ([`write_run_pvds`]). Runs are
+//! per-run CSVs, `flow_function.csv`, two PNG plots and `summary.json`; each run's folder is
+//! the output folder of its stage program's runner ([`super::point`]: `particles.pvd` and
+//! `walls.pvd` list the snapshots at the start and at every stage end). Runs are
 //! named by σc in Pa and the seed ([`run_name`]: `run_sc5000_seed1.csv`, `run_sc5000_seed1/`).
 //! A killed `dem ept` leaves each file either absent, as it was, or complete; a temporary left
 //! by a kill is removed by the next sweep into the folder ([`remove_stale_temporaries`]).
@@ -61,13 +62,12 @@ fn run_like(name: &str, pre: &str, post: &str) -> bool {
         .is_some_and(|(a, b)| !a.is_empty() && !b.is_empty() && b.chars().all(|c| c.is_ascii_digit()))
 }
 
-/// A stage snapshot of a run's folder, `<stage number>_<stage>_<kind>.vtu` (kind `particles` or
-/// `walls`): the stage number, for ordering.
-fn snapshot_stage(name: &str, kind: &str) -> Option<u32> {
-    let stem = name.strip_suffix(".vtu")?.strip_suffix(kind)?.strip_suffix('_')?;
-    let (num, stage) = stem.split_once('_')?;
-    let ok = !stage.is_empty() && stage.chars().all(|c| c.is_ascii_lowercase() || c == '_');
-    num.parse().ok().filter(|_| ok && num.chars().all(|c| c.is_ascii_digit()))
+/// A step-named snapshot of the runner, `<kind>_<digits>.vtu` (kind `particles` or `walls`).
+fn step_snapshot(name: &str, kind: &str) -> bool {
+    name.strip_prefix(kind)
+        .and_then(|r| r.strip_prefix('_'))
+        .and_then(|r| r.strip_suffix(".vtu"))
+        .is_some_and(|d| !d.is_empty() && d.chars().all(|c| c.is_ascii_digit()))
 }
 
 /// Whether `name` is a file name `dem ept` writes into the folder `folder`.
@@ -75,10 +75,22 @@ fn ours(name: &str, folder: Folder) -> bool {
     match folder {
         Folder::Runs => run_like(name, "sc", ".json"),
         Folder::Snapshots => {
-            name == PARTICLES_PVD
-                || name == WALLS_PVD
-                || snapshot_stage(name, "particles").is_some()
-                || snapshot_stage(name, "walls").is_some()
+            matches!(
+                name,
+                PARTICLES_PVD
+                    | WALLS_PVD
+                    | super::point::PROGRAM_FILE
+                    | "scenario.toml"
+                    | "series.csv"
+                    | "summary.json"
+                    | "checkpoint.ckpt"
+                    | "manifest.json"
+            ) || step_snapshot(name, "particles")
+                || step_snapshot(name, "walls")
+                || name
+                    .strip_prefix("fill_seed")
+                    .and_then(|r| r.strip_suffix(".csv"))
+                    .is_some_and(|d| !d.is_empty() && d.chars().all(|c| c.is_ascii_digit()))
         }
         Folder::Out => {
             matches!(
@@ -114,58 +126,6 @@ pub fn remove_stale_temporaries(out: &Path) {
             }
         }
     }
-}
-
-/// Removes what an earlier run left in the snapshot folder `dir`: its stage snapshots, PVDs and
-/// their temporaries (nothing else), so that the folder and its PVDs show only the run about
-/// to be computed. The PVDs go first, so that a kill in between never leaves a PVD listing a
-/// removed file. A missing folder is fine.
-pub fn clear_run_folder(dir: &Path) -> anyhow::Result<()> {
-    for pvd in [PARTICLES_PVD, WALLS_PVD] {
-        let p = dir.join(pvd);
-        if p.is_file() {
-            std::fs::remove_file(&p).with_context(|| format!("{}: cannot remove", p.display()))?;
-        }
-    }
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Ok(());
-    };
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().to_string();
-        let base = name.strip_suffix(".tmp").unwrap_or(&name);
-        if ours(base, Folder::Snapshots) && e.path().is_file() {
-            std::fs::remove_file(e.path()).with_context(|| format!("{}: cannot remove", e.path().display()))?;
-        }
-    }
-    Ok(())
-}
-
-/// Writes `particles.pvd` and `walls.pvd` into the run's snapshot folder `dir` (atomically):
-/// every stage snapshot there (`<n>_<stage>_particles.vtu`, `<n>_<stage>_walls.vtu`), in stage
-/// order, at the simulated time (s) stored in the file, so that ParaView opens the run as a
-/// time series. A PVD is written only when the folder holds at least one such snapshot.
-pub fn write_run_pvds(dir: &Path) -> anyhow::Result<()> {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Ok(());
-    };
-    let names: Vec<String> = entries
-        .flatten()
-        .filter(|e| e.path().is_file())
-        .map(|e| e.file_name().to_string_lossy().to_string())
-        .collect();
-    for (kind, pvd) in [("particles", PARTICLES_PVD), ("walls", WALLS_PVD)] {
-        let mut snaps: Vec<(u32, &String)> = names.iter().filter_map(|n| snapshot_stage(n, kind).map(|k| (k, n))).collect();
-        if snaps.is_empty() {
-            continue;
-        }
-        snaps.sort();
-        let mut entries = Vec::with_capacity(snaps.len());
-        for (_, n) in snaps {
-            entries.push((dem_io::vtu::read_vtu_time(&dir.join(n))?, n.clone()));
-        }
-        dem_io::vtu::write_pvd(&dir.join(pvd), &entries)?;
-    }
-    Ok(())
 }
 
 /// Writes per-run CSVs, `flow_function.csv`, the two PNG plots and `summary.json` into `out`
@@ -242,7 +202,7 @@ pub fn write_outputs(s: &Sweep, out: &Path) -> anyhow::Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::{ours, run_name, snapshot_stage, Folder};
+    use super::{ours, run_name, Folder};
 
     #[test]
     fn only_our_names_count_as_ours() {
@@ -257,24 +217,25 @@ mod tests {
         for n in [
             "particles.pvd",
             "walls.pvd",
-            "1_fill_particles.vtu",
-            "5_failed_walls.vtu",
-            "2_die_removal_walls.vtu",
+            "particles_000001200.vtu",
+            "walls_000000000.vtu",
+            "program.toml",
+            "fill_seed12.csv",
+            "series.csv",
+            "checkpoint.ckpt",
         ] {
             assert!(ours(n, Folder::Snapshots), "{n}");
         }
         for n in [
             "fill_particles.vtu",
-            "x_fill_walls.vtu",
-            "1__walls.vtu",
-            "1_Fill_walls.vtu",
-            "1_fill.vtu",
+            "particles_.vtu",
+            "particles_12a.vtu",
+            "fill_seed.csv",
+            "notes.csv",
             "my.pvd",
         ] {
             assert!(!ours(n, Folder::Snapshots), "{n}");
         }
-        assert_eq!(snapshot_stage("12_unconfined_particles.vtu", "particles"), Some(12));
-        assert_eq!(snapshot_stage("12_unconfined_particles.vtu", "walls"), None);
     }
 
     #[test]

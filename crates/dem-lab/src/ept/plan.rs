@@ -201,7 +201,7 @@ fn trial_dt(m: &EptMaterial, n: usize, (sum_r, v_solid): (f64, f64), r_min: f64,
         0,
         Vec3::zeros(),
     );
-    let (sim, _) = build(m, &g, p, g.fill_height + 2.0 * r_max + 2.0 * g.d_mean).map_err(|e| build_error(m, &e))?;
+    let sim = build(m, &g, p, g.fill_height + 2.0 * r_max + 2.0 * g.d_mean).map_err(|e| build_error(m, &e))?;
     Ok(sim.dt)
 }
 

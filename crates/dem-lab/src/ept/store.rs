@@ -15,7 +15,7 @@
 
 use super::material::EptMaterial;
 use super::output::write_atomic;
-use super::stages::RunResult;
+use super::point::RunResult;
 use super::tester::Row;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};

@@ -1,10 +1,9 @@
 //! The sweep: every σc for every seed, in parallel, with its flow function; continued from the
 //! finished runs stored in the output folder ([`super::store`]) and stoppable by a signal.
 
-use super::fill::{fill, Fill};
 use super::material::EptMaterial;
-use super::output::{clear_run_folder, remove_stale_temporaries, run_name, write_outputs, write_run_pvds};
-use super::stages::{run_from_fill, RunResult, Stop, Stopped};
+use super::output::{remove_stale_temporaries, run_name, write_outputs};
+use super::point::{run_point, PointOutcome, RunResult};
 use super::store;
 use anyhow::Context;
 use dem_geometry::insertion::Rng;
@@ -84,50 +83,32 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> (f64, f64, f64) {
     (a, b, r2)
 }
 
-/// Receives progress of a sweep (implemented by the CLI's progress bar).
+/// Reports of a sweep's progress (called from the threads running the runs).
 pub trait Progress: Sync {
-    /// Called once with the number of fills and runs.
-    fn start(&self, fills: usize, runs: usize);
-    /// A fill (seed) has finished (settled or not).
-    fn fill_done(&self, seed: u64, steps: u64, particles: usize, seconds: f64);
-    /// A fill has finished, with what was measured on it; by default [`fill_done`](Self::fill_done).
-    fn fill_finished(&self, f: &Fill, seconds: f64) {
-        self.fill_done(f.seed, f.steps, f.particles().len(), seconds);
-    }
-    /// A run has finished.
+    /// The sweep starts `runs` runs (those not read back from an earlier sweep).
+    fn start(&self, runs: usize);
+    /// The runner's progress in the run (σc, seed): `step` of at most `planned` steps, in stage
+    /// `stage`, with `particles` particles; called every 0.1 s or so.
+    fn steps(&self, _sigma_c: f64, _seed: u64, _step: u64, _planned: u64, _stage: &str, _particles: usize) {}
+    /// A run finished.
     fn run_done(&self, r: &RunResult);
-    /// A run was read back from the output folder (finished by an earlier, interrupted sweep).
+    /// A run was finished by an earlier sweep and read back.
     fn run_reused(&self, r: &RunResult) {
         self.run_done(r);
     }
 }
 
-/// Progress as plain lines on standard error.
+/// Progress as lines on stderr.
 pub struct LineProgress;
 
 impl Progress for LineProgress {
-    fn start(&self, fills: usize, runs: usize) {
-        eprintln!("ept: {fills} fill(s), {runs} run(s)");
-    }
-    fn fill_done(&self, seed: u64, steps: u64, particles: usize, seconds: f64) {
-        eprintln!("ept: fill of seed {seed} finished: {particles} particles, {steps} steps, {seconds:.1} s");
-    }
-    fn fill_finished(&self, f: &Fill, seconds: f64) {
-        eprintln!(
-            "ept: fill of seed {} {}: {} particles, {} steps ({:.3} s simulated), porosity {:.3}, E_kin ratio {:.2e}, {seconds:.1} s",
-            f.seed,
-            if f.settled { "settled" } else { "NOT settled" },
-            f.particles().len(),
-            f.steps,
-            f.time,
-            f.porosity,
-            f.ke_ratio
-        );
+    fn start(&self, runs: usize) {
+        eprintln!("ept: {runs} run(s)");
     }
     fn run_done(&self, r: &RunResult) {
         eprintln!(
             "ept: σc = {:>9.1} Pa seed {:>3}: σu = {:>9.1} Pa ({}) at ε = {:.4} (first peak {:.1} Pa at {:.4}, plateau onset {:.1} Pa at {:.4}, \
-             maximum {:.1} Pa at {:.4}), I = {:.2e}/{:.2e}, K0 = {:.2}, {} steps, {:.1} s",
+             maximum {:.1} Pa at {:.4}), I = {:.2e}/{:.2e}, K0 = {:.2}, fill porosity {:.3}{}, {} steps, {:.1} s",
             r.sigma_c,
             r.seed,
             r.sigma_u,
@@ -142,6 +123,8 @@ impl Progress for LineProgress {
             r.inertial_consolidation,
             r.inertial_unconfined,
             r.k0,
+            r.fill_porosity,
+            if r.fill_settled { "" } else { " (fill NOT settled)" },
             r.steps,
             r.wall_seconds
         );
@@ -164,24 +147,11 @@ pub fn run_sweep(m: &EptMaterial, out: Option<&Path>, progress: Option<&dyn Prog
     run_sweep_until(m, out, progress, None)
 }
 
-fn is_stop(e: &anyhow::Error) -> bool {
-    e.chain().any(|c| c.is::<Stopped>())
-}
-
-/// Runs the sweep, stopping when `signal` becomes non-zero (every stage polls it).
-///
-/// - With `out`, every run is stored in `out/runs/` the moment it finishes ([`super::store`]),
-///   and runs already stored there for this material (same fingerprint, σc and seed) are read
-///   back instead of computed; a fill is redone only for a seed with a missing run (fills are
-///   deterministic per seed, so the recomputed runs have the uninterrupted sweep's bits). A
-///   folder holding a complete sweep of the material is thus re-read, nothing recomputed, and
-///   its outputs written again, byte-identical in `flow_function.csv`.
-/// - On a stop, the finished runs (stored and new) are written as a partial sweep:
-///   `flow_function.csv` with a point for every σc that has at least one finished seed (its
-///   `n` column counts them), `summary.json` with `"state": "interrupted"` and the missing
-///   runs; the result has [`SweepState::Interrupted`].
-/// - On a failed run the other runs are stopped (they poll the same [`Stop`]) and the first
-///   error in sweep order is returned; the runs finished before stay stored.
+/// [`run_sweep`] that stops when `signal` holds a signal number (SIGINT, SIGTERM): every
+/// running run writes its checkpoint and stops; the flow-function points of the finished runs
+/// are written and the state says which runs are missing. Running the sweep again into the same
+/// folder continues: finished runs are read back, stopped ones resume from their checkpoints
+/// (bit for bit), the rest start.
 pub fn run_sweep_until(
     m: &EptMaterial,
     out: Option<&Path>,
@@ -189,7 +159,8 @@ pub fn run_sweep_until(
     signal: Option<&AtomicUsize>,
 ) -> anyhow::Result<Sweep> {
     let t0 = Instant::now();
-    let stop = signal.map_or_else(Stop::never, Stop::on);
+    let never = AtomicUsize::new(0);
+    let stop = signal.unwrap_or(&never);
     let t = &m.test;
     let fp = store::fingerprint(m)?;
     // jobs in sweep order: seed-major, then σc
@@ -201,109 +172,60 @@ pub fn run_sweep_until(
         (m.particles.count * sims) as f64,
         &format!("ept: {} particles in each of {sims} simultaneous runs", m.particles.count),
     )?;
-    if let Some(o) = out {
-        distinct_run_names(m)?;
-        remove_stale_temporaries(o);
-    }
+    // without an output folder the runs go to a temporary one, removed afterwards
+    let scratch = match out {
+        Some(_) => None,
+        None => Some(ScratchDir::new()?),
+    };
+    let root: &Path = match (out, &scratch) {
+        (Some(o), _) => o,
+        (None, Some(s)) => &s.0,
+        (None, None) => unreachable!("a scratch folder exists without an output folder"),
+    };
+    distinct_run_names(m)?;
+    remove_stale_temporaries(root);
     let mut done: Vec<Option<RunResult>> = jobs
         .iter()
         .map(|&(si, ci)| out.and_then(|o| store::load(o, ci, t.consolidation_stresses[ci], t.seeds[si], &fp)))
         .collect();
     let reused = done.iter().filter(|d| d.is_some()).count();
-    let need: Vec<usize> = (0..t.seeds.len())
-        .filter(|si| jobs.iter().zip(&done).any(|(j, d)| j.0 == *si && d.is_none()))
-        .collect();
+    let todo: Vec<usize> = (0..jobs.len()).filter(|&j| done[j].is_none()).collect();
     if let Some(pr) = progress {
-        pr.start(need.len(), jobs.len());
+        pr.start(todo.len());
         for r in done.iter().flatten() {
             pr.run_reused(r);
         }
     }
-    // fills of the seeds with a missing run, in parallel
-    let fills: Vec<(usize, anyhow::Result<Fill>)> = need
+    let results: Vec<(usize, anyhow::Result<PointOutcome>)> = todo
         .par_iter()
-        .map(|&si| {
-            let seed = t.seeds[si];
-            let t1 = Instant::now();
-            let r = fill(m, seed, &stop);
-            match &r {
-                Ok(f) => {
-                    if let Some(pr) = progress {
-                        pr.fill_finished(f, t1.elapsed().as_secs_f64());
-                    }
-                }
-                Err(e) if !is_stop(e) => stop.abort(),
-                Err(_) => {}
-            }
-            (si, r.with_context(|| format!("ept fill of seed {seed}")))
-        })
-        .collect();
-    let todo: Vec<(usize, usize)> = jobs
-        .iter()
-        .enumerate()
-        .filter(|(j, (si, _))| done[*j].is_none() && fills.iter().any(|(f, r)| f == si && r.is_ok()))
-        .map(|(j, (si, _))| (j, *si))
-        .collect();
-    let results: Vec<(usize, anyhow::Result<RunResult>)> = todo
-        .par_iter()
-        .map(|&(j, si)| {
-            let ci = jobs[j].1;
+        .map(|&j| {
+            let (si, ci) = jobs[j];
             let (seed, sc) = (t.seeds[si], t.consolidation_stresses[ci]);
+            let dir = root.join(run_name(sc, seed));
+            let mut report = |p: &dem_io::run::Progress<'_>| {
+                if let Some(pr) = progress {
+                    pr.steps(sc, seed, p.step, p.planned_steps, p.stage, p.particles);
+                }
+            };
             let r = (|| {
-                let f = match fills.iter().find(|(f, _)| *f == si) {
-                    Some((_, Ok(f))) => f,
-                    _ => anyhow::bail!("ept: no fill for seed {seed}"),
-                };
-                let dir = match out {
-                    Some(o) if t.snapshots => Some(o.join(run_name(sc, seed))),
-                    _ => None,
-                };
-                if let Some(d) = &dir {
-                    clear_run_folder(d)?;
+                let r = run_point(m, sc, seed, &dir, stop, &mut report)?;
+                if let (Some(o), PointOutcome::Done(r)) = (out, &r) {
+                    store::save(o, ci, &fp, r)?;
                 }
-                let r = run_from_fill(m, f, sc, dir.as_deref(), &stop);
-                // the time series of the snapshots written, also of a stopped or failed run
-                // (before the run is stored: a stored run always has its PVDs)
-                match (&dir, &r) {
-                    (Some(d), Ok(_)) => write_run_pvds(d)?,
-                    (Some(d), Err(_)) => {
-                        if let Err(e) = write_run_pvds(d) {
-                            tracing::warn!("{e:#}");
-                        }
-                    }
-                    _ => {}
-                }
-                let r = r?;
-                if let Some(o) = out {
-                    store::save(o, ci, &fp, &r)?;
-                }
-                Ok(r)
+                anyhow::Ok(r)
             })()
             .with_context(|| format!("ept run σc = {sc} Pa, seed {seed}"));
-            match &r {
-                Ok(r) => {
-                    if let Some(pr) = progress {
-                        pr.run_done(r);
-                    }
-                }
-                Err(e) if !is_stop(e) => stop.abort(),
-                Err(_) => {}
+            if let (Ok(PointOutcome::Done(r)), Some(pr)) = (&r, progress) {
+                pr.run_done(r);
             }
             (j, r)
         })
         .collect();
-    for (_, r) in fills {
-        if let Err(e) = r {
-            if !is_stop(&e) {
-                return Err(e);
-            }
-        }
-    }
+    let mut signal_seen = 0;
     for (j, r) in results {
-        match r {
-            Ok(r) => done[j] = Some(r),
-            Err(e) if !is_stop(&e) => return Err(e),
-            Err(_) => {}
+        match r? {
+            PointOutcome::Done(r) => done[j] = Some(*r),
+            PointOutcome::Stopped { signal } => signal_seen = signal,
         }
     }
     let missing: Vec<(f64, u64)> = jobs
@@ -316,7 +238,11 @@ pub fn run_sweep_until(
         SweepState::Complete
     } else {
         SweepState::Interrupted {
-            signal: stop.signal(),
+            signal: if signal_seen != 0 {
+                signal_seen
+            } else {
+                stop.load(std::sync::atomic::Ordering::SeqCst)
+            },
             missing,
         }
     };
@@ -326,6 +252,26 @@ pub fn run_sweep_until(
         write_outputs(&sweep, o)?;
     }
     Ok(sweep)
+}
+
+/// A temporary folder for the runs of a sweep without an output folder, removed on drop.
+struct ScratchDir(std::path::PathBuf);
+
+impl ScratchDir {
+    fn new() -> anyhow::Result<Self> {
+        static N: AtomicUsize = AtomicUsize::new(0);
+        let k = N.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        let p = std::env::temp_dir().join(format!("dem_ept_{}_{k}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).with_context(|| format!("{}: cannot create a scratch folder", p.display()))?;
+        Ok(Self(p))
+    }
+}
+
+impl Drop for ScratchDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }
 
 /// Refuses (as [`BadInput`](dem_core::BadInput): exit code 2 in the `dem` command) a sweep
