@@ -36,6 +36,12 @@ pub(crate) enum Command {
     /// unloading, die removal and unconfined compression for every consolidation stress and
     /// seed; writes flow_function.csv, PNG plots, per-run CSVs, VTU snapshots and summary.json.
     Ept(EptArgs),
+    /// The bonded-particle concrete tests of a material file: a cylinder in uniaxial
+    /// compression (UCS, E, ν) and a Brazilian disc (σt), each packed, bonded and loaded as a
+    /// stage program with checkpoints; writes summary.json, loading-curve CSVs, the
+    /// stress-strain plot and the specimen pictures. Stopped runs continue with the same
+    /// command or `dem resume OUT`.
+    Concrete(ConcreteArgs),
     /// Coarse-grain snapshot files (particles and contacts CSV) into continuum fields (VTI, CSV,
     /// PNG profiles), as described by a TOML file. Every key and every dump row is checked
     /// before any work (exit 2 naming the file and key, or line and column); the output folders
@@ -69,6 +75,29 @@ pub(crate) struct EptArgs {
     /// gives the bits of that run of the sweep. Edit them to change the protocol.
     #[arg(long, value_name = "DIR")]
     pub(crate) write_scenario: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct ConcreteArgs {
+    /// The material file (TOML), e.g. examples/concrete/small.toml.
+    pub(crate) material: PathBuf,
+    /// Output folder (default: `<material name>_concrete` in the current folder).
+    #[arg(long)]
+    pub(crate) out: Option<PathBuf>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub(crate) threads: Option<usize>,
+    /// No progress output.
+    #[arg(long, short)]
+    pub(crate) quiet: bool,
+    /// Print the readings as one JSON line on stdout (for a calibration loop); the log goes
+    /// to stderr.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Write into a non-empty output folder that holds something else than the output of this
+    /// material file.
+    #[arg(long)]
+    pub(crate) force: bool,
 }
 
 #[derive(Args, Debug)]

@@ -10,6 +10,7 @@
 mod args;
 mod bench;
 mod check_cmd;
+mod concrete_cmd;
 mod ept_cmd;
 mod run_cmd;
 
@@ -107,6 +108,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Ept(a) => cmd_ept(a),
+        Command::Concrete(a) => concrete_cmd::cmd_concrete(a),
         Command::Cg { config } => {
             // Bad input (a `dem_analysis::CgInputError` in the chain) becomes an `InputError`,
             // so it exits with 2 like every other input error; a memory-limit refusal keeps its

@@ -73,6 +73,17 @@ pub(crate) fn cmd_resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
         a.out.get_or_insert_with(|| a.checkpoint.clone());
         a.checkpoint = a.checkpoint.join(dem_io::run::CHECKPOINT);
     }
+    // the folder of a `dem concrete` run: continue its tests
+    if a.checkpoint.is_dir() && a.checkpoint.join(crate::concrete_cmd::MATERIAL_COPY).is_file() {
+        return crate::concrete_cmd::cmd_concrete(crate::args::ConcreteArgs {
+            material: a.checkpoint.join(crate::concrete_cmd::MATERIAL_COPY),
+            out: Some(a.out.clone().unwrap_or_else(|| a.checkpoint.clone())),
+            threads: a.threads,
+            quiet: a.quiet,
+            json: false,
+            force: a.force,
+        });
+    }
     set_threads(a.threads)?;
     let ck = dem_io::checkpoint::read(&a.checkpoint).map_err(|e| InputError(format!("{e:#}")))?;
     let out = match &a.out {

@@ -33,7 +33,7 @@ pub use insertion::{InsertionConfig, PourConfig, Pourer, Region, SizeDistributio
 pub use load::{normal_stress, WallSeries};
 pub use mesh::{MeshConfig, MeshWall};
 pub use motion::{Kinematics, Motion, ServoConfig};
-pub use packing::{pack, Container, PackingConfig, PackingReport};
+pub use packing::{pack, Container, PackingConfig, PackingReport, PorosityBasis};
 
 pub use plane::{PlaneConfig, PlaneWall};
 pub use platen::{DiscConfig, PlatenShape, PlatenWall, RectangleConfig};

@@ -17,6 +17,11 @@
 //!    (by more than 0.3 `porosity_tolerance`), μ is lowered (× `friction_factor`, then 0) and
 //!    step 3 repeats: the packing densifies further at the same low stress.
 //!
+//!
+//! With `porosity_basis = "whole"` the target is the porosity of the whole vessel instead (the
+//! count of step 1 without the wall layer, and step 4 compares the global porosity): what a
+//! specimen's solid volume over its outer volume gives, as a specimen table usually states it.
+//!
 //! Reported: interior porosity (the vessel less a layer of 2 r_max, as bond-model.md §5.2
 //! prescribes), global porosity, the isotropic locked-in stress (Love–Weber mean stress over
 //! all particle-particle and particle-wall contacts over the vessel volume), the floater
@@ -79,6 +84,17 @@ impl Container {
     }
 }
 
+/// Where the target porosity of a packing is measured.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PorosityBasis {
+    /// The vessel less a boundary layer of 2 r_max (bond-model.md §5.2).
+    #[default]
+    Interior,
+    /// The whole vessel: 1 − solid volume / vessel volume.
+    Whole,
+}
+
 /// Parameters of a radius-expansion packing.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -136,8 +152,12 @@ pub struct PackingConfig {
     #[serde(default = "d_cps")]
     pub max_cycles_per_stage: usize,
     /// Wall-layer coefficient of the particle count estimate (step 1), in [0, 1]. Default 0.25.
+    /// Not used with [`PorosityBasis::Whole`].
     #[serde(default = "d_wl")]
     pub wall_layer: f64,
+    /// Where [`porosity`](Self::porosity) is measured. Default interior.
+    #[serde(default)]
+    pub porosity_basis: PorosityBasis,
     /// Step budget, ≥ 1. Default 200 000.
     #[serde(default = "d_steps")]
     pub max_steps: u64,
@@ -218,6 +238,7 @@ impl PackingConfig {
             friction_factor: d_mu_f(),
             max_cycles_per_stage: d_cps(),
             wall_layer: d_wl(),
+            porosity_basis: PorosityBasis::Interior,
             max_steps: d_steps(),
             seed: 0,
         }
@@ -383,7 +404,11 @@ pub fn pack(cfg: &PackingConfig, law: PackingLaw<'_>) -> anyhow::Result<(Particl
         let mut r2 = Rng::new(cfg.seed ^ 0xabc);
         (0..1000).map(|_| cfg.distribution.sample(&mut r2)).sum::<f64>() / 1000.0
     };
-    let solid = (1.0 - cfg.porosity) * vol * (1.0 - cfg.wall_layer * cfg.container.area() * r_bar / vol).max(0.1);
+    let wall_layer = match cfg.porosity_basis {
+        PorosityBasis::Interior => cfg.wall_layer,
+        PorosityBasis::Whole => 0.0,
+    };
+    let solid = (1.0 - cfg.porosity) * vol * (1.0 - wall_layer * cfg.container.area() * r_bar / vol).max(0.1);
     let mut radii: Vec<f64> = match cfg.count {
         Some(n) => (0..n).map(|_| cfg.distribution.sample(&mut rng)).collect(),
         None => {
@@ -522,7 +547,10 @@ pub fn pack(cfg: &PackingConfig, law: PackingLaw<'_>) -> anyhow::Result<(Particl
                 calm = 0;
             }
         }
-        let n_in = interior_porosity(&pk.sim.particles, &inner, cfg.seed ^ 0x5eed, 100_000);
+        let n_in = match cfg.porosity_basis {
+            PorosityBasis::Interior => interior_porosity(&pk.sim.particles, &inner, cfg.seed ^ 0x5eed, 100_000),
+            PorosityBasis::Whole => pk.porosity(),
+        };
         if n_in <= cfg.porosity + 0.3 * cfg.porosity_tolerance || mu == 0.0 || pk.steps >= budget {
             break;
         }

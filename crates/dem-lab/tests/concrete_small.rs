@@ -1,4 +1,4 @@
-//! End-to-end check of the bonded-concrete test of `dem_lab::concrete` (the `concrete_cylinder` example)
+//! End-to-end check of the bonded-concrete test of `dem_lab::concrete` (what `dem concrete` runs)
 //! (bond-model.md §5) on a very small cylinder (30 mm × 60 mm, the §5.1 radii, ~450 spheres):
 //! radius-expansion packing, bonding to the §5.1 coordination, uniaxial compression past the
 //! peak as a stage program run in its folder, with the particle and bond snapshots (VTU; bonds

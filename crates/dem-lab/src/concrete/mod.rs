@@ -1,5 +1,5 @@
-//! The bonded-concrete virtual test of bond-model.md §5, used by the `concrete_cylinder`
-//! example and the `concrete_small` test: radius-expansion packing (§5.2, method 1), bonding with a
+//! The bonded-concrete virtual test of bond-model.md §5, run by `dem concrete` ([`suite`]) and
+//! the `concrete_small` test: radius-expansion packing (§5.2, method 1), bonding with a
 //! contact-radius multiplier chosen for a target bond coordination (§1.11, §5.3), uniaxial
 //! compression between two plane platens (§5.4, §5.5) and the Brazilian disc test (§5.7).
 //!
@@ -11,8 +11,12 @@
 //! that output ([`reading`]). Packing and the choice of the multiplier happen before, in
 //! process, and are deterministic for a seed.
 
+pub mod material;
+pub mod pictures;
 pub mod program;
 pub mod reading;
+pub mod report;
+pub mod suite;
 
 pub use program::{Program, Test};
 pub use reading::{Brazilian, Compression, Sample};
@@ -22,7 +26,7 @@ use dem_bond::runtime::{BondSet, Creation, Criterion, Strengths};
 use dem_bond::{Strength, TimoshenkoBondConfig};
 use dem_contact::HertzMindlinConfig;
 use dem_core::{Domain, Particles, Vec3};
-use dem_geometry::{pack, Container, PackingConfig, PackingReport, SizeDistribution};
+use dem_geometry::{pack, Container, PackingConfig, PackingReport, PorosityBasis, SizeDistribution};
 use dem_io::run::Progress;
 use std::f64::consts::PI;
 use std::path::Path;
@@ -41,9 +45,44 @@ pub const POROSITY: f64 = 0.37;
 /// Target bond coordination Z = 2 bonds / particles (§5.1: "9.58 bonds/particle").
 pub const TARGET_Z: f64 = 9.58;
 
-/// Everything that the pipeline lets a caller choose.
+/// A bearing strip between a platen and the Brazilian disc (ASTM C496: plywood 3.2 mm thick,
+/// 25 mm wide for a 150 mm cylinder; EN 12390-6: hardboard 4 mm thick, 15 mm wide): a
+/// rectangular platen of the strip's width over the disc's thickness whose contacts are Hertzian
+/// against the strip's modulus (its thickness is not modelled).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BearingStrip {
+    /// Width across the loaded line (m).
+    pub width: f64,
+    /// Young's modulus of the strip material (Pa).
+    pub youngs_modulus: f64,
+}
+
+/// Everything that the pipeline lets a caller choose (the material file of `dem concrete`,
+/// [`material::ConcreteMaterial`], sets every field).
 #[derive(Clone, Debug)]
 pub struct Params {
+    /// Particle radius distribution (m), §5.1: uniform by number on [1.28, 3.02] mm.
+    pub distribution: SizeDistribution,
+    /// Target porosity of the packing (−), §5.1: 0.37.
+    pub porosity: f64,
+    /// Where the porosity is measured: the interior (§5.2, default) or the whole cylinder.
+    pub porosity_basis: PorosityBasis,
+    /// Particle density (kg/m³).
+    pub density: f64,
+    /// Particle Young's modulus (Pa), §5.1: G = 16 GPa with ν = 0.25.
+    pub youngs_modulus: f64,
+    /// Particle Poisson ratio (−), §5.1.
+    pub poisson_ratio: f64,
+    /// Friction coefficient between touching spheres that are not bonded (−).
+    pub friction: f64,
+    /// Restitution coefficient between touching spheres (−).
+    pub restitution: f64,
+    /// Target bond coordination Z = 2 bonds / particles (§5.1: 9.58); the contact-radius
+    /// multiplier is chosen for it ([`choose_multiplier`]).
+    pub bonds_per_particle: f64,
+    /// Weibull modulus of the strengths when [`Params::normal_cov`] is `None` (§1.9: 1.1 →
+    /// CoV 0.910).
+    pub weibull_modulus: f64,
     /// Bond Young's modulus E_b (Pa), §5.1: 35 GPa.
     pub bond_e: f64,
     /// Bond Poisson ratio ν_b, §5.1: 0.2.
@@ -83,6 +122,9 @@ pub struct Params {
     pub pack_damping: f64,
     /// Largest locked-in stress of the packing (Pa) (`PackingConfig::max_stress`).
     pub pack_max_stress: f64,
+    /// Bearing strips of the Brazilian test: `None` loads the disc between plane steel
+    /// platens.
+    pub bearing_strip: Option<BearingStrip>,
     /// Particle and bond snapshots (VTU, with `particles.pvd` and `bonds.pvd`) at the start and
     /// the end of the loading, in the test's folder.
     pub vtu: bool,
@@ -91,6 +133,19 @@ pub struct Params {
 impl Default for Params {
     fn default() -> Self {
         Self {
+            distribution: SizeDistribution::Uniform {
+                min: RADII.0,
+                max: RADII.1,
+            },
+            porosity: POROSITY,
+            porosity_basis: PorosityBasis::Interior,
+            density: RHO,
+            youngs_modulus: E_PARTICLE,
+            poisson_ratio: NU_PARTICLE,
+            friction: 1.0,
+            restitution: 0.5,
+            bonds_per_particle: TARGET_Z,
+            weibull_modulus: WEIBULL_MODULUS,
             bond_e: 35e9,
             bond_nu: 0.2,
             lambda: 1.0,
@@ -109,6 +164,7 @@ impl Default for Params {
             pack_friction: 0.05,
             pack_damping: 0.3,
             pack_max_stress: 1e5,
+            bearing_strip: None,
             vtu: false,
         }
     }
@@ -145,8 +201,8 @@ impl Params {
         match self.normal_cov {
             Some(cov) => Strength::Normal { mean, cov },
             None => Strength::Weibull {
-                scale: mean / gamma(1.0 + 1.0 / WEIBULL_MODULUS),
-                modulus: WEIBULL_MODULUS,
+                scale: mean / gamma(1.0 + 1.0 / self.weibull_modulus),
+                modulus: self.weibull_modulus,
             },
         }
     }
@@ -176,20 +232,14 @@ impl Params {
     }
 }
 
-/// Packs a cylinder of `radius` × `height` (m) on the z axis (base at z = 0) with the §5.1
-/// radius law (uniform on [1.28, 3.02] mm) to porosity 0.37 ± 0.01.
+/// Packs a cylinder of `radius` × `height` (m) on the z axis (base at z = 0) with the radius
+/// law and porosity of `params` (§5.1: uniform on [1.28, 3.02] mm, 0.37).
 pub fn pack_cylinder(radius: f64, height: f64, params: &Params, seed: u64) -> anyhow::Result<(Particles, PackingReport)> {
-    let mut cfg = PackingConfig::new(
-        Container::Cylinder { radius, height },
-        SizeDistribution::Uniform {
-            min: RADII.0,
-            max: RADII.1,
-        },
-        POROSITY,
-    );
-    cfg.density = RHO;
-    cfg.youngs_modulus = E_PARTICLE;
-    cfg.poisson_ratio = NU_PARTICLE;
+    let mut cfg = PackingConfig::new(Container::Cylinder { radius, height }, params.distribution.clone(), params.porosity);
+    cfg.porosity_basis = params.porosity_basis;
+    cfg.density = params.density;
+    cfg.youngs_modulus = params.youngs_modulus;
+    cfg.poisson_ratio = params.poisson_ratio;
     cfg.seed = seed;
     cfg.initial_friction = params.pack_friction;
     cfg.local_damping = params.pack_damping;

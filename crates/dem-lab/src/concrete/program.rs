@@ -23,7 +23,7 @@
 //! `[0, n_lo)` the low layer, `[n_lo, n_lo + n_hi)` the high layer, then the middle third,
 //! then the rest.
 
-use super::{bounds, Params, E_PARTICLE, NU_PARTICLE, RADII, RHO};
+use super::{bounds, Params};
 use dem_core::{Domain, Material, Particles, SimulationBuilder, Vec3};
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -83,6 +83,34 @@ pub struct Program {
     pub area: f64,
     /// The gauges (compression only).
     pub gauges: Option<Gauges>,
+    /// The bonds at creation: the stable ids of their two particles.
+    pub bonds: Vec<[u64; 2]>,
+    /// Mean (Pa) and coefficient of variation (−) of the drawn tensile strengths.
+    pub tensile_drawn: (f64, f64),
+    /// Mean (Pa) and coefficient of variation (−) of the drawn shear strengths.
+    pub shear_drawn: (f64, f64),
+}
+
+/// Mean and coefficient of variation of `x` (zeros when empty).
+fn mean_cov(x: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
+    let n = x.clone().count() as f64;
+    if n == 0.0 {
+        return (0.0, 0.0);
+    }
+    let m = x.clone().sum::<f64>() / n;
+    let v = x.map(|v| (v - m) * (v - m)).sum::<f64>() / n;
+    (m, if m != 0.0 { v.sqrt() / m } else { 0.0 })
+}
+
+/// What the bonds of a specimen are: count, stability limit (s), coordination, the bonded
+/// pairs (ids) and the drawn tensile and shear strength statistics.
+struct BondStats {
+    n: usize,
+    limit: f64,
+    z: f64,
+    pairs: Vec<[u64; 2]>,
+    tensile: (f64, f64),
+    shear: (f64, f64),
 }
 
 /// A float as TOML reads it back exactly (shortest round-trip form).
@@ -95,14 +123,14 @@ fn vec3(v: Vec3) -> String {
 }
 
 /// Orders the particles for the gauges and renumbers them 0..n in that order.
-fn order(p: &Particles, test: Test) -> (Vec<usize>, Option<Gauges>) {
+fn order(p: &Particles, params: &Params, test: Test) -> (Vec<usize>, Option<Gauges>) {
     let n = p.len();
     if let Test::Brazilian { .. } = test {
         return ((0..n).collect(), None);
     }
     let (lo, hi) = bounds(p);
     let h0 = hi.z - lo.z;
-    let r_max = RADII.1 * 1.05;
+    let r_max = params.distribution.max_radius() * 1.05;
     let (z1, z3) = (lo.z + 0.25 * h0, lo.z + 0.75 * h0);
     let class = |k: usize| -> u8 {
         let z = p.pos[k].z;
@@ -129,32 +157,44 @@ fn order(p: &Particles, test: Test) -> (Vec<usize>, Option<Gauges>) {
 }
 
 /// The renumbered particles: ids 0..n in `idx` order.
-fn renumbered(p: &Particles, idx: &[usize]) -> Particles {
+fn renumbered(p: &Particles, idx: &[usize], density: f64) -> Particles {
     let mut q = Particles::default();
     for (new_id, &k) in idx.iter().enumerate() {
-        q.push_sphere(new_id as u64, p.pos[k], p.radius[k], RHO, 0);
+        q.push_sphere(new_id as u64, p.pos[k], p.radius[k], density, 0);
     }
     q
 }
 
 /// Bonds, stability limit and coordination of the specimen: the `[[bond]]` of the program built
 /// on the particles, as the scenario builds it.
-fn bond_stats(p: &Particles, params: &Params, mu: f64) -> anyhow::Result<(usize, f64, f64)> {
+fn bond_stats(p: &Particles, params: &Params, mu: f64) -> anyhow::Result<BondStats> {
     let (lo, hi) = bounds(p);
     let pad = Vec3::repeat(0.25 * (hi - lo).max());
     let mut b = SimulationBuilder::new(Domain::new(lo - pad, hi + pad, [false; 3]));
-    b.material(Material::new("concrete", RHO, E_PARTICLE, NU_PARTICLE));
+    b.material(Material::new(
+        "concrete",
+        params.density,
+        params.youngs_modulus,
+        params.poisson_ratio,
+    ));
     b.set_particles(p.clone());
     let hook = params.bond_config(mu).hook(&mut b)?;
     let set = hook.bonds();
-    Ok((set.len(), set.time_step_limit(b.particles_mut()), set.coordination(p.len())))
+    Ok(BondStats {
+        n: set.len(),
+        limit: set.time_step_limit(b.particles_mut()),
+        z: set.coordination(p.len()),
+        pairs: set.id_a.iter().zip(&set.id_b).map(|(a, b)| [*a, *b]).collect(),
+        tensile: mean_cov(set.strength.iter().map(|s| s[0])),
+        shear: mean_cov(set.strength.iter().map(|s| s[2])),
+    })
 }
 
 /// The program of `test` on the packed particles `p` (material 0 = concrete) with the
 /// contact-radius multiplier `mu`.
 pub fn program(p: &Particles, params: &Params, mu: f64, test: Test) -> anyhow::Result<Program> {
-    let (idx, gauges) = order(p, test);
-    let p = renumbered(p, &idx);
+    let (idx, gauges) = order(p, params, test);
+    let p = renumbered(p, &idx, params.density);
     let n = p.len();
     let (lo, hi) = bounds(&p);
     let axis = match test {
@@ -167,7 +207,8 @@ pub fn program(p: &Particles, params: &Params, mu: f64, test: Test) -> anyhow::R
         Test::Compression => PI * r0 * r0,
         Test::Brazilian { d, t } => d * t,
     };
-    let (n_bonds, limit, z) = bond_stats(&p, params, mu)?;
+    let stats = bond_stats(&p, params, mu)?;
+    let (n_bonds, limit, z) = (stats.n, stats.limit, stats.z);
     let dt = params.dt_fraction * limit;
     // ramp the speed up over the time to 0.06 ‰ strain (2 % of the time to 3 ‰: no shock, §5.4)
     let ramp = 0.02 * 0.003 * gap0 / params.speed;
@@ -234,28 +275,67 @@ pub fn program(p: &Particles, params: &Params, mu: f64, test: Test) -> anyhow::R
     writeln!(
         w,
         "[[material]]\nname = \"concrete\"\ndensity = {}   # kg/m³\nyoungs_modulus = {}   # Pa\npoisson_ratio = {}\n",
-        num(RHO),
-        num(E_PARTICLE),
-        num(NU_PARTICLE)
+        num(params.density),
+        num(params.youngs_modulus),
+        num(params.poisson_ratio)
     )?;
     writeln!(
         w,
         "[[material]]\nname = \"steel\"\ndensity = 7800.0\nyoungs_modulus = 200e9\npoisson_ratio = 0.3\n"
     )?;
-    writeln!(w, "[[interaction]]   # touching spheres that are not bonded (and broken bonds)\nmaterials = [\"concrete\", \"concrete\"]\nlaw = {{ type = \"hertz_mindlin\", restitution = 0.5, friction = 1.0 }}\n")?;
     writeln!(
         w,
-        "[[interaction]]\nmaterials = [\"concrete\", \"steel\"]\nlaw = {{ type = \"hertz_mindlin\", restitution = 0.5, friction = {} }}\n",
+        "[[interaction]]   # touching spheres that are not bonded (and broken bonds)\nmaterials = [\"concrete\", \"concrete\"]\nlaw = {{ type = \"hertz_mindlin\", restitution = {}, friction = {} }}\n",
+        num(params.restitution),
+        num(params.friction)
+    )?;
+    writeln!(
+        w,
+        "[[interaction]]\nmaterials = [\"concrete\", \"steel\"]\nlaw = {{ type = \"hertz_mindlin\", restitution = {}, friction = {} }}\n",
+        num(params.restitution),
         num(params.platen_friction)
     )?;
-    for (name, point, nrm) in [("bottom", p_lo, normal), ("top", p_hi, -normal)] {
-        let vel = nrm * (0.5 * params.speed);
+    let strip = match test {
+        Test::Brazilian { .. } => params.bearing_strip,
+        Test::Compression => None,
+    };
+    if let Some(s) = strip {
         writeln!(
             w,
-            "[[wall]]\nname = \"{name}\"\ntype = \"plane\"\nmaterial = \"steel\"\npoint = {}\nnormal = {}",
-            vec3(point),
-            vec3(nrm)
+            "[[material]]   # bearing strips (EN 12390-6 hardboard, ASTM C496 plywood)\nname = \"strip\"\ndensity = 1000.0\nyoungs_modulus = {}   # Pa\npoisson_ratio = 0.3\n",
+            num(s.youngs_modulus)
         )?;
+        writeln!(
+            w,
+            "[[interaction]]\nmaterials = [\"concrete\", \"strip\"]\nlaw = {{ type = \"hertz_mindlin\", restitution = {}, friction = {} }}\n",
+            num(params.restitution),
+            num(params.platen_friction)
+        )?;
+    }
+    let mid = 0.5 * (lo + hi);
+    for (name, point, nrm) in [("bottom", p_lo, normal), ("top", p_hi, -normal)] {
+        let vel = nrm * (0.5 * params.speed);
+        match strip {
+            None => writeln!(
+                w,
+                "[[wall]]\nname = \"{name}\"\ntype = \"plane\"\nmaterial = \"steel\"\npoint = {}\nnormal = {}",
+                vec3(point),
+                vec3(nrm)
+            )?,
+            Some(s) => {
+                // a strip of width `s.width` (along y) over the disc's thickness (along z)
+                let centre = Vec3::new(point.x, mid.y, mid.z);
+                let length = (hi.z - lo.z) + 2.0 * params.distribution.max_radius();
+                writeln!(
+                    w,
+                    "[[wall]]   # bearing strip\nname = \"{name}\"\ntype = \"rectangle\"\nmaterial = \"strip\"\ncentre = {}\nnormal = {}\nu_axis = [0.0, 0.0, 1.0]\nsize = [{}, {}]   # m: along the disc's axis, across (the strip width)",
+                    vec3(centre),
+                    vec3(nrm),
+                    num(length),
+                    num(s.width)
+                )?
+            }
+        }
         writeln!(
             w,
             "motion = {{ kind = \"velocity_table\", times = [0.0, {}], velocities = [[0.0, 0.0, 0.0], {}] }}   # m/s: ramp, then half the closing speed\n",
@@ -358,5 +438,8 @@ pub fn program(p: &Particles, params: &Params, mu: f64, test: Test) -> anyhow::R
         axis,
         area,
         gauges,
+        bonds: stats.pairs,
+        tensile_drawn: stats.tensile,
+        shear_drawn: stats.shear,
     })
 }

@@ -64,7 +64,7 @@
 //!   recompute).
 //! - **Atomic files** ([`output`]): every file is written through a temporary and a rename.
 
-mod locate;
+pub(crate) mod locate;
 pub mod material;
 pub mod output;
 pub mod peak;
