@@ -549,7 +549,7 @@ impl ConcreteMaterial {
             pack_damping: k.local_damping,
             pack_max_stress: k.max_stress,
             bearing_strip: l.bearing_strips.then(|| super::BearingStrip {
-                width: l.strip_width.unwrap_or(0.1 * self.specimen.disc_diameter),
+                width: l.strip_width.unwrap_or(self.specimen.disc_diameter / 10.0),
                 youngs_modulus: l.strip_youngs_modulus,
             }),
             vtu: self.output.vtu,
@@ -574,6 +574,28 @@ mod tests {
         // 100 × 200 mm at porosity 0.37, uniform radii 1.28-3.02 mm: about 20 400 spheres
         let n = m.estimated_particles(TestKind::Compression);
         assert!((n - 20_427.0).abs() < 30.0, "{n}");
+    }
+
+    #[test]
+    fn the_example_material_files_load() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/concrete");
+        let full = ConcreteMaterial::load(&dir.join("material.toml")).unwrap_or_else(|e| panic!("{e:#}"));
+        let small = ConcreteMaterial::load(&dir.join("small.toml")).unwrap_or_else(|e| panic!("{e:#}"));
+        // the full file writes out the defaults, but for the stop fraction
+        let (mut f, d) = (
+            full.params(),
+            ConcreteMaterial::from_str_named("", "d")
+                .unwrap_or_else(|e| panic!("{e:#}"))
+                .params(),
+        );
+        assert_eq!(f.stop_fraction, 0.6);
+        f.stop_fraction = d.stop_fraction;
+        assert_eq!(format!("{f:?}"), format!("{d:?}"));
+        // the small one halves every length
+        assert_eq!(small.specimen.diameter, 0.5 * full.specimen.diameter);
+        assert_eq!(small.specimen.disc_thickness, 0.5 * full.specimen.disc_thickness);
+        let n = small.estimated_particles(TestKind::Compression);
+        assert!((2000.0..3000.0).contains(&n), "{n}");
     }
 
     #[test]
