@@ -90,6 +90,27 @@ fn die_program_runs_its_stages_and_resumes_to_the_same_bits() {
         .map(|r| r[5].abs() + r[6].abs() + r[7].abs())
         .collect();
     assert!(after.iter().all(|f| *f == 0.0), "force on the removed die: {after:?}");
+    // the platen's servo target (N) is in series.csv while the servo is in force: 2 kPa over
+    // the platen's area, and 0 before the consolidation and after the hold
+    let header: Vec<&str> = series.lines().next().unwrap().split(',').collect();
+    let platen = 2; // die, base, platen
+    let col = header.iter().position(|h| *h == format!("wall{platen}_target")).unwrap();
+    let rows: Vec<Vec<f64>> = series
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse::<f64>().unwrap()).collect())
+        .collect();
+    let area = std::f64::consts::PI * 0.00399f64.powi(2);
+    let (t0, t_hold_end) = (stages[0]["end_time"].as_f64().unwrap(), stages[2]["end_time"].as_f64().unwrap());
+    for r in &rows {
+        let (t, target) = (r[1], r[col]);
+        if t > t0 + 1e-9 && t < t_hold_end - 1e-9 {
+            assert!((target - 2.0e3 * area).abs() < 1e-9 * area * 2e3, "t = {t}: target {target} N");
+        } else if t < t0 - 1e-9 {
+            assert_eq!(target, 0.0, "t = {t}: no servo yet");
+        }
+    }
+    assert!(rows.iter().any(|r| r[col] > 0.0) && rows.iter().any(|r| r[col] == 0.0));
 
     // stopped in the hold stage (servo in force), resumed: the same bits
     let cut = tmp("cut");

@@ -68,6 +68,12 @@ pub trait Wall: Send + Sync {
     fn area(&self) -> Option<f64> {
         None
     }
+    /// The load (N) a servo-controlled wall drives its force towards (its target force, or its
+    /// target stress times its area); `None` when the wall's motion is no servo. `series.csv`
+    /// writes it as `wallk_target` (0 for `None`).
+    fn servo_target(&self) -> Option<f64> {
+        None
+    }
     /// Dynamic state (position, controller integrals) for checkpoints.
     fn state(&self) -> Vec<f64> {
         Vec::new()

@@ -278,8 +278,8 @@ fn interp(times: &[f64], values: &[[f64; 3]], t: f64) -> Vec3 {
 }
 
 /// The `Wall` methods that every wall type with a `kin: Kinematics` field delegates to it:
-/// `as_any`, `as_any_mut`, `advance`, `prepare`, `active`, `set_active`, `state` and
-/// `set_state`.
+/// `as_any`, `as_any_mut`, `advance`, `prepare`, `active`, `set_active`, `servo_target`,
+/// `state` and `set_state`.
 macro_rules! delegate_kinematics {
     () => {
         fn as_any(&self) -> Option<&dyn std::any::Any> {
@@ -300,6 +300,9 @@ macro_rules! delegate_kinematics {
         fn set_active(&mut self, active: bool) -> anyhow::Result<()> {
             self.kin.set_active(active);
             Ok(())
+        }
+        fn servo_target(&self) -> Option<f64> {
+            self.kin.servo_target()
         }
         fn state(&self) -> Vec<f64> {
             self.kin.state()
@@ -342,6 +345,19 @@ pub struct Kinematics {
 }
 
 impl Kinematics {
+    /// The servo's target load (N): `target_force`, or `target_stress` × `area`; `None` when
+    /// the motion is no servo.
+    pub fn servo_target(&self) -> Option<f64> {
+        match &self.motion {
+            Motion::Servo(s) => Some(match (s.target_force, s.target_stress) {
+                (Some(f), _) => f,
+                (None, Some(p)) => p * s.area.unwrap_or(0.0),
+                (None, None) => 0.0,
+            }),
+            _ => None,
+        }
+    }
+
     /// Kinematics with rotation centre `centre` (m; replaced by the rotation's own centre for a
     /// rotation), bounding radius `extent` (m) and an optional removal time (s).
     pub fn new(motion: Motion, centre: Vec3, extent: f64, remove_at: Option<f64>) -> Self {

@@ -71,6 +71,10 @@ impl Runner {
         for k in 0..sim.walls.len() {
             row += &format!(",{:e}", sim.wall_normal_force(k));
         }
+        for w in &sim.walls {
+            // 0 while the wall is not servo-controlled (a servo's target is > 0)
+            row += &format!(",{:e}", w.servo_target().unwrap_or(0.0));
+        }
         for c in &self.scenario.series {
             let v = c.value(sim).map_err(|e| {
                 anyhow::anyhow!(

@@ -456,7 +456,8 @@ pub(super) fn check_series(
 
 /// The built-in columns of `series.csv` for `n_walls` walls, in order: step, time (s), kinetic
 /// energy (J), contacts, coordination; per wall its force (N); per wall its torque about its
-/// reference point (N·m) and the reference point (m); per wall its compressive normal load (N).
+/// reference point (N·m) and the reference point (m); per wall its compressive normal load (N);
+/// per wall its servo target load (N; 0 while the wall is not servo-controlled).
 pub fn builtin_series_columns(n_walls: usize) -> Vec<String> {
     let mut h: Vec<String> = ["step", "time", "kinetic_energy", "contacts", "coordination"]
         .map(String::from)
@@ -471,6 +472,9 @@ pub fn builtin_series_columns(n_walls: usize) -> Vec<String> {
     }
     for k in 0..n_walls {
         h.push(format!("wall{k}_fn"));
+    }
+    for k in 0..n_walls {
+        h.push(format!("wall{k}_target"));
     }
     h
 }
