@@ -32,4 +32,4 @@ pub use kernel::Kernel;
 pub use output::{profile_canvas, write_fields_csv, write_fields_profile_png, write_profile_png, ProfileCurve};
 pub use snapshot::{PairRecord, ParticleRecord, Snapshot, WallRecord};
 pub use validate::{check_fields_finite, validate_config, CgInputError};
-pub use vtk::{write_contact_network, write_contact_network_vtu, write_fields_vti, VtkFormat};
+pub use vtk::{write_contact_network, write_contact_network_vtu, write_contact_network_with, write_fields_vti, VtkFormat};

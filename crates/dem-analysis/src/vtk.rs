@@ -175,7 +175,30 @@ pub fn write_fields_vti(f: &Fields, path: &Path, fmt: VtkFormat) -> anyhow::Resu
 /// gap), `kind` (0 pair, 1 wall), `id_i` (particle id) and `id_j` (particle id, or wall index).
 /// Field data `TimeValue` (s).
 pub fn write_contact_network(snap: &Snapshot, path: &Path, fmt: VtkFormat) -> anyhow::Result<()> {
+    write_contact_network_with(snap, &[], path, fmt)
+}
+
+/// [`write_contact_network`] with extra cell arrays `(name, values)`: one value per contact,
+/// the pairs first, then the wall contacts, in the snapshot's order (e.g. the contact laws'
+/// history fields). A name must be new and plain (letters, digits, `_`); a length other than
+/// the contact count is refused.
+pub fn write_contact_network_with(snap: &Snapshot, extra: &[(String, Vec<f64>)], path: &Path, fmt: VtkFormat) -> anyhow::Result<()> {
     let n = snap.pairs.len() + snap.walls.len();
+    for (name, vals) in extra {
+        anyhow::ensure!(
+            !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'),
+            "contact network: extra array name `{name}`; allowed: letters, digits and `_`"
+        );
+        anyhow::ensure!(
+            vals.len() == n,
+            "contact network: array `{name}` has {} values for {n} contacts",
+            vals.len()
+        );
+        anyhow::ensure!(
+            vals.iter().all(|x| x.is_finite()),
+            "contact network: array `{name}` holds a non-finite value"
+        );
+    }
     let mut pts = Vec::with_capacity(6 * n);
     let mut mag = Vec::with_capacity(n);
     let mut fnorm = Vec::with_capacity(n);
@@ -243,6 +266,9 @@ pub fn write_contact_network(snap: &Snapshot, path: &Path, fmt: VtkFormat) -> an
     array(&mut s, "kind", 1, &kind, fmt);
     array(&mut s, "id_i", 1, &idi, fmt);
     array(&mut s, "id_j", 1, &idj, fmt);
+    for (name, vals) in extra {
+        array(&mut s, name, 1, vals, fmt);
+    }
     s.push_str("      </CellData>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
     std::fs::write(path, s).with_context(|| format!("{}: cannot write the VTU file", path.display()))
 }

@@ -151,7 +151,7 @@ impl Runner {
         self.state.contact_steps.retain(|(_, s)| *s != step);
         self.state.contact_steps.push((sim.time, step));
         let series: Vec<(f64, String)> = self.state.contact_steps.iter().map(|&(t, s)| (t, contacts_vtu_name(s))).collect();
-        contacts::write(sim, &self.out, &series)?;
+        contacts::write(sim, &self.out, &series, self.scenario.output.contacts_history)?;
         self.state.last_step[CONTACTS] = step;
         Ok(())
     }

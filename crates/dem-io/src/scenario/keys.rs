@@ -383,4 +383,11 @@ pub const KEYS: &[(&str, &str, &str, &str, &str)] = &[
          also at the last step",
     ),
     ("[output]", "contacts_at_end", "-", "false", "the contact network and `dem cg` dumps at the last step only"),
+    (
+        "[output]",
+        "contacts_history",
+        "-",
+        "false",
+        "the contact laws' history fields (e.g. hertz_mindlin's tangential spring xi_x, xi_y, xi_z, m) as cell arrays          history_<field> of the contact network (0 where a contact's law has no such field)",
+    ),
 ];

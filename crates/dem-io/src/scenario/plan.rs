@@ -87,6 +87,11 @@ pub struct OutputSpec {
     /// Contact network and `dem cg` dumps at the last step only (default false).
     #[serde(default)]
     pub contacts_at_end: bool,
+    /// The contact laws' history fields (e.g. the tangential spring `xi_x`, `xi_y`, `xi_z`)
+    /// as cell arrays `history_<field>` of the contact network (default false; needs contact
+    /// output).
+    #[serde(default)]
+    pub contacts_history: bool,
     /// Extra `series.csv` columns, after the built-in ones: each a quantity of the `record`
     /// action (`{ name, quantity, wall?, id?, ids?, ... }`, see
     /// [`dem_core::stage::RecordReading`]), sampled at every row, its column named `name`
@@ -161,6 +166,8 @@ pub struct OutputPlan {
     /// Contact networks and `dem cg` dumps (`None`: not written; `Some(Every::Never)`: at the
     /// last step only).
     pub contacts: Option<Every>,
+    /// The law history fields in the contact network.
+    pub contacts_history: bool,
 }
 
 /// One `{ key = value }` entry as the externally tagged plugin it names; the error names the
@@ -389,7 +396,14 @@ pub(super) fn stages_and_output(src: &Source, spec: &ScenarioFile) -> Result<(Ve
             Every::Never if !o.contacts_at_end => None,
             c => Some(c),
         },
+        contacts_history: o.contacts_history,
     };
+    if output.contacts_history && output.contacts.is_none() {
+        return Err(src.error_at(
+            &at!["output", "contacts_history"],
+            "key `contacts_history` = true needs contact output; allowed: with `contacts_every`, `contacts_interval` or `contacts_at_end = true`".to_string(),
+        ));
+    }
     Ok((stages, output))
 }
 
