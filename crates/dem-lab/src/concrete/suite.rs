@@ -185,7 +185,7 @@ pub fn run(m: &ConcreteMaterial, out: &Path, stop: &AtomicUsize, ui: &mut dyn Su
                     }
                     if transits < MIN_TRANSITS {
                         warnings.push(format!(
-                            "compression: the peak came after {transits:.0} P-wave transits of the specimen, fewer than {MIN_TRANSITS:.0}: the UCS may depend on the speed (lower `loading.speed`)"
+                            "compression: the peak came after {transits:.1} P-wave transits of the specimen, fewer than {MIN_TRANSITS:.0}: the UCS may depend on the speed (lower `loading.speed`)"
                         ));
                     }
                     ui.log(&format!(
@@ -204,7 +204,15 @@ pub fn run(m: &ConcreteMaterial, out: &Path, stop: &AtomicUsize, ui: &mut dyn Su
                     dem_io::write_atomic(&out.join("compression.csv"), report::compression_csv(&c).as_bytes())?;
                     if m.output.pictures {
                         report::stress_strain_png(&out.join("stress_strain.png"), &c)?;
-                        let crack = draw_pictures(&prog, &dir, &out.join("pictures"), "compression", params.distribution.max_radius())?;
+                        let t_peak = c.samples.get(c.i_peak).map(|s| s.time);
+                        let crack = draw_pictures(
+                            &prog,
+                            &dir,
+                            &out.join("pictures"),
+                            "compression",
+                            params.distribution.max_radius(),
+                            t_peak,
+                        )?;
                         j["crack"] = crack;
                     }
                     summary["compression"]["readings"] = j;
@@ -233,7 +241,14 @@ pub fn run(m: &ConcreteMaterial, out: &Path, stop: &AtomicUsize, ui: &mut dyn Su
                     dem_io::write_atomic(&out.join("brazilian.csv"), report::brazilian_csv(&b).as_bytes())?;
                     let mut j = report::brazilian_json(&b);
                     if m.output.pictures {
-                        j["crack"] = draw_pictures(&prog, &dir, &out.join("pictures"), "brazilian", params.distribution.max_radius())?;
+                        j["crack"] = draw_pictures(
+                            &prog,
+                            &dir,
+                            &out.join("pictures"),
+                            "brazilian",
+                            params.distribution.max_radius(),
+                            None,
+                        )?;
                     }
                     summary["brazilian"]["readings"] = j;
                     braz = Some(b);
@@ -307,8 +322,17 @@ fn breaks(dir: &Path) -> anyhow::Result<HashMap<[u64; 2], (i32, f64)>> {
 
 /// The seed's pictures of a finished test in `dir`, written to `pics` with the prefix `what`:
 /// particles and bonds in a slab through the centre before (`_initial`) and after the loading
-/// (`_final`, post-peak), and the crack. Returns the crack's orientation as JSON.
-fn draw_pictures(prog: &program::Program, dir: &Path, pics: &Path, what: &str, r_max: f64) -> anyhow::Result<serde_json::Value> {
+/// (`_final`, post-peak), and the crack: every broken bond (`_crack`) and, given the time of
+/// the peak (s), the bonds that broke after it (`_crack_post_peak`: the primary crack; the
+/// bonds broken before the peak are left out). Returns the orientations as JSON.
+fn draw_pictures(
+    prog: &program::Program,
+    dir: &Path,
+    pics: &Path,
+    what: &str,
+    r_max: f64,
+    t_peak: Option<f64>,
+) -> anyhow::Result<serde_json::Value> {
     std::fs::create_dir_all(pics).with_context(|| format!("{}: cannot create the folder", pics.display()))?;
     let start = initial_spheres(prog)?;
     let ck = dem_io::checkpoint::read(&dir.join(dem_io::run::CHECKPOINT))?;
@@ -375,11 +399,39 @@ fn draw_pictures(prog: &program::Program, dir: &Path, pics: &Path, what: &str, r
         &format!("{what}: bonds after the peak (broken grey)"),
     )?;
     pictures::crack_png(&png("crack"), &after, &format!("{what}: broken bonds by mode"))?;
-    Ok(match pictures::crack_orientation(&after) {
+    let orientation = |b: &[BondLine]| match pictures::crack_orientation(b) {
         Some(o) => serde_json::json!({
             "broken_bonds": o.count, "principal_axis": o.axis, "angle_to_axis_deg": o.angle_to_z_deg,
             "fraction_of_broken_bonds_within_30_deg_of_axis": o.axial_fraction,
         }),
         None => serde_json::Value::Null,
-    })
+    };
+    let mut j = orientation(&after);
+    if let Some(tp) = t_peak {
+        let post: Vec<BondLine> = after
+            .iter()
+            .filter(|b| !matches!(b.state, BondState::Broken { time, .. } if time <= tp))
+            .copied()
+            .collect();
+        pictures::crack_png(
+            &png("crack_post_peak"),
+            &post,
+            &format!("{what}: bonds broken after the peak, by mode (breaks before the peak left out)"),
+        )?;
+        if let Some(o) = j.as_object_mut() {
+            o.insert("after_peak".into(), orientation(&post));
+            let zs: Vec<f64> = post
+                .iter()
+                .filter(|b| matches!(b.state, BondState::Broken { .. }))
+                .map(|b| 0.5 * (b.a[2] + b.b[2]))
+                .collect();
+            if !zs.is_empty() {
+                o.insert(
+                    "after_peak_mean_height_m".into(),
+                    serde_json::json!(zs.iter().sum::<f64>() / zs.len() as f64),
+                );
+            }
+        }
+    }
+    Ok(j)
 }
