@@ -47,7 +47,9 @@ pub fn main_with(link: impl FnOnce()) -> ExitCode {
     let cli = Cli::parse();
     let quiet = matches!(
         &cli.command,
-        Command::Run(RunArgs { quiet: true, .. }) | Command::Resume(ResumeArgs { quiet: true, .. })
+        Command::Run(RunArgs { quiet: true, .. })
+            | Command::Resume(ResumeArgs { quiet: true, .. })
+            | Command::Concrete(args::ConcreteArgs { quiet: true, .. })
     );
     let filter = std::env::var("RUST_LOG").unwrap_or_else(|_| if quiet { "warn".into() } else { "info".into() });
     let _ = tracing_subscriber::fmt()
