@@ -88,7 +88,24 @@ fn a_stopped_concrete_test_continues_to_the_same_readings() {
     for f in ["compression.csv", "brazilian.csv", "stress_strain.png", "concrete.toml"] {
         assert!(a.join(f).is_file(), "{f}");
     }
-    for f in ["particles_initial", "particles_final", "bonds_initial", "bonds_final", "crack"] {
+    // particles and bonds of every snapshot as the two parts of one time series
+    let pvd = std::fs::read_to_string(a.join("compression").join("particles_bonds.pvd")).unwrap();
+    let sets: Vec<&str> = pvd.lines().filter(|l| l.contains("<DataSet")).collect();
+    assert!(sets.len() >= 4 && sets.len().is_multiple_of(2), "{pvd}");
+    for pair in sets.chunks(2) {
+        assert!(pair[0].contains("part=\"0\"") && pair[0].contains("file=\"particles_"), "{pvd}");
+        assert!(pair[1].contains("part=\"1\"") && pair[1].contains("file=\"bonds_"), "{pvd}");
+        let time = |l: &str| l.split("timestep=\"").nth(1).and_then(|r| r.split('"').next()).map(String::from);
+        assert_eq!(time(pair[0]), time(pair[1]));
+    }
+    for f in [
+        "particles_initial",
+        "particles_final",
+        "bonds_initial",
+        "bonds_final",
+        "crack",
+        "crack_post_peak",
+    ] {
         assert!(a.join("pictures").join(format!("compression_{f}.png")).is_file(), "{f}");
     }
 

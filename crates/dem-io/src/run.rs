@@ -90,7 +90,7 @@ const NONE: u64 = u64::MAX;
 
 pub use crate::outdir::{check_out_dir, check_run_dir, OutDirError};
 pub use contacts::{cg_dump_names, contacts_vtu_name, history_arrays, CONTACTS_PVD};
-pub use files::{bonds_name, BONDS_PVD};
+pub use files::{bonds_name, BONDS_PVD, SPECIMEN_PVD};
 
 /// One progress report, sent every few steps.
 #[derive(Clone, Debug)]
@@ -159,6 +159,7 @@ fn fixed_names(has_walls: bool, has_hooks: bool, has_contacts: bool) -> Vec<&'st
     // a scenario with hooks may draw bonds (`bonds.pvd`); claimed with the events
     if has_hooks {
         v.push(BONDS_PVD);
+        v.push(SPECIMEN_PVD);
     }
     if has_contacts {
         v.push(CONTACTS_PVD);

@@ -349,9 +349,21 @@ pub fn read_vtu_time(path: &Path) -> io::Result<f64> {
 /// Writes a PVD collection listing `(time (s), file name relative to the PVD)` entries,
 /// atomically. A file listed twice is listed once (its last entry). Errors name the path.
 pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> io::Result<()> {
+    let parts: Vec<(f64, Vec<String>)> = entries.iter().map(|(t, f)| (*t, vec![f.clone()])).collect();
+    write_pvd_parts(path, &parts)
+}
+
+/// Writes a PVD collection whose every time holds several files as parts `0, 1, ...` (e.g. the
+/// particles and the bonds of one snapshot: ParaView opens them together as one multiblock
+/// time series). A time whose first file repeats an earlier entry's replaces it.
+pub fn write_pvd_parts(path: &Path, entries: &[(f64, Vec<String>)]) -> io::Result<()> {
     let mut seen = std::collections::HashSet::new();
-    let keep: Vec<bool> = entries.iter().rev().map(|(_, f)| seen.insert(f.as_str())).collect();
-    let entries: Vec<&(f64, String)> = entries
+    let keep: Vec<bool> = entries
+        .iter()
+        .rev()
+        .map(|(_, f)| seen.insert(f.first().map(String::as_str).unwrap_or("")))
+        .collect();
+    let entries: Vec<&(f64, Vec<String>)> = entries
         .iter()
         .zip(keep.into_iter().rev())
         .filter(|(_, k)| *k)
@@ -360,8 +372,10 @@ pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> io::Result<()> {
     let mut s = String::from(
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
     );
-    for (t, f) in entries {
-        s.push_str(&format!("    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>\n"));
+    for (t, files) in entries {
+        for (k, f) in files.iter().enumerate() {
+            s.push_str(&format!("    <DataSet timestep=\"{t:e}\" group=\"\" part=\"{k}\" file=\"{f}\"/>\n"));
+        }
     }
     s.push_str("  </Collection>\n</VTKFile>\n");
     write_atomic(path, s.as_bytes())

@@ -7,6 +7,10 @@ use super::*;
 /// Name of the PVD collection of the bond snapshots (scenarios with bonds).
 pub const BONDS_PVD: &str = "bonds.pvd";
 
+/// Name of the time series that lists each snapshot's particles (part 0) and bonds (part 1)
+/// together, for ParaView.
+pub const SPECIMEN_PVD: &str = "particles_bonds.pvd";
+
 /// The bond snapshot of the step of particle snapshot `pname`: `bonds_SSSSSSSSS.vtu`.
 pub fn bonds_name(pname: &str) -> String {
     pname.replacen("particles_", "bonds_", 1)
@@ -133,6 +137,13 @@ impl Runner {
         if self.has_bonds {
             let b: Vec<(f64, String)> = self.state.snapshots.iter().map(|(t, p, _)| (*t, bonds_name(p))).collect();
             vtu::write_pvd(&self.out.join(BONDS_PVD), &b)?;
+            let both: Vec<(f64, Vec<String>)> = self
+                .state
+                .snapshots
+                .iter()
+                .map(|(t, p, _)| (*t, vec![p.clone(), bonds_name(p)]))
+                .collect();
+            vtu::write_pvd_parts(&self.out.join(SPECIMEN_PVD), &both)?;
         }
         if self.scenario.output.contacts.is_some() {
             let c: Vec<(f64, String)> = self.state.contact_steps.iter().map(|&(t, s)| (t, contacts_vtu_name(s))).collect();
