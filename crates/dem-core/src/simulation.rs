@@ -184,7 +184,7 @@ impl Simulation {
     /// 3. neighbour rebuild when 2·max|Δx| > skin or max|Δx| + wall motion > skin;
     /// 4. gather: packed copies of positions and velocities, accumulators reset to gravity;
     /// 5. pair forces, one monomorphic pass per law, added to both particles in pair-list order
-    ///    (no atomics, same bits for any thread count; see [`crate::scatter`]);
+    ///    (no atomics, same bits for any thread count; see the `scatter` module);
     /// 6. particle-wall forces, added in a fixed order;
     /// 7. second half-kick.
     pub fn step(&mut self) -> anyhow::Result<()> {

@@ -8,9 +8,9 @@
 //! | `particles.pvd`, `particles_SSSSSSSSS.vtu` | particle snapshots (see [`crate::vtu`]), named by step `S` (9 digits, more past 10⁹) |
 //! | `walls.pvd`, `walls_SSSSSSSSS.vtu` | wall meshes at the same steps (when there are walls) |
 //! | `bonds.pvd`, `bonds_SSSSSSSSS.vtu` | the bonds, intact and broken, as lines at the same steps (when the scenario has `[[bond]]`; see `dem_bond::vtu`) |
-//! | `series.csv` | step, time (s), kinetic energy (J), contacts, coordination, per wall its force (N), then per wall its torque about its reference point (N·m) and the reference point (m), then per wall its compressive normal load `wall{k}_fn` (N, summed over its contacts along the local normal: a die's radial load; [`dem_core::Simulation::wall_normal_force`]), then the `[output] series` columns by name |
+//! | `series.csv` | step, time (s), kinetic energy (J), contacts, coordination, per wall its force (N), then per wall its torque about its reference point (N·m) and the reference point (m), then per wall its compressive normal load `wall{k}_fn` (N, summed over its contacts along the local normal: a die's radial load; [`dem_core::Simulation::wall_normal_force`]), then per wall its servo target `wall{k}_target` (N, 0 without a servo), then the `[output] series` columns by name |
 //! | `events.csv` | what force hooks report (a bond breaking): step, time (s), hook, kind, the two particle ids, position (m), value (SI); only when the scenario has hooks (bonds) |
-//! | `contacts.pvd`, `contacts_SSSSSSSSS.vtu`, `cg_particles_SSSSSSSSS.csv`, `cg_contacts_SSSSSSSSS.csv` | contact networks and `dem cg` dumps, with `[output] contacts_*` (see [`contacts`]) |
+//! | `contacts.pvd`, `contacts_SSSSSSSSS.vtu`, `cg_particles_SSSSSSSSS.csv`, `cg_contacts_SSSSSSSSS.csv` | contact networks and `dem cg` dumps, with `[output] contacts_*` (see `run/contacts.rs`; `contacts_history` adds the laws' history fields) |
 //! | `checkpoint.ckpt` | the latest checkpoint (see [`crate::checkpoint`]) |
 //! | `summary.json` | steps, times, speed, `state_hash`, `interrupted`, the stages and why each ended, the readings recorded by `record` actions, per-phase timers |
 //! | `manifest.json` | every file name above that dem wrote here (see [`crate::outdir`]) |

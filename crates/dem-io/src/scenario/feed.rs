@@ -5,7 +5,7 @@
 //! runner calls it right after each step, before the stage conditions and the outputs).
 //! Deletion comes first: every free particle (not `fixed`) whose centre lies in an active
 //! deletion region is removed. Then each insertion source whose batch is due places its
-//! particles ([`RateSource::batch`]) clear of every particle, periodic images included, of the
+//! particles (`RateSource::batch` of dem-geometry) clear of every particle, periodic images included, of the
 //! particles placed by the sources before it in the same batch, and of every active wall (a
 //! candidate centre is taken only at a distance ≥ r from each wall). New particles start with
 //! the source's velocity and their weight as force (the force pass of a particle touching

@@ -76,7 +76,7 @@ pub struct EptTest {
     pub settle_ke: f64,
     /// Settling criterion on motion (−), finite ≥ 0: the fill is also settled when its mean
     /// particle displacement over 500 steps is below this fraction of the mean radius (the
-    /// criterion cohesive fills reach; see [`super::fill`](mod@super::fill)); 0 turns it off. Default 1e-4, or
+    /// criterion cohesive fills reach; the `bed_settled` condition of [`super::program`](mod@super::program)); 0 turns it off. Default 1e-4, or
     /// 0 when `settle_ke` = 0 (a fill told not to settle on energy then settles by time only,
     /// running to `max_settle_time`).
     #[serde(default)]

@@ -2,7 +2,7 @@
 //!
 //! One run, for one consolidation stress σc and one seed:
 //!
-//! 1. **fill** ([`fill`](mod@fill)): `count` spheres inserted at random (no overlaps) into the die above a
+//! 1. **fill** (the `fill` stage of [`program`](mod@program)): `count` spheres inserted at random (no overlaps) into the die above a
 //!    pedestal at a loose solid fraction, then settled under gravity until E_kin <
 //!    `settle_ke` · N m̄ g d̄ or, the criterion cohesive fills reach, until the mean particle
 //!    displacement over 500 steps is below `settle_displacement` · r̄ (an unsettled fill is
@@ -55,8 +55,8 @@
 //!   the particle count against the memory limit, and every stage gets a finite step bound
 //!   (at most [`plan::MAX_STAGE_STEPS`]); errors are located at `file:line:column` and name the
 //!   key and its allowed range.
-//! - **Stoppable** ([`Stop`]): every stage loop polls a stop flag every [`POLL_STEPS`] steps; a
-//!   stopped sweep writes the flow-function points of its finished runs ([`SweepState`]).
+//! - **Stoppable**: every run is a stage program of the scenario runner, which polls the stop
+//!   flag between steps and checkpoints before it stops; a stopped sweep writes the flow-function points of its finished runs ([`SweepState`]).
 //! - **Continued** ([`store`]): each finished run is stored atomically in `out/runs/` at once;
 //!   a sweep into a folder holding stored runs of the same material reuses them and computes
 //!   only the rest, giving a `flow_function.csv` byte-identical to an uninterrupted sweep. A

@@ -1,5 +1,5 @@
 //! One (σc, seed) run of the powder tester, run by the scenario runner of `dem-io`: its stage
-//! program ([`super::program`]) is written into the run's folder and run there, with
+//! program ([`super::program`](mod@super::program)) is written into the run's folder and run there, with
 //! checkpoints, `dem resume`, progress and the common VTU/PVD/CSV output; the readings of the
 //! run ([`RunResult`]) are then taken from what the runner wrote (`summary.json` readings and
 //! stage ends, `series.csv` rows).
@@ -51,7 +51,7 @@ pub struct RunResult {
     pub fill_porosity: f64,
     /// Bulk density after fill (kg/m³).
     pub bulk_density: f64,
-    /// Whether the fill met a settle criterion ([`super::fill`](mod@super::fill)).
+    /// Whether the fill met a settle criterion (the `fill` stage of [`super::program`](mod@super::program)).
     pub fill_settled: bool,
     /// E_kin / (N m̄ g d̄) at the end of the fill (−).
     pub fill_ke_ratio: f64,
