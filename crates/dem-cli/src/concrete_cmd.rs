@@ -4,40 +4,16 @@
 use crate::args::ConcreteArgs;
 use crate::{set_threads, InputError};
 use anyhow::Context;
-use dem_io::run::{OutDirError, Progress};
+use dem_io::run::Progress;
 use dem_lab::concrete::material::{ConcreteMaterial, TestKind};
 use dem_lab::concrete::suite::{self, SuiteOutcome, SuiteProgress};
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
 /// Name of the copy of the material file in the output folder (what `dem resume OUT` reads).
 pub(crate) const MATERIAL_COPY: &str = "concrete.toml";
-
-/// Output-folder rule: a missing or empty folder, or one holding the output of the same
-/// material file (its `concrete.toml` copy is identical), is written; anything else needs
-/// `--force`.
-fn check_out(dir: &Path, text: &str, force: bool) -> anyhow::Result<()> {
-    if !dir.exists() || force {
-        return Ok(());
-    }
-    if !dir.is_dir() {
-        return Err(OutDirError(format!("output folder {}: exists and is not a folder", dir.display())).into());
-    }
-    let empty = std::fs::read_dir(dir)
-        .map(|d| d.flatten().all(|e| e.file_name() == format!("{MATERIAL_COPY}.tmp").as_str()))
-        .unwrap_or(false);
-    let same = std::fs::read_to_string(dir.join(MATERIAL_COPY)).map(|t| t == text).unwrap_or(false);
-    if empty || same {
-        return Ok(());
-    }
-    Err(OutDirError(format!(
-        "output folder {}: not empty and not the output of this material file; choose another --out or pass --force",
-        dir.display()
-    ))
-    .into())
-}
 
 /// The progress bar of the running test and the log lines (stderr with `--json`).
 struct Ui {
@@ -92,7 +68,7 @@ pub(crate) fn cmd_concrete(a: ConcreteArgs) -> anyhow::Result<ExitCode> {
             .unwrap_or_else(|| "material".into());
         PathBuf::from(format!("{stem}_concrete"))
     });
-    check_out(&out, &text, a.force)?;
+    crate::ept_cmd::check_material_out(&out, MATERIAL_COPY, &text, a.force)?;
     std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     dem_io::write_atomic(&out.join(MATERIAL_COPY), text.as_bytes())?;
     let bar = indicatif::ProgressBar::new(1);

@@ -12,24 +12,23 @@ use std::sync::atomic::{AtomicBool, AtomicUsize};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// Output-folder rule of `dem ept`: a missing or empty folder, or one holding the output of the
-/// same material file (its `material.toml` copy is identical), is written; anything else needs
-/// `--force`. A folder holding only the temporary of `material.toml` (a sweep killed while
-/// writing it) counts as empty. A folder of the same material holding an interrupted sweep is
-/// continued (see `cmd_ept`).
-pub(crate) fn check_ept_out(dir: &Path, text: &str, force: bool) -> anyhow::Result<()> {
+/// Output-folder rule of the virtual tests (`dem ept`, `dem concrete`): a missing or empty
+/// folder, or one holding the output of the same material file (its copy `copy` there is
+/// identical to `text`), is written; anything else needs `--force`. A folder holding only the
+/// temporary of the copy (a run killed while writing it) counts as empty. A folder of the same
+/// material holding an interrupted run is continued by the command.
+pub(crate) fn check_material_out(dir: &Path, copy: &str, text: &str, force: bool) -> anyhow::Result<()> {
     if !dir.exists() || force {
         return Ok(());
     }
     if !dir.is_dir() {
         return Err(OutDirError(format!("output folder {}: exists and is not a folder", dir.display())).into());
     }
+    let tmp = format!("{copy}.tmp");
     let empty = std::fs::read_dir(dir)
-        .map(|d| d.flatten().all(|e| e.file_name() == "material.toml.tmp"))
+        .map(|d| d.flatten().all(|e| e.file_name() == tmp.as_str()))
         .unwrap_or(false);
-    let same = std::fs::read_to_string(dir.join("material.toml"))
-        .map(|t| t == text)
-        .unwrap_or(false);
+    let same = std::fs::read_to_string(dir.join(copy)).map(|t| t == text).unwrap_or(false);
     if empty || same {
         return Ok(());
     }
@@ -134,7 +133,7 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
             .unwrap_or_else(|| "material".into());
         PathBuf::from(format!("{stem}_ept"))
     });
-    check_ept_out(&out, &text, a.force)?;
+    check_material_out(&out, "material.toml", &text, a.force)?;
     std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     dem_lab::ept::write_atomic(&out.join("material.toml"), text.as_bytes())?;
     let bar = indicatif::ProgressBar::new(1);

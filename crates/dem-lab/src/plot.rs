@@ -12,7 +12,9 @@
 //! the data area, never over the data.
 
 use crate::ept::{FlowPoint, RunResult};
-use dem_analysis::plot::{draw_legend, font, legend_size, plot_err, text_size, tick_label, Canvas, Dash, LegendEntry, LineStyle};
+use dem_analysis::plot::{
+    draw_legend, font, legend_size, plot_err, text_size, tick_label, Area, Canvas, Chart, Dash, LegendEntry, LineStyle,
+};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::ops::Range;
@@ -365,32 +367,9 @@ pub fn stress_strain_canvas(runs: &[RunResult], size: (u32, u32)) -> anyhow::Res
     let mut layout = Layout::default();
     {
         let root = canvas.area();
-        let mut chart = ChartBuilder::on(&root)
-            .margin_top(56)
-            .margin_left(16)
-            .margin_bottom(14)
-            .margin_right(lw + 40)
-            .x_label_area_size(66)
-            .y_label_area_size(84)
-            .build_cartesian_2d(0.0..xmax, ymin..ymax)
-            .map_err(plot_err)?;
+        let chart = curve_axes(&root, 0.0..xmax, ymin..ymax, lw, "axial strain / %", "platen stress σ / kPa")?;
         let (px, py) = chart.plotting_area().get_pixel_range();
         layout.plot = rect(px.clone(), py.clone());
-        let fmt = |v: &f64| tick_label(*v);
-        chart
-            .configure_mesh()
-            .x_labels(8)
-            .y_labels(8)
-            .x_label_formatter(&fmt)
-            .y_label_formatter(&fmt)
-            .label_style(font(TICK_PX))
-            .axis_desc_style(font(AXIS_PX))
-            .x_desc("axial strain / %")
-            .y_desc("platen stress σ / kPa")
-            .bold_line_style(RGBColor(215, 215, 215))
-            .light_line_style(RGBColor(242, 242, 242))
-            .draw()
-            .map_err(plot_err)?;
         for (c, r) in curves.iter().zip(runs) {
             LineStyle::solid(colour(r.sigma_c), 2)
                 .dashed(dash(r.seed))
@@ -412,6 +391,44 @@ pub fn stress_strain_canvas(runs: &[RunResult], size: (u32, u32)) -> anyhow::Res
         root.present().map_err(plot_err)?;
     }
     Ok((canvas, layout))
+}
+
+/// The axes of a curve plot on `root`: ranges `x` × `y`, room for a title above and a legend
+/// `legend_w` pixels wide at the right, 8 ticks per axis with [`tick_label`] numbers, the axis
+/// titles and a light grid (the stress–strain plots of the powder tester and the concrete test).
+pub(crate) fn curve_axes<'a, 'b>(
+    root: &'a Area<'b>,
+    x: Range<f64>,
+    y: Range<f64>,
+    legend_w: i32,
+    x_desc: &str,
+    y_desc: &str,
+) -> anyhow::Result<Chart<'a, 'b>> {
+    let mut chart = ChartBuilder::on(root)
+        .margin_top(56)
+        .margin_left(16)
+        .margin_bottom(14)
+        .margin_right(legend_w + 40)
+        .x_label_area_size(66)
+        .y_label_area_size(84)
+        .build_cartesian_2d(x, y)
+        .map_err(plot_err)?;
+    let fmt = |v: &f64| tick_label(*v);
+    chart
+        .configure_mesh()
+        .x_labels(8)
+        .y_labels(8)
+        .x_label_formatter(&fmt)
+        .y_label_formatter(&fmt)
+        .label_style(font(TICK_PX))
+        .axis_desc_style(font(AXIS_PX))
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .bold_line_style(RGBColor(215, 215, 215))
+        .light_line_style(RGBColor(242, 242, 242))
+        .draw()
+        .map_err(plot_err)?;
+    Ok(chart)
 }
 
 /// Writes the unconfined stress–strain plot ([`stress_strain_canvas`], [`STRESS_STRAIN_SIZE`])

@@ -91,8 +91,20 @@ pub fn read_columns(dir: &Path, names: &[&str]) -> anyhow::Result<Vec<Vec<f64>>>
     Ok(rows)
 }
 
-/// One row of `events.csv`: (step, kind, position (m)).
-pub type Event = (u64, String, [f64; 3]);
+/// One row of `events.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Event {
+    /// Step.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time: f64,
+    /// What happened, e.g. a bond's failure mode (`tensile`, `compressive`, `shear`).
+    pub kind: String,
+    /// The two particle ids, as the hook reports them.
+    pub ids: [u64; 2],
+    /// Position (m), e.g. the bond mid-point.
+    pub pos: [f64; 3],
+}
 
 /// The rows of `dir/events.csv` (none when the file is missing: a run without hooks).
 pub fn read_events(dir: &Path) -> anyhow::Result<Vec<Event>> {
@@ -104,13 +116,15 @@ pub fn read_events(dir: &Path) -> anyhow::Result<Vec<Event>> {
     for l in text.lines().skip(1) {
         let f: Vec<&str> = l.split(',').collect();
         let bad = || format!("{}: row `{l}` unreadable", path.display());
-        let step: u64 = f.first().and_then(|s| s.parse().ok()).with_context(bad)?;
-        let kind = f.get(3).with_context(bad)?.to_string();
-        let mut x = [0.0; 3];
-        for (k, xk) in x.iter_mut().enumerate() {
-            *xk = f.get(6 + k).and_then(|s| s.parse().ok()).with_context(bad)?;
-        }
-        out.push((step, kind, x));
+        let num = |i: usize| f.get(i).and_then(|s| s.parse::<f64>().ok()).with_context(bad);
+        let id = |i: usize| f.get(i).and_then(|s| s.parse::<u64>().ok()).with_context(bad);
+        out.push(Event {
+            step: id(0)?,
+            time: num(1)?,
+            kind: f.get(3).with_context(bad)?.to_string(),
+            ids: [id(4)?, id(5)?],
+            pos: [num(6)?, num(7)?, num(8)?],
+        });
     }
     Ok(out)
 }

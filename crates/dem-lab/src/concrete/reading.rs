@@ -125,9 +125,9 @@ fn mode_index(kind: &str) -> Option<usize> {
 /// Broken bonds by mode at `step` (events up to and including it).
 fn broken_at(events: &[Event], step: u64) -> [usize; 3] {
     let mut c = [0; 3];
-    for (s, kind, _) in events {
-        if *s <= step {
-            if let Some(m) = mode_index(kind) {
+    for e in events {
+        if e.step <= step {
+            if let Some(m) = mode_index(&e.kind) {
                 c[m] += 1;
             }
         }
@@ -243,7 +243,7 @@ pub fn read_brazilian(prog: &Program, d: f64, t: f64, dir: &Path) -> anyhow::Res
     let broken = broken_at(&events, u64::MAX);
     let n_broken: usize = broken.iter().sum();
     // the loaded diameter is the x axis through the disc centre (y = 0)
-    let central = events.iter().filter(|e| e.2[1].abs() < d / 6.0).count();
+    let central = events.iter().filter(|e| e.pos[1].abs() < d / 6.0).count();
     let (steps, wall_time) = run_facts(dir)?;
     Ok(Brazilian {
         n: prog.n,

@@ -2,9 +2,9 @@
 //! stress–strain plot with the Eurocode 2 curve, and the readings as JSON.
 
 use super::{eurocode_curve, eurocode_tensile, Brazilian, Compression};
-use crate::plot::{AXIS_PX, LEGEND_PX, STRESS_STRAIN_SIZE, TICK_PX, TITLE_PX};
+use crate::plot::{LEGEND_PX, STRESS_STRAIN_SIZE, TITLE_PX};
 use anyhow::Context;
-use dem_analysis::plot::{draw_legend, font, legend_size, plot_err, tick_label, Canvas, Dash, LegendEntry, LineStyle};
+use dem_analysis::plot::{draw_legend, font, legend_size, plot_err, Canvas, Dash, LegendEntry, LineStyle};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::fmt::Write as _;
@@ -94,31 +94,15 @@ pub fn stress_strain_canvas(c: &Compression, size: (u32, u32)) -> anyhow::Result
     let mut canvas = Canvas::new(size)?;
     {
         let root = canvas.area();
-        let mut chart = ChartBuilder::on(&root)
-            .margin_top(56)
-            .margin_left(16)
-            .margin_bottom(14)
-            .margin_right(lw + 40)
-            .x_label_area_size(66)
-            .y_label_area_size(84)
-            .build_cartesian_2d(xmin.min(0.0)..xmax, 0.0..ymax)
-            .map_err(plot_err)?;
+        let chart = crate::plot::curve_axes(
+            &root,
+            xmin.min(0.0)..xmax,
+            0.0..ymax,
+            lw,
+            "strain / ‰ (axial > 0, lateral < 0)",
+            "axial stress / MPa",
+        )?;
         let (px, py) = chart.plotting_area().get_pixel_range();
-        let fmt = |v: &f64| tick_label(*v);
-        chart
-            .configure_mesh()
-            .x_labels(8)
-            .y_labels(8)
-            .x_label_formatter(&fmt)
-            .y_label_formatter(&fmt)
-            .label_style(font(TICK_PX))
-            .axis_desc_style(font(AXIS_PX))
-            .x_desc("strain / ‰ (axial > 0, lateral < 0)")
-            .y_desc("axial stress / MPa")
-            .bold_line_style(RGBColor(215, 215, 215))
-            .light_line_style(RGBColor(242, 242, 242))
-            .draw()
-            .map_err(plot_err)?;
         for (pts, st) in curves.iter().zip(styles) {
             st.draw(chart.plotting_area(), pts)?;
         }

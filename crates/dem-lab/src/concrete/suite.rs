@@ -296,28 +296,22 @@ fn initial_spheres(prog: &program::Program) -> anyhow::Result<HashMap<u64, Spher
     Ok(out)
 }
 
-/// Breaks from `events.csv`: ids → (mode 1 tensile, 2 compressive, 3 shear, −1 other; time s).
+/// Breaks from `events.csv`: ids (smaller first) → (mode 1 tensile, 2 compressive, 3 shear,
+/// −1 other; time s).
 fn breaks(dir: &Path) -> anyhow::Result<HashMap<[u64; 2], (i32, f64)>> {
-    let path = dir.join(dem_io::run::EVENTS);
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        return Ok(HashMap::new());
-    };
-    let mut out = HashMap::new();
-    for l in text.lines().skip(1) {
-        let f: Vec<&str> = l.split(',').collect();
-        let bad = || format!("{}: row `{l}` unreadable", path.display());
-        let time: f64 = f.get(1).and_then(|s| s.parse().ok()).with_context(bad)?;
-        let mode = match f.get(3).copied() {
-            Some("tensile") => 1,
-            Some("compressive") => 2,
-            Some("shear") => 3,
-            _ => -1,
-        };
-        let a: u64 = f.get(4).and_then(|s| s.parse().ok()).with_context(bad)?;
-        let b: u64 = f.get(5).and_then(|s| s.parse().ok()).with_context(bad)?;
-        out.insert([a.min(b), a.max(b)], (mode, time));
-    }
-    Ok(out)
+    Ok(crate::program_run::read_events(dir)?
+        .into_iter()
+        .map(|e| {
+            let mode = match e.kind.as_str() {
+                "tensile" => 1,
+                "compressive" => 2,
+                "shear" => 3,
+                _ => -1,
+            };
+            let [a, b] = e.ids;
+            ([a.min(b), a.max(b)], (mode, e.time))
+        })
+        .collect())
 }
 
 /// The seed's pictures of a finished test in `dir`, written to `pics` with the prefix `what`:
