@@ -1,11 +1,13 @@
-//! The small blade test as a scenario file (issue 14): `examples/blade/blade.toml`, run by the
-//! scenario runner, gives the drag and work of the Rust driver (`dem_lab::blade::run` with
-//! `BladeTest::small`) within the seed-to-seed spread of that driver.
+//! The blade test as a scenario file (issue 14): `examples/blade/blade.toml` is the stage
+//! program of the Rust driver (`dem_lab::blade::run` with `BladeTest::small`), and the scenario
+//! runner on that file — what `dem run examples/blade/blade.toml` does — gives the driver's
+//! bits: the same state hash and the same drag, work and held stress to the last bit.
 //!
-//! The two fills differ (the driver's insertion and the scenario's random sources draw
-//! different beds), so "the same" means within the spread over fills: the figures of both over
-//! several seeds and the tolerance are with [`DRAG_RANGE`] (the driver's figures for seeds 1 to
-//! 3 come from `dem_lab::blade::run` with `BladeTest::small` and `seed` set).
+//! * the shipped example is the driver's program (scenario and particle file byte-equal to
+//!   what `dem_lab::blade::program` writes; regenerate with `cargo run --release -p dem-lab
+//!   --example blade -- --small --write-scenario examples/blade`);
+//! * every measured stage ended on its condition, not on its time bound;
+//! * at constant speed the steady work is the mean drag times the travel (2 %).
 #![allow(clippy::unwrap_used)]
 
 use dem::io::run::{Outcome, Progress, Runner};
@@ -27,11 +29,27 @@ fn run_scenario(out: &Path) -> serde_json::Value {
 }
 
 #[test]
-fn blade_scenario_matches_the_rust_driver() {
+fn blade_scenario_gives_the_rust_drivers_bits() {
     dem::link();
-    let out = std::env::temp_dir().join(format!("dem-blade-scenario-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let s = run_scenario(&out);
+    let tmp = std::env::temp_dir().join(format!("dem-blade-scenario-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let m = dem_lab::EptMaterial::from_file(&root().join("examples/ept/material.toml")).unwrap();
+    let t = dem_lab::blade::BladeTest::small(root().join("examples/blade/blade.stl"));
+
+    // the example is the driver's program
+    let written = tmp.join("written");
+    dem_lab::blade::write_program(&m, &t, &written).unwrap();
+    for f in ["blade.toml", "blade_particles.csv", "blade.stl"] {
+        let a = std::fs::read(written.join(f)).unwrap();
+        let b = std::fs::read(root().join("examples/blade").join(f)).unwrap();
+        assert!(
+            a == b,
+            "examples/blade/{f} is not the program of BladeTest::small; regenerate it (see the module docs)"
+        );
+    }
+
+    // `dem run examples/blade/blade.toml`
+    let s = run_scenario(&tmp.join("scenario"));
     let stages = s["stages"].as_array().unwrap();
     let reason = |name: &str| {
         stages.iter().find(|x| x["name"] == name).unwrap()["reason"]
@@ -39,55 +57,32 @@ fn blade_scenario_matches_the_rust_driver() {
             .unwrap()
             .to_string()
     };
-    // every measured stage ended on its condition, not on its time bound
-    assert!(reason("consolidate").contains("stress ≥ 5000 Pa"), "{}", reason("consolidate"));
-    assert!(reason("unload").contains("stress ≤ 0 Pa"), "{}", reason("unload"));
+    assert!(reason("consolidation").contains("stress ≥ 5000 Pa"), "{}", reason("consolidation"));
+    assert!(reason("unloading").contains("stress ≤ 0 Pa"), "{}", reason("unloading"));
     assert!(reason("cut_entry").contains("travel"), "{}", reason("cut_entry"));
     assert!(reason("cut_steady").contains("travel"), "{}", reason("cut_steady"));
-
     let rd = &s["readings"];
     let get = |k: &str| rd[k].as_f64().unwrap_or_else(|| panic!("reading {k} missing"));
-    let sigma = get("hold_stress_mean");
-    assert!((sigma - 5.0e3).abs() < 150.0, "σc held {sigma} Pa");
 
-    let drag = -get("blade_fx_mean");
-    let drag_std = get("blade_fx_std");
-    let work_steady = get("steady_power_integral");
-    let work_total = get("entry_power_integral") + work_steady;
-    eprintln!("scenario: drag {drag} ± {drag_std} N, work steady {work_steady} J, total {work_total} J, σc {sigma} Pa");
+    // the Rust driver
+    let r = dem_lab::blade::run(&m, &t, Some(&tmp.join("driver")), false).unwrap();
+    eprintln!(
+        "driver: drag {} ± {} N, work {} J (steady {} J), σc held {} Pa, hash {}",
+        r.drag_mean, r.drag_std, r.work_total, r.work_steady, r.sigma_c_reached, r.state_hash
+    );
+    assert_eq!(s["state_hash"].as_str().unwrap(), r.state_hash, "state hashes differ");
+    assert_eq!(s["steps"].as_u64().unwrap(), r.steps);
+    assert_eq!((-get("blade_fx_mean")).to_bits(), r.drag_mean.to_bits(), "drag");
+    assert_eq!(get("blade_fx_std").to_bits(), r.drag_std.to_bits(), "drag std");
+    assert_eq!(get("steady_power_integral").to_bits(), r.work_steady.to_bits(), "steady work");
+    let work_total = get("entry_power_integral") + get("steady_power_integral");
+    assert_eq!(work_total.to_bits(), r.work_total.to_bits(), "work");
+    assert_eq!(get("hold_mean").to_bits(), r.sigma_c_reached.to_bits(), "held stress");
+
+    assert!((r.sigma_c_reached - 5.0e3).abs() < 150.0, "σc held {} Pa", r.sigma_c_reached);
+    assert!(r.drag_mean > 0.0 && r.work_total > r.work_steady && r.work_steady > 0.0);
     // constant speed: the steady work is the mean drag times the 4 mm travel
-    let ratio = work_steady / (drag * 0.004);
+    let ratio = r.work_steady / (r.drag_mean * 0.004);
     assert!((ratio - 1.0).abs() < 0.02, "W / (D̄ Δx) = {ratio}");
-    // within the scatter over fills of the Rust driver (see DRAG_RANGE)
-    let within = |x: f64, lo: f64, hi: f64, what: &str| {
-        assert!(x >= lo && x <= hi, "{what} = {x}, allowed [{lo}, {hi}]");
-    };
-    within(drag, DRAG_RANGE.0, DRAG_RANGE.1, "mean drag (N)");
-    within(work_total, WORK_RANGE.0, WORK_RANGE.1, "work of the whole cut (J)");
-    std::fs::remove_dir_all(&out).ok();
+    std::fs::remove_dir_all(&tmp).ok();
 }
-
-// The tolerance. Over fills the figures scatter (steady window x_front in [3, 7] mm):
-//
-// | run                 | drag mean (N) | drag std (N) | work total (J) | work steady (J) |
-// |---------------------|---------------|--------------|----------------|-----------------|
-// | Rust seed 1         | 0.02044       | 0.00561      | 1.437e-4       | 8.18e-5         |
-// | Rust seed 2         | 0.02152       | 0.00493      | 1.595e-4       | 8.60e-5         |
-// | Rust seed 3         | 0.01739       | 0.00565      | 1.388e-4       | 6.96e-5         |
-// | scenario seed 1     | 0.02380       | 0.00949      | 1.562e-4       | 9.52e-5         |
-// | scenario seed 2     | 0.02312       | 0.00589      | 1.604e-4       | 9.25e-5         |
-// | scenario seed 3     | 0.02073       | 0.00660      | 1.522e-4       | 8.29e-5         |
-// | scenario seed 4     | 0.01749       | 0.00485      | 1.292e-4       | 7.00e-5         |
-// | scenario seed 5     | 0.01879       | 0.00522      | 1.368e-4       | 7.52e-5         |
-//
-// Rust mean 0.01978 N (sd 0.00214), scenario 0.02079 N (sd 0.00271): the means differ by 5 %,
-// a Welch t of 0.6; the work of the whole cut 1.474e-4 J (sd 1.08e-5) against 1.470e-4 J
-// (sd 1.33e-5). One fill is one draw from that scatter, so the scenario's run must lie within
-// the Rust mean ± 3 pooled standard deviations of a single run (pooled over the 8 runs: drag
-// 0.00254 N, work 1.26e-5 J); a change of the protocol that shifts drag or work by more than
-// that fails.
-
-/// Allowed mean drag (N): 0.01978 ± 3 × 0.00254.
-const DRAG_RANGE: (f64, f64) = (0.0122, 0.0274);
-/// Allowed work of the whole cut (J): 1.474e-4 ± 3 × 1.26e-5.
-const WORK_RANGE: (f64, f64) = (1.10e-4, 1.85e-4);

@@ -301,39 +301,111 @@ dem_core::plugin! {
     }
 }
 
-/// `move_wall = { wall, by }`: teleports the wall by `by` (m) now, without changing its
-/// motion law (e.g. lowering a lid onto a sample); the neighbour lists are rebuilt before the
+/// `move_wall = { wall, by }` or `move_wall = { wall, along, by_reading, offset? }`: teleports
+/// the wall now, without changing its motion law (e.g. lowering a lid onto a sample, or a
+/// blade to a depth below a measured bed surface); the neighbour lists are rebuilt before the
 /// next force pass.
+///
+/// The displacement is `by` (m), or `along · (R + offset)` for the reading `R` named
+/// `by_reading` (m, recorded by an earlier `record` action or monitor), the unit vector `along`
+/// and `offset` (m, default 0): a wall modelled with its reference edge at 0 along `along`
+/// lands with that edge at `R + offset` (e.g. a blade's lower edge 3 mm below the recorded bed
+/// surface: `along = [0, 0, 1]`, `by_reading = "bed_surface"`, `offset = -0.003`). On resume
+/// the replay reads the checkpointed reading, so the wall lands where it did.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct MoveWall {
     /// Name of the wall.
     pub wall: String,
-    /// Displacement (m), finite.
-    pub by: [f64; 3],
+    /// Displacement (m), finite (or `by_reading`).
+    #[serde(default)]
+    pub by: Option<[f64; 3]>,
+    /// Direction of a displacement given by a reading: a unit vector (normalised when read).
+    #[serde(default)]
+    pub along: Option<[f64; 3]>,
+    /// Name of the reading holding the length of the displacement along `along` (m).
+    #[serde(default)]
+    pub by_reading: Option<String>,
+    /// Added to the reading (m), finite; default 0.
+    #[serde(default)]
+    pub offset: f64,
+}
+
+impl MoveWall {
+    /// The unit direction of a displacement by a reading.
+    fn direction(&self) -> anyhow::Result<Vec3> {
+        let a = self
+            .along
+            .context("key `along` is missing; allowed: a non-zero direction [x, y, z] with `by_reading`")?;
+        let v = Vec3::from(a);
+        let n = v.norm();
+        if !(n > 0.0 && n.is_finite()) {
+            bail!("key `along` = {a:?}; allowed: a finite, non-zero direction");
+        }
+        Ok(v / n)
+    }
 }
 
 dem_core::plugin! {
     /// Descriptor of `move_wall`.
     pub const MOVE_WALL = "move_wall";
-    summary = "Teleports the wall by a displacement now, keeping its motion law; the neighbour lists are rebuilt.";
+    summary = "Teleports the wall by a displacement now (`by`, or `along` × (reading `by_reading` + `offset`)), keeping its motion law; the neighbour lists are rebuilt.";
     params = &[
         ParamDoc::required("wall", "-", "\"platen\"", "name of the wall"),
-        ParamDoc::required("by", "m", "[0, 0, -0.001]", "displacement, finite"),
+        ParamDoc::required("by", "m", "[0, 0, -0.001]", "displacement, finite (or along with by_reading)"),
+        ParamDoc::optional("along", "-", "none", "direction of a displacement by a reading, non-zero (normalised)"),
+        ParamDoc::optional("by_reading", "-", "none", "name of the reading (m) that gives the displacement along `along`"),
+        ParamDoc::optional("offset", "m", "0", "added to the reading, finite"),
     ];
     impl StageAction for MoveWall {
         fn check(&self, sim: &Simulation) -> anyhow::Result<()> {
             wall_index(sim, &self.wall)?;
-            if !self.by.iter().all(|c| c.is_finite()) {
-                bail!("key `by` = {:?} m; allowed: three finite numbers", self.by);
+            match (&self.by, &self.by_reading) {
+                (Some(by), None) => {
+                    if !by.iter().all(|c| c.is_finite()) {
+                        bail!("key `by` = {by:?} m; allowed: three finite numbers");
+                    }
+                    if self.along.is_some() || self.offset != 0.0 {
+                        bail!("keys `along` and `offset` go with `by_reading`, not with `by`");
+                    }
+                }
+                (None, Some(r)) => {
+                    if r.is_empty() {
+                        bail!("key `by_reading` is empty; allowed: the name of a recorded reading");
+                    }
+                    self.direction()?;
+                    if !self.offset.is_finite() {
+                        bail!("key `offset` = {} m; allowed: a finite number", self.offset);
+                    }
+                }
+                (Some(_), Some(_)) => bail!("keys `by` and `by_reading` are both given; allowed: one of them"),
+                (None, None) => bail!("key `by` (a displacement) or `by_reading` (a reading, with `along`) is missing"),
             }
             Ok(())
         }
-        fn apply(&self, sim: &mut Simulation, _ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
+        fn apply(&self, sim: &mut Simulation, ctx: &mut ActionContext<'_>) -> anyhow::Result<()> {
             let i = wall_index(sim, &self.wall)?;
+            let by = match (&self.by, &self.by_reading) {
+                (Some(by), _) => Vec3::from(*by),
+                (None, Some(r)) => {
+                    let v = *ctx.readings.get(r.as_str()).with_context(|| {
+                        let known: Vec<String> = ctx.readings.keys().map(|k| format!("`{k}`")).collect();
+                        format!(
+                            "key `by_reading`: no reading `{r}` has been recorded yet (recorded: {}); record it in an earlier stage",
+                            if known.is_empty() { "none".to_string() } else { known.join(", ") }
+                        )
+                    })?;
+                    let l = v + self.offset;
+                    if !l.is_finite() {
+                        bail!("key `by_reading`: reading `{r}` + offset = {l} m; allowed: finite");
+                    }
+                    self.direction()? * l
+                }
+                (None, None) => bail!("key `by` (a displacement) or `by_reading` (a reading, with `along`) is missing"),
+            };
             let mut w = sim.wall_dyn_mut(i)?;
             let k = kinematics_mut(&mut *w).context("wall kinematics")?;
-            k.offset += Vec3::from(self.by);
+            k.offset += by;
             Ok(())
         }
     }

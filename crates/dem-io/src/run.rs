@@ -10,7 +10,7 @@
 //! | `bonds.pvd`, `bonds_SSSSSSSSS.vtu` | the bonds, intact and broken, as lines at the same steps (when the scenario has `[[bond]]`; see `dem_bond::vtu`) |
 //! | `series.csv` | step, time (s), kinetic energy (J), contacts, coordination, per wall its force (N), then per wall its torque about its reference point (N·m) and the reference point (m), then per wall its compressive normal load `wall{k}_fn` (N, summed over its contacts along the local normal: a die's radial load; [`dem_core::Simulation::wall_normal_force`]), then per wall its servo target `wall{k}_target` (N, 0 without a servo), then the `[output] series` columns by name |
 //! | `events.csv` | what force hooks report (a bond breaking): step, time (s), hook, kind, the two particle ids, position (m), value (SI); only when the scenario has hooks (bonds) |
-//! | `contacts.pvd`, `contacts_SSSSSSSSS.vtu`, `cg_particles_SSSSSSSSS.csv`, `cg_contacts_SSSSSSSSS.csv` | contact networks and `dem cg` dumps, with `[output] contacts_*` (see `run/contacts.rs`; `contacts_history` adds the laws' history fields) |
+//! | `contacts.pvd`, `contacts_SSSSSSSSS.vtu`, `cg_particles_SSSSSSSSS.csv`, `cg_contacts_SSSSSSSSS.csv` | contact networks and `dem cg` dumps, with `[output] contacts_*`, or during a stage with its `contacts_every` (see `run/contacts.rs`; `contacts_history` adds the laws' history fields) |
 //! | `checkpoint.ckpt` | the latest checkpoint (see [`crate::checkpoint`]) |
 //! | `summary.json` | steps, times, speed, `state_hash`, `interrupted`, the stages and why each ended, the readings recorded by `record` actions, per-phase timers |
 //! | `manifest.json` | every file name above that dem wrote here (see [`crate::outdir`]) |
@@ -153,6 +153,11 @@ fn open_out(out: &Path) -> anyhow::Result<OutLock> {
     Ok(OutLock::acquire(out)?)
 }
 
+/// Does the run write contact output (`[output] contacts_*`, or a stage's `contacts_every`)?
+fn writes_contacts(sc: &Scenario) -> bool {
+    sc.output.contacts.is_some() || sc.stages.iter().any(|s| s.contacts_every.is_some())
+}
+
 /// The fixed file names a run writes.
 fn fixed_names(has_walls: bool, has_hooks: bool, has_contacts: bool) -> Vec<&'static str> {
     let mut v = vec![SCENARIO_COPY, SERIES, PARTICLES_PVD, CHECKPOINT, SUMMARY];
@@ -197,7 +202,7 @@ impl Runner {
         let lock = open_out(out)?;
         let has_walls = !scenario.sim.walls.is_empty();
         let has_hooks = !scenario.sim.hooks.is_empty();
-        let has_contacts = scenario.output.contacts.is_some();
+        let has_contacts = writes_contacts(&scenario);
         let mut manifest = Manifest::load(out)?;
         // refuse to replace a user's file before deleting anything; a folder written by a dem
         // without manifests (a `scenario.toml`, no `manifest.json`) is dem's: its files of the
@@ -245,6 +250,9 @@ impl Runner {
         r.scenario.insert_and_delete(&mut r.state.readings)?;
         r.write_vtu()?;
         r.write_csv_row()?;
+        if r.scenario.stages.first().is_some_and(|s| s.contacts_every.is_some()) {
+            r.write_contacts()?;
+        }
         r.advance_schedules();
         Ok(r)
     }
@@ -273,7 +281,7 @@ impl Runner {
         let lock = open_out(out)?;
         let has_walls = !sc.sim.walls.is_empty();
         let has_hooks = !sc.sim.hooks.is_empty();
-        let has_contacts = sc.output.contacts.is_some();
+        let has_contacts = writes_contacts(&sc);
         sc.sim.record_pair_forces |= has_contacts;
         let mut manifest = Manifest::load(out)?;
         let mut names: Vec<String> = fixed_names(has_walls, has_hooks, has_contacts)
@@ -522,9 +530,15 @@ impl Runner {
             if self.due(CSV) || (finished && self.state.last_step[CSV] != self.scenario.sim.step_count) {
                 self.write_csv_row()?;
             }
-            if self.scenario.output.contacts.is_some()
-                && (self.due(CONTACTS) || (finished && self.state.last_step[CONTACTS] != self.scenario.sim.step_count))
-            {
+            let stage_dump = self
+                .scenario
+                .stages
+                .get(self.state.stage)
+                .and_then(|s| s.contacts_every)
+                .is_some_and(|n| (self.scenario.sim.step_count - self.state.stage_start_step).is_multiple_of(n));
+            let global_dump = self.scenario.output.contacts.is_some()
+                && (self.due(CONTACTS) || (finished && self.state.last_step[CONTACTS] != self.scenario.sim.step_count));
+            if (stage_dump || global_dump) && self.state.last_step[CONTACTS] != self.scenario.sim.step_count {
                 self.write_contacts()?;
             }
             let ck_due = self.due(CKPT);

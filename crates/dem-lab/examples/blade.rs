@@ -1,11 +1,14 @@
 //! A blade cutting through a consolidated cohesive EEPA bed (dem_lab::blade).
 //!
-//! `cargo run --release -p dem-lab --example blade -- [--small] [--out DIR] [--write-stl]`
+//! `cargo run --release -p dem-lab --example blade -- [--small] [--out DIR] [--write-stl] [--write-scenario DIR] [--seed N]`
 //!
 //! Material: examples/ept/material.toml. Blade: examples/blade/blade.stl (a 1.5 mm thick,
 //! 15 mm tall plate spanning y ∈ [−4, 14] mm, front face at x = 0, lower edge at z = 0);
 //! `--write-stl` regenerates that file. Outputs (default `blade_out/` or `blade_out_small/`):
-//! force.csv, force.png, blade_fields.vti/.csv, stress_map.png, summary.json.
+//! force.csv, force.png, blade_fields.vti/.csv, stress_map.png, summary.json, and the stage
+//! program with the runner's output in `run/`. `--write-scenario DIR` writes only the program
+//! (`DIR/blade.toml` with its particle file and STL) for `dem run`; with `--small` that is
+//! `examples/blade/blade.toml`.
 
 use std::path::PathBuf;
 
@@ -27,11 +30,21 @@ fn main() -> anyhow::Result<()> {
         None => PathBuf::from(if small { "blade_out_small" } else { "blade_out" }),
     };
     let m = dem_lab::EptMaterial::from_file(&root.join("examples/ept/material.toml"))?;
-    let t = if small {
+    let mut t = if small {
         dem_lab::blade::BladeTest::small(stl)
     } else {
         dem_lab::blade::BladeTest::full(stl)
     };
+    if let Some(k) = args.iter().position(|a| a == "--seed") {
+        let v = args.get(k + 1).ok_or_else(|| anyhow::anyhow!("--seed needs a number"))?;
+        t.seed = v.parse().map_err(|_| anyhow::anyhow!("--seed {v}: allowed: a whole number ≥ 0"))?;
+    }
+    if let Some(k) = args.iter().position(|a| a == "--write-scenario") {
+        let dir = PathBuf::from(args.get(k + 1).ok_or_else(|| anyhow::anyhow!("--write-scenario needs a folder"))?);
+        dem_lab::blade::write_program(&m, &t, &dir)?;
+        println!("wrote {}", dir.join("blade.toml").display());
+        return Ok(());
+    }
     let r = dem_lab::blade::run(&m, &t, Some(&out), true)?;
     println!(
         "particles {} (d = {:.3} mm), bed h = {:.2} mm, φ = {:.3}, σc = {:.0} Pa (held {:.0} Pa)",
@@ -64,10 +77,7 @@ fn main() -> anyhow::Result<()> {
         r.cg_max_rel_error,
         r.cg_mean_tx
     );
-    println!(
-        "wall seconds: fill {:.1}, consolidation {:.1}, cut {:.1}; steps {}",
-        r.wall_seconds[0], r.wall_seconds[1], r.wall_seconds[2], r.steps
-    );
+    println!("wall seconds {:.1}; steps {}; state hash {}", r.wall_seconds, r.steps, r.state_hash);
     println!("outputs in {}", out.display());
     Ok(())
 }

@@ -338,6 +338,14 @@ pub const KEYS: &[(&str, &str, &str, &str, &str)] = &[
          NAME_std, NAME_min, NAME_max and NAME_integral (unit × s; for wall_power the work, J)",
     ),
     (
+        "[[stage]]",
+        "contacts_every",
+        "steps",
+        "none",
+        "contact network and `dem cg` dumps during this stage only: at its start (the step that ended the previous \
+         stage) and every N steps into it, ≥ 1",
+    ),
+    (
         "[[wall]]",
         "name",
         "-",

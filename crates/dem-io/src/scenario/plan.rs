@@ -52,6 +52,11 @@ pub struct StageSpec {
     /// ([`dem_core::stage::monitor`]).
     #[serde(default)]
     pub monitor: Vec<dem_core::stage::Monitor>,
+    /// Contact network and `dem cg` dumps during this stage only: at its first state (the step
+    /// that ended the previous stage) and every this many steps into it, ≥ 1 (default none;
+    /// e.g. snapshots of a steady window for a time average).
+    #[serde(default)]
+    pub contacts_every: Option<u64>,
 }
 
 /// `[output]`: files written into the output folder and how often. For each kind give
@@ -139,6 +144,9 @@ pub struct Stage {
     pub min_time: f64,
     /// Steps between kinetic-energy tests.
     pub check_every: u64,
+    /// Contact dumps every this many steps of the stage, from its start (see
+    /// [`StageSpec::contacts_every`]).
+    pub contacts_every: Option<u64>,
 }
 
 impl Stage {
@@ -342,6 +350,12 @@ pub(super) fn stages_and_output(src: &Source, spec: &ScenarioFile) -> Result<(Ve
         if s.check_every == Some(0) {
             return Err(e(p("check_every"), format!("key `check_every` = 0 (stage `{name}`); allowed: ≥ 1")));
         }
+        if s.contacts_every == Some(0) {
+            return Err(e(
+                p("contacts_every"),
+                format!("key `contacts_every` = 0 (stage `{name}`); allowed: ≥ 1 (steps)"),
+            ));
+        }
         let until = conditions(src, i, &name, s.until.as_ref())?;
         let on_start = actions(src, i, "on_start", &s.on_start)?;
         let on_end = actions(src, i, "on_end", &s.on_end)?;
@@ -357,6 +371,7 @@ pub(super) fn stages_and_output(src: &Source, spec: &ScenarioFile) -> Result<(Ve
             ke_ratio_below: s.kinetic_energy_ratio_below,
             min_time: s.min_time,
             check_every: s.check_every.unwrap_or(100),
+            contacts_every: s.contacts_every,
         });
     }
     // output
@@ -398,10 +413,10 @@ pub(super) fn stages_and_output(src: &Source, spec: &ScenarioFile) -> Result<(Ve
         },
         contacts_history: o.contacts_history,
     };
-    if output.contacts_history && output.contacts.is_none() {
+    if output.contacts_history && output.contacts.is_none() && stages.iter().all(|s| s.contacts_every.is_none()) {
         return Err(src.error_at(
             &at!["output", "contacts_history"],
-            "key `contacts_history` = true needs contact output; allowed: with `contacts_every`, `contacts_interval` or `contacts_at_end = true`".to_string(),
+            "key `contacts_history` = true needs contact output; allowed: with `contacts_every`, `contacts_interval` or `contacts_at_end = true` (or a stage's `contacts_every`)".to_string(),
         ));
     }
     Ok((stages, output))

@@ -1,50 +1,28 @@
-//! The three stages of a blade run (see [`super`]): the fill, the consolidation under the top
-//! platen, and the cut with its force record and coarse-grained fields.
+//! A blade run: its stage program ([`super::program`]) run by the scenario runner of `dem-io`
+//! in the run's folder, then read back: the readings, the force time series and the
+//! blade-frame fields coarse-grained from the contact dumps of the steady window.
+//!
+//! The folder `OUT/run/` holds the program (`program.toml`, `blade_particles.csv`,
+//! `blade.stl`) and the runner's output (`series.csv`, `summary.json`, the `cg_*` dumps, the
+//! checkpoint); a run interrupted there is continued from its checkpoint by the next call with
+//! the same settings, and a finished one is only read back (see
+//! [`crate::program_run::run_in_folder`]).
 
-use super::geometry::{build, BladeMesh, BladeWalls};
+use super::geometry::BladeMesh;
 use super::output::write_outputs;
-use super::{BladeResult, BladeTest, CgCheck, ForceRow};
+use super::program::{program, BladeProgram, PARTICLES_FILE, STL_FILE};
+use super::{BladeResult, BladeTest, CgCheck, ForceRow, BLADE, RIGHT};
 use crate::ept::EptMaterial;
-use crate::rig::{highest_top, hold_servo, move_wall, remove_wall, set_wall_motion, surface_height, top_stress};
-use anyhow::bail;
+use crate::program_run::{read_columns, run_in_folder, summary, PROGRAM_FILE};
+use anyhow::{bail, Context};
 use dem_analysis::{compute_fields, CgConfig, Fields, Kernel, Snapshot, TimeAverage};
-use dem_core::{Particles, Simulation, Vec3};
-use dem_geometry::insertion::{place_spheres, push_spheres, Rng};
-use dem_geometry::{Motion, Region};
-use std::f64::consts::PI;
-use std::path::Path;
+use dem_core::Vec3;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 
-/// The settled bed and what the later stages need of the fill.
-struct Bed {
-    sim: Simulation,
-    walls: BladeWalls,
-    /// Mean particle diameter (m).
-    d: f64,
-    /// Solid volume (m³).
-    v_solid: f64,
-    /// Bed area, length × width (m²).
-    area: f64,
-    /// Settled fill height (m).
-    h0: f64,
-}
-
-/// What the consolidation leaves: the held stress and the bed before the cut.
-struct Consolidated {
-    sigma_c_reached: f64,
-    bed_height: f64,
-    bed_solid_fraction: f64,
-}
-
-/// What the cut records.
-struct Cut {
-    tip_z: f64,
-    rows: Vec<ForceRow>,
-    checks: Vec<CgCheck>,
-    work: f64,
-    work_steady: f64,
-    fields: Fields,
-}
+/// Name of the program's folder inside the output folder.
+pub const RUN_DIR: &str = "run";
 
 /// Σ t V_cell of `f` (N).
 fn integrated_t(f: &Fields) -> Vec3 {
@@ -52,339 +30,247 @@ fn integrated_t(f: &Fields) -> Vec3 {
     f.interaction_force.iter().fold(Vec3::zeros(), |a, t| a + t * v)
 }
 
-/// Runs the fill, consolidation and cut; writes outputs into `out` if given (see
-/// [`write_outputs`]). `progress` prints stage summaries to stderr.
+/// The folder a run without `out` uses, removed when it is done.
+fn scratch_dir() -> PathBuf {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    std::env::temp_dir().join(format!("dem_blade_{}_{nanos}", std::process::id()))
+}
+
+/// Runs the fill, consolidation and cut as the blade's stage program in `out/run/`; writes
+/// the outputs into `out` if given (see [`write_outputs`]; without `out` the program runs in
+/// a scratch folder that is removed afterwards). `progress` prints the stage summary to
+/// stderr.
 pub fn run(m: &EptMaterial, t: &BladeTest, out: Option<&Path>, progress: bool) -> anyhow::Result<BladeResult> {
+    let stop = AtomicUsize::new(0);
+    run_until(m, t, out, progress, &stop)?.context("blade: the run was interrupted")
+}
+
+/// As [`run`], polling `stop` after every step: a non-zero value (a signal number) makes the
+/// run write its checkpoint and return `None`; the next call with the same settings and
+/// folder continues it.
+pub fn run_until(
+    m: &EptMaterial,
+    t: &BladeTest,
+    out: Option<&Path>,
+    progress: bool,
+    stop: &AtomicUsize,
+) -> anyhow::Result<Option<BladeResult>> {
     let t0 = Instant::now();
     let blade = BladeMesh::read(t)?;
-    let mut bed = fill(m, t, &blade)?;
-    let t_fill = t0.elapsed().as_secs_f64();
-    if progress {
-        eprintln!(
-            "blade: fill of {} spheres settled at h0 = {:.2} mm after {:.3} s simulated ({t_fill:.1} s)",
-            t.count,
-            bed.h0 * 1e3,
-            bed.sim.time
-        );
-    }
-
-    let t1 = Instant::now();
-    let cons = consolidate(&mut bed, t)?;
-    let t_cons = t1.elapsed().as_secs_f64();
-    if progress {
-        eprintln!(
-            "blade: consolidated to σc = {:.0} Pa (held {:.0} Pa), unloaded; bed h = {:.2} mm, φ = {:.3} ({t_cons:.1} s)",
-            t.sigma_c,
-            cons.sigma_c_reached,
-            cons.bed_height * 1e3,
-            cons.bed_solid_fraction
-        );
-    }
-
-    let t2 = Instant::now();
-    let cut = cut(&mut bed, t, cons.bed_height)?;
-    let steady: Vec<&ForceRow> = cut.rows.iter().filter(|r| r.x_front >= t.steady_from).collect();
-    let ns = steady.len().max(1) as f64;
-    let drag_mean = -steady.iter().map(|r| r.force_on_blade[0]).sum::<f64>() / ns;
-    let drag_z_mean = -steady.iter().map(|r| r.force_on_blade[2]).sum::<f64>() / ns;
-    let drag_std = (steady.iter().map(|r| (-r.force_on_blade[0] - drag_mean).powi(2)).sum::<f64>() / (ns - 1.0).max(1.0)).sqrt();
-    let t_cut = t2.elapsed().as_secs_f64();
-    let checks = cut.checks;
-    let cg_mean_tx = checks.iter().map(|c| c.integrated_t[0]).sum::<f64>() / checks.len().max(1) as f64;
-    let cg_max_rel_error = checks.iter().map(|c| c.rel_error).fold(0.0, f64::max);
-    let travel = t.blade_stop - t.steady_from;
-    let res = BladeResult {
-        setup: t.clone(),
-        particles: t.count,
-        d_mean: bed.d,
-        fill_height: bed.h0,
-        sigma_c_reached: cons.sigma_c_reached,
-        bed_height: cons.bed_height,
-        bed_solid_fraction: cons.bed_solid_fraction,
-        blade_thickness: blade.thickness(),
-        blade_tip_z: cut.tip_z,
-        drag_mean,
-        drag_std,
-        drag_z_mean,
-        drag_stress: drag_mean / (t.width * t.blade_depth),
-        work_total: cut.work,
-        work_steady: cut.work_steady,
-        specific_energy: cut.work_steady / (t.width * t.blade_depth * travel),
-        snapshots: cut.fields.snapshots,
-        cg_checks: checks,
-        cg_max_rel_error,
-        cg_mean_tx,
-        steps: bed.sim.step_count,
-        wall_seconds: [t_fill, t_cons, t_cut],
-        rows: cut.rows,
-        fields: Some(cut.fields),
+    let prog = program(m, t, &blade)?;
+    let scratch = out.is_none().then(scratch_dir);
+    let dir = match (out, &scratch) {
+        (Some(o), _) => o.join(RUN_DIR),
+        (None, Some(s)) => s.clone(),
+        (None, None) => unreachable!("a scratch folder exists without `out`"),
     };
+    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create the run folder", dir.display()))?;
+    let stl = std::fs::read(&t.blade_stl).with_context(|| format!("{}: cannot read the blade", t.blade_stl.display()))?;
+    if std::fs::read(dir.join(STL_FILE)).ok().as_deref() != Some(stl.as_slice()) {
+        dem_io::write_atomic(&dir.join(STL_FILE), &stl)?;
+    }
+    let files = [
+        (PROGRAM_FILE, prog.scenario.as_str()),
+        (PARTICLES_FILE, prog.particles_csv.as_str()),
+    ];
+    let mut quiet = |_: &dem_io::run::Progress<'_>| {};
+    if run_in_folder(&dir, &files, stop, &mut quiet)?.is_some() {
+        return Ok(None);
+    }
+    let res = read_back(t, &blade, &prog, &dir, t0.elapsed().as_secs_f64());
+    if let Some(s) = &scratch {
+        std::fs::remove_dir_all(s).ok();
+    }
+    let res = res?;
     if progress {
         eprintln!(
-            "blade: cut to x = {:.1} mm: drag {:.4} ± {:.4} N ({:.0} Pa on the wetted area), work {:.3e} J, CG check max rel. error {:.2e} over {} snapshots ({t_cut:.1} s)",
+            "blade: {} spheres, fill h0 = {:.2} mm; σc = {:.0} Pa (held {:.0} Pa); bed h = {:.2} mm, φ = {:.3}",
+            res.particles,
+            res.fill_height * 1e3,
+            t.sigma_c,
+            res.sigma_c_reached,
+            res.bed_height * 1e3,
+            res.bed_solid_fraction
+        );
+        eprintln!(
+            "blade: cut to x = {:.1} mm: drag {:.4} ± {:.4} N ({:.0} Pa on the wetted area), work {:.3e} J, CG check max rel. error {:.2e} over {} snapshots ({:.1} s)",
             t.blade_stop * 1e3,
             res.drag_mean,
             res.drag_std,
             res.drag_stress,
             res.work_total,
             res.cg_max_rel_error,
-            res.snapshots
+            res.snapshots,
+            res.wall_seconds
         );
     }
     if let Some(o) = out {
         write_outputs(&res, o)?;
     }
-    Ok(res)
+    Ok(Some(res))
 }
 
-/// Stage 1: random insertion into the box and settling under gravity.
-fn fill(m: &EptMaterial, t: &BladeTest, blade: &BladeMesh) -> anyhow::Result<Bed> {
-    let mut rng = Rng::new(t.seed);
-    let radii: Vec<f64> = (0..t.count).map(|_| m.particles.distribution.sample(&mut rng)).collect();
-    let n = radii.len() as f64;
-    let d = 2.0 * radii.iter().sum::<f64>() / n;
-    let rmax = radii.iter().copied().fold(0.0, f64::max);
-    blade.check(t, d)?;
-    if !(t.steady_from < t.blade_stop && t.blade_stop < t.length - 4.0 * d) {
-        bail!("blade: need steady_from < blade_stop < length − 4 d̄");
-    }
-    let v_solid: f64 = radii.iter().map(|r| 4.0 / 3.0 * PI * r * r * r).sum();
-    let area = t.length * t.width;
-    let h_fill = v_solid / (t.fill_solid_fraction * area);
-    let region = Region::Box {
-        lo: [0.0, 0.0, 0.0],
-        hi: [t.length, t.width, h_fill],
+/// Reads the finished run in `dir` back into a [`BladeResult`].
+fn read_back(t: &BladeTest, blade: &BladeMesh, prog: &BladeProgram, dir: &Path, seconds: f64) -> anyhow::Result<BladeResult> {
+    let s = summary(dir).with_context(|| format!("{}: no readable summary.json", dir.display()))?;
+    let reading = |k: &str| {
+        s["readings"][k]
+            .as_f64()
+            .with_context(|| format!("{}: summary.json has no reading `{k}`", dir.display()))
     };
-    let (placed, failed) = place_spheres(&region, &radii, &[], &mut rng, 20_000)?;
-    if !failed.is_empty() {
-        bail!(
-            "blade fill: {} of {} particles found no place; lower `fill_solid_fraction`",
-            failed.len(),
-            radii.len()
-        );
-    }
-    let mut p = Particles::default();
-    push_spheres(&mut p, &placed, 1, m.particles.density, 0, Vec3::zeros());
-    let top = h_fill + 4.0 * d;
-    let (mut sim, walls) = build(m, t, blade, d, p, h_fill + 2.0 * rmax + d, top)?;
-    // the coarse-grained stress fields read every pair's force
-    sim.record_pair_forces = true;
-    let m_mean = v_solid * m.particles.density / n;
-    let ke_ref = n * m_mean * m.test.gravity * d;
-    let t_fall = (2.0 * h_fill / m.test.gravity).sqrt();
-    loop {
-        sim.run(200)?;
-        let ke = sim.particles.kinetic_energy();
-        if sim.time > t_fall && ke < t.settle_ke * ke_ref {
-            break;
-        }
-        if sim.time > t.max_settle_time {
-            tracing::warn!("blade fill: not settled after {:.3} s (E_kin ratio {:.2e})", sim.time, ke / ke_ref);
-            break;
-        }
-    }
-    let h0 = surface_height(&sim.particles);
-    Ok(Bed {
-        sim,
-        walls,
-        d,
-        v_solid,
-        area,
-        h0,
-    })
-}
-
-/// Stage 2: the platen descends at constant speed to σc, a servo holds σc, the platen rises
-/// until it carries no load and is removed (with the right end wall if `free_end`), and the
-/// bed relaxes.
-fn consolidate(bed: &mut Bed, t: &BladeTest) -> anyhow::Result<Consolidated> {
-    let (sim, walls, d, area, h0, v_solid) = (&mut bed.sim, bed.walls, bed.d, bed.area, bed.h0, bed.v_solid);
-    let dt = sim.dt;
-    let ptop = highest_top(&sim.particles);
-    // the platen is clear of the bed: move it to just above the top
-    let dz = ptop + 0.05 * d - sim.wall(walls.platen)?.current_centre().z;
-    move_wall(sim, walls.platen, Vec3::new(0.0, 0.0, dz))?;
-    let v_c = t.consolidation_strain_rate * h0;
-    set_wall_motion(
-        sim,
-        walls.platen,
-        Motion::Velocity {
-            velocity: [0.0, 0.0, -v_c],
-        },
-    )?;
-    let max_steps = ((0.9 * h0 / v_c) / dt) as u64 + 1;
-    let mut k = 0u64;
-    let mut prev: Option<(f64, f64)> = None; // (height, stress) one record_every before
-    let mut last = (0.0, 0.0);
-    loop {
-        sim.step()?;
-        k += 1;
-        let s = top_stress(sim, walls.platen, area);
-        if k.is_multiple_of(t.record_every) {
-            prev = Some(last);
-            last = (sim.wall(walls.platen)?.current_centre().z, s);
-        }
-        if s >= t.sigma_c {
-            break;
-        }
-        if k > max_steps {
-            bail!(
-                "blade: consolidation did not reach σc = {} Pa before 90 % strain (stress {s:.1} Pa)",
-                t.sigma_c
-            );
-        }
-    }
-    let h_now = sim.wall(walls.platen)?.current_centre().z;
-    let slope = match prev {
-        Some((h, s)) if h > h_now => ((t.sigma_c - s) / (h - h_now)).max(t.sigma_c / h0),
-        _ => 10.0 * t.sigma_c / h0,
+    let stage_end = |name: &str| {
+        s["stages"]
+            .as_array()
+            .and_then(|a| a.iter().find(|x| x["name"] == name))
+            .and_then(|x| x["end_time"].as_f64())
+            .with_context(|| format!("{}: summary.json has no stage `{name}`", dir.display()))
     };
-    let servo = hold_servo(t.sigma_c, area, slope, dt, v_c);
-    set_wall_motion(sim, walls.platen, Motion::Servo(servo))?;
-    let hold_steps = ((t.hold_time / dt) as u64).max(2 * t.record_every);
-    let mut held = Vec::new();
-    for s in 0..hold_steps {
-        sim.step()?;
-        if s >= hold_steps / 2 {
-            held.push(top_stress(sim, walls.platen, area));
-        }
-    }
-    let sigma_c_reached = held.iter().sum::<f64>() / held.len().max(1) as f64;
-    set_wall_motion(sim, walls.platen, Motion::Velocity { velocity: [0.0, 0.0, v_c] })?;
-    let mut k = 0u64;
-    loop {
-        sim.step()?;
-        k += 1;
-        if top_stress(sim, walls.platen, area) <= 0.0 {
-            break;
-        }
-        if k > max_steps {
-            bail!("blade: unloading did not release the platen");
-        }
-    }
-    remove_wall(sim, walls.platen)?;
-    if t.free_end {
-        remove_wall(sim, walls.right)?;
-    }
-    sim.run(((t.relax_time / dt) as u64).max(1))?;
-    let bed_height = surface_height(&sim.particles);
-    Ok(Consolidated {
-        sigma_c_reached,
-        bed_height,
-        bed_solid_fraction: v_solid / (area * bed_height),
-    })
-}
-
-/// Stage 3: the blade, lowered to `blade_depth` below the bed surface `bed_height` (m), moves
-/// at `blade_speed` until its front reaches `blade_stop`; the force on it is recorded every
-/// `record_every` steps and the fields are coarse-grained every `snapshot_spacing` of travel
-/// in the steady window.
-fn cut(bed: &mut Bed, t: &BladeTest, bed_height: f64) -> anyhow::Result<Cut> {
-    let (sim, walls, d) = (&mut bed.sim, bed.walls, bed.d);
-    let dt = sim.dt;
+    let t_cut0 = stage_end("relax")?;
+    let t_end = stage_end("cut_steady")?;
+    let bed_height = reading("bed_surface")?;
     let tip_z = bed_height - t.blade_depth;
-    if tip_z < 2.0 * d {
+    if tip_z < 2.0 * prog.d_mean {
         bail!(
-            "blade: the blade tip would be {:.2e} m above the floor; allowed: ≥ 2 d̄ (reduce blade_depth)",
-            tip_z
+            "blade: the blade tip was {tip_z:.2e} m above the floor; allowed: ≥ 2 d̄ = {:.2e} m (reduce blade_depth)",
+            2.0 * prog.d_mean
         );
     }
-    let x_start = -0.1 * d;
-    // clear of the bed (behind the left wall, lower edge at z = 0): lower into place
-    move_wall(sim, walls.blade, Vec3::new(0.0, 0.0, tip_z))?;
-    set_wall_motion(
-        sim,
-        walls.blade,
-        Motion::Velocity {
-            velocity: [t.blade_speed, 0.0, 0.0],
-        },
-    )?;
-    let cfg_at = |xf: f64| -> CgConfig {
-        let mut c = CgConfig::new(
-            Kernel::Gaussian {
-                width: t.cg_width,
-                cutoff_factor: 3.0,
-            },
-            [1, 1, 1],
-        );
-        let nx = ((t.cg_behind + t.cg_ahead) / t.cg_cell).round().max(1.0) as usize;
-        // room above the surface for the heap that builds up ahead of the blade
-        let z_hi = bed_height + 8.0 * d;
-        let nz = (z_hi / t.cg_cell).round().max(1.0) as usize;
-        c.cells = [nx, 1, nz];
-        c.average = [false, true, false];
-        c.lo = Some([-t.cg_behind, 0.0, 0.0]);
-        c.hi = Some([t.cg_ahead, t.width, nz as f64 * t.cg_cell]);
-        c.frame_offset = [xf, 0.0, 0.0];
-        c
-    };
-    let mut avg = TimeAverage::new(cfg_at(0.0));
-    let mut checks = Vec::new();
+    let v = t.blade_speed;
+    let x_front = |time: f64| prog.x_start + v * (time - t_cut0);
+
+    // the force time series of the cut (every `record_every` steps); the work column is the
+    // trapezoidal integral of the blade's power over these rows (the totals come from every step)
+    let fx = format!("wall{BLADE}_fx");
+    let (fy, fz, rx) = (format!("wall{BLADE}_fy"), format!("wall{BLADE}_fz"), format!("wall{RIGHT}_fx"));
+    let cols = read_columns(dir, &["time", &fx, &fy, &fz, &rx])?;
     let mut rows = Vec::new();
-    let mut work = 0.0;
-    let mut work_at_steady: Option<f64> = None;
-    let mut next_snap = t.steady_from;
-    let t_cut0 = sim.time;
-    loop {
-        sim.step()?;
-        let kin = &sim.wall(walls.blade)?.kin;
-        let (v, xf) = (kin.velocity, x_start + kin.offset.x);
-        let f = sim.wall_load(walls.blade).force;
-        work += (-f).dot(&v) * dt;
-        if xf >= t.steady_from && work_at_steady.is_none() {
-            work_at_steady = Some(work);
-        }
-        if sim.step_count.is_multiple_of(t.record_every) {
-            rows.push(ForceRow {
-                time: sim.time - t_cut0,
-                x_front: xf,
-                force_on_blade: f.into(),
-                work,
-                right_wall_fx: sim.wall_load(walls.right).force.x,
-            });
-        }
-        if xf >= next_snap {
-            next_snap += t.snapshot_spacing;
-            let snap = Snapshot::from_simulation(sim)?;
-            let cfg = cfg_at(xf);
-            let mut fl = compute_fields(&snap, &cfg)?;
-            // the check: blade contacts only, the same grid
-            let mut blade_only = snap.clone();
-            blade_only.particles.clear();
-            blade_only.pairs.clear();
-            blade_only.walls.retain(|w| w.wall as usize == walls.blade.index());
-            let tb = integrated_t(&compute_fields(&blade_only, &cfg)?);
-            let drag = -f;
-            let (lo, hi, c) = (cfg.lo.unwrap_or_default(), cfg.hi.unwrap_or_default(), 3.0 * t.cg_width);
-            let contacts_outside = blade_only
-                .walls
-                .iter()
-                .filter(|w| {
-                    let (x, z) = (w.point.x - xf, w.point.z);
-                    x - c < lo[0] || x + c > hi[0] || z - c < lo[2] || z + c > hi[2]
-                })
-                .count();
-            checks.push(CgCheck {
-                x_front: xf,
-                integrated_t: tb.into(),
-                drag: drag.into(),
-                rel_error: (tb - drag).norm() / drag.norm().max(1e-300),
-                contacts_outside,
-            });
-            // frame coordinates: every snapshot's grid is the same in the blade frame
-            fl.grid.offset = Vec3::zeros();
-            avg.push_fields(&fl)?;
-        }
-        if xf >= t.blade_stop {
-            break;
-        }
+    let (mut work, mut last) = (0.0, (t_cut0, 0.0));
+    for c in cols.iter().filter(|c| c[0] > t_cut0 && c[0] <= t_end) {
+        let power = -c[1] * v;
+        work += 0.5 * (power + last.1) * (c[0] - last.0);
+        last = (c[0], power);
+        rows.push(ForceRow {
+            time: c[0] - t_cut0,
+            x_front: x_front(c[0]),
+            force_on_blade: [c[1], c[2], c[3]],
+            work,
+            right_wall_fx: c[4],
+        });
     }
-    Ok(Cut {
-        tip_z,
+
+    let (checks, fields) = blade_frame_fields(t, dir, bed_height, prog.d_mean, &x_front)?;
+    let drag_mean = -reading("blade_fx_mean")?;
+    let work_steady = reading("steady_power_integral")?;
+    let travel = t.blade_stop - t.steady_from;
+    let area = t.length * t.width;
+    Ok(BladeResult {
+        setup: t.clone(),
+        particles: t.count,
+        d_mean: prog.d_mean,
+        fill_height: reading("fill_height")?,
+        sigma_c_reached: reading("hold_mean")?,
+        bed_height,
+        bed_solid_fraction: prog.solid_volume / (area * bed_height),
+        blade_thickness: blade.thickness(),
+        blade_tip_z: tip_z,
+        drag_mean,
+        drag_std: reading("blade_fx_std")?,
+        drag_z_mean: -reading("blade_fz_mean")?,
+        drag_stress: drag_mean / (t.width * t.blade_depth),
+        work_total: reading("entry_power_integral")? + work_steady,
+        work_steady,
+        specific_energy: work_steady / (t.width * t.blade_depth * travel),
+        snapshots: fields.snapshots,
+        cg_max_rel_error: checks.iter().map(|c| c.rel_error).fold(0.0, f64::max),
+        cg_mean_tx: checks.iter().map(|c| c.integrated_t[0]).sum::<f64>() / checks.len().max(1) as f64,
+        cg_checks: checks,
+        steps: s["steps"].as_u64().unwrap_or(0),
+        state_hash: s["state_hash"].as_str().unwrap_or_default().to_string(),
+        wall_seconds: seconds,
         rows,
-        checks,
-        work,
-        work_steady: work - work_at_steady.unwrap_or(work),
-        fields: avg.finish()?,
+        fields: Some(fields),
     })
+}
+
+/// The coarse-graining grid in the blade frame for the blade front at `xf` (m).
+fn cg_config(t: &BladeTest, bed_height: f64, d: f64, xf: f64) -> CgConfig {
+    let mut c = CgConfig::new(
+        Kernel::Gaussian {
+            width: t.cg_width,
+            cutoff_factor: 3.0,
+        },
+        [1, 1, 1],
+    );
+    let nx = ((t.cg_behind + t.cg_ahead) / t.cg_cell).round().max(1.0) as usize;
+    // room above the surface for the heap that builds up ahead of the blade
+    let nz = ((bed_height + 8.0 * d) / t.cg_cell).round().max(1.0) as usize;
+    c.cells = [nx, 1, nz];
+    c.average = [false, true, false];
+    c.lo = Some([-t.cg_behind, 0.0, 0.0]);
+    c.hi = Some([t.cg_ahead, t.width, nz as f64 * t.cg_cell]);
+    c.frame_offset = [xf, 0.0, 0.0];
+    c
+}
+
+/// The fields of every contact dump in `dir` (those of the steady window), each in the blade
+/// frame (ξ = x − x_front at the dump's time), averaged over y and over the dumps; with the
+/// check of each dump: Σ t V of the blade's contacts against their summed force.
+fn blade_frame_fields(
+    t: &BladeTest,
+    dir: &Path,
+    bed_height: f64,
+    d: f64,
+    x_front: &dyn Fn(f64) -> f64,
+) -> anyhow::Result<(Vec<CgCheck>, Fields)> {
+    let mut steps: Vec<u64> = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot list", dir.display()))?
+        .filter_map(|e| {
+            let name = e.ok()?.file_name().into_string().ok()?;
+            name.strip_prefix("cg_particles_")?.strip_suffix(".csv")?.parse().ok()
+        })
+        .collect();
+    steps.sort_unstable();
+    let mut avg = TimeAverage::new(cg_config(t, bed_height, d, 0.0));
+    let mut checks = Vec::new();
+    for step in steps {
+        let (p, c) = dem_io::run::cg_dump_names(step);
+        let snap = Snapshot::read_csv(&dir.join(p), &dir.join(c))?;
+        let xf = x_front(snap.time);
+        let cfg = cg_config(t, bed_height, d, xf);
+        let mut fl = compute_fields(&snap, &cfg)?;
+        // the check: blade contacts only, the same grid
+        let mut blade_only = snap.clone();
+        blade_only.particles.clear();
+        blade_only.pairs.clear();
+        blade_only.walls.retain(|w| w.wall as usize == BLADE);
+        let tb = integrated_t(&compute_fields(&blade_only, &cfg)?);
+        // the force the blade exerts on the material: the sum over its contacts
+        let drag = blade_only.walls.iter().fold(Vec3::zeros(), |a, w| a + w.force);
+        let (lo, hi, cut) = (cfg.lo.unwrap_or_default(), cfg.hi.unwrap_or_default(), 3.0 * t.cg_width);
+        let contacts_outside = blade_only
+            .walls
+            .iter()
+            .filter(|w| {
+                let (x, z) = (w.point.x - xf, w.point.z);
+                x - cut < lo[0] || x + cut > hi[0] || z - cut < lo[2] || z + cut > hi[2]
+            })
+            .count();
+        checks.push(CgCheck {
+            x_front: xf,
+            integrated_t: tb.into(),
+            drag: drag.into(),
+            rel_error: (tb - drag).norm() / drag.norm().max(1e-300),
+            contacts_outside,
+        });
+        // frame coordinates: every snapshot's grid is the same in the blade frame
+        fl.grid.offset = Vec3::zeros();
+        avg.push_fields(&fl)?;
+    }
+    if checks.is_empty() {
+        bail!("{}: the steady window left no contact dumps", dir.display());
+    }
+    Ok((checks, avg.finish()?))
 }

@@ -1,12 +1,9 @@
-//! The blade mesh and the box it cuts through: floor, end walls, top platen and blade as walls
-//! of a [`Simulation`], with their typed handles.
+//! The blade mesh: written as a closed box of triangles, read from its STL file with its
+//! bounding box, and checked against the placement the program assumes.
 
-use super::{BladeTest, BLADE, FLOOR, LEFT, PLATEN, RIGHT};
-use crate::ept::EptMaterial;
-use crate::rig::declare_materials;
+use super::BladeTest;
 use anyhow::bail;
-use dem_core::{Domain, Particles, Simulation, SimulationBuilder, Vec3, WallId};
-use dem_geometry::{MeshWall, PlaneWall, PlatenWall};
+use dem_core::Vec3;
 
 /// Triangles of a closed box-shaped blade: x ∈ [−thickness, 0] (front face at x = 0),
 /// y ∈ [y_lo, y_hi], z ∈ [0, height] (m), outward winding, 12 triangles.
@@ -27,9 +24,8 @@ pub fn blade_triangles(thickness: f64, y_lo: f64, y_hi: f64, height: f64) -> Vec
         .collect()
 }
 
-/// The blade as read from its STL file, with its bounding box (m).
+/// The bounding box of the blade as read from its STL file (m).
 pub(crate) struct BladeMesh {
-    pub triangles: Vec<[Vec3; 3]>,
     pub lo: Vec3,
     pub hi: Vec3,
 }
@@ -43,7 +39,7 @@ impl BladeMesh {
             lo = lo.inf(p);
             hi = hi.sup(p);
         }
-        Ok(Self { triangles, lo, hi })
+        Ok(Self { lo, hi })
     }
 
     /// Thickness along x (m).
@@ -65,59 +61,4 @@ impl BladeMesh {
         }
         Ok(())
     }
-}
-
-/// The walls of the box, as [`build`] added them (indices [`FLOOR`] … [`BLADE`]).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct BladeWalls {
-    pub right: WallId<PlaneWall>,
-    pub platen: WallId<PlatenWall>,
-    pub blade: WallId<MeshWall>,
-}
-
-/// Builds the box: floor, end walls, top platen at `platen_z`, blade (front at x = −0.1 d̄ for
-/// the mean diameter `d`, lower edge at z = 0, clear of the bed behind the left wall); the
-/// domain reaches up to `top` (m).
-pub(crate) fn build(
-    m: &EptMaterial,
-    t: &BladeTest,
-    blade: &BladeMesh,
-    d: f64,
-    particles: Particles,
-    platen_z: f64,
-    top: f64,
-) -> anyhow::Result<(Simulation, BladeWalls)> {
-    let domain = Domain::new(
-        Vec3::new(-4.0 * d, 0.0, -d),
-        Vec3::new(t.length + 2.0 * d, t.width, top),
-        [false, true, false],
-    );
-    let mut b = SimulationBuilder::new(domain);
-    declare_materials(&mut b, m, "side")?;
-    let floor = b.add_wall(PlaneWall::new(Vec3::zeros(), Vec3::z(), Vec3::zeros(), 1)?);
-    let left = b.add_wall(PlaneWall::new(Vec3::zeros(), Vec3::x(), Vec3::zeros(), 2)?);
-    let right = b.add_wall(PlaneWall::new(Vec3::new(t.length, 0.0, 0.0), -Vec3::x(), Vec3::zeros(), 2)?);
-    let platen = b.add_wall(PlatenWall::rectangle(
-        Vec3::new(0.5 * t.length, 0.5 * t.width, platen_z),
-        -Vec3::z(),
-        Vec3::x(),
-        [t.length + 2.0 * d, t.width + 4.0 * d],
-        1,
-    )?);
-    let shifted: Vec<[Vec3; 3]> = blade
-        .triangles
-        .iter()
-        .map(|tr| tr.map(|p| p + Vec3::new(-0.1 * d, 0.0, 0.0)))
-        .collect();
-    let blade = b.add_wall(MeshWall::new(shifted, 1)?);
-    debug_assert_eq!(
-        [floor.index(), left.index(), right.index(), platen.index(), blade.index()],
-        [FLOOR, LEFT, RIGHT, PLATEN, BLADE]
-    );
-    b.set_particles(particles).gravity(Vec3::new(0.0, 0.0, -m.test.gravity));
-    if let Some(dt) = m.test.dt {
-        b.dt(dt);
-    }
-    b.skin(m.test.skin.unwrap_or(0.1 * d));
-    Ok((b.build()?, BladeWalls { right, platen, blade }))
 }

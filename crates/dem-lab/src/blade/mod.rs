@@ -16,20 +16,26 @@
 //!    at the constant velocity `blade_speed` x̂ (`Motion::Velocity`) until its front face reaches
 //!    `blade_stop`.
 //!
-//! Recorded: the force on the blade (`sim.wall_loads`), the drag D = −F_blade (the force the
+//! The run is a stage program ([`program`]: the scenario `dem run` executes, with the particle
+//! file and the blade's STL beside it; `examples/blade/blade.toml` is that of
+//! [`BladeTest::small`]), which [`driver`] runs in `OUT/run/` and reads back, so a blade run
+//! can be interrupted and continued, and `dem run` on the written program gives its bits.
+//!
+//! Recorded: the force on the blade (the runner's monitors, every step), the drag D = −F_blade (the force the
 //! blade exerts on the material, positive along +x when the blade pushes the bed), the work
 //! W = ∫ D·v dt done by the blade on the material (J, the energy the cut consumes), and
 //! coarse-grained fields (`dem-analysis`) in the blade frame ξ = x − x_front(t) (frame offset
 //! following the blade), averaged over y (the periodic direction) and over snapshots of the
-//! steady part of the cut (blade front in [`steady_from`, `blade_stop`]).
+//! steady part of the cut (blade front in [`steady_from`, `blade_stop`]: the contact dumps of
+//! the stage `cut_steady`).
 //!
 //! Sign conventions: SI units; stresses compressive-positive (dem-analysis, MercuryCG), entry
 //! (r, c) = force component r, branch component c; the interaction force density t of
 //! dem-analysis is the force per volume the *walls exert on the material*, so ∫ t dV over the
 //! blade's contacts equals the drag D = −F_blade.
 //!
-//! The code: [`geometry`] (the blade mesh and the box), [`driver`] (the three stages),
-//! [`output`] (files and plots).
+//! The code: [`geometry`] (the blade mesh), [`program`] (the stage program), [`driver`] (the
+//! run and its read-back), [`output`] (files and plots).
 //!
 //! [`steady_from`]: BladeTest::steady_from
 //! [`blade_stop`]: BladeTest::blade_stop
@@ -38,16 +44,18 @@
 pub mod driver;
 pub mod geometry;
 pub mod output;
+pub mod program;
 
-pub use driver::run;
+pub use driver::{run, run_until};
 pub use geometry::blade_triangles;
 pub use output::{force_png, stress_map_png, write_outputs};
+pub use program::write_program;
 
 use dem_analysis::Fields;
 use serde::Serialize;
 use std::path::PathBuf;
 
-/// Wall index of the floor (plane z = 0, normal +z).
+/// Wall index of the floor (plane z = 0, normal +z), in the program's order of walls.
 pub const FLOOR: usize = 0;
 /// Wall index of the left end wall (plane x = 0, normal +x).
 pub const LEFT: usize = 1;
@@ -176,9 +184,10 @@ pub struct ForceRow {
     pub time: f64,
     /// Blade front position x_front (m).
     pub x_front: f64,
-    /// Force the particles exert on the blade (N), `sim.wall_loads[BLADE].force`.
+    /// Force the particles exert on the blade (N), the series' `wall4_f*` columns.
     pub force_on_blade: [f64; 3],
-    /// Work done by the blade on the material since the start of the cut, ∫ D·v dt (J).
+    /// Work done by the blade on the material since the start of the cut, ∫ D·v dt (J), the
+    /// trapezoidal integral over the rows (the result's totals integrate every step).
     pub work: f64,
     /// x component of the force on the right end wall (N, positive when pushed along +x;
     /// 0 with `free_end`).
@@ -194,7 +203,8 @@ pub struct CgCheck {
     /// Σ t V_cell over the grid, blade contacts only (N): the force the blade exerts on the
     /// material.
     pub integrated_t: [f64; 3],
-    /// Drag D = −`sim.wall_loads[BLADE].force` (N).
+    /// Drag D: the sum of the forces of the blade on the particles over its contacts in the
+    /// dump (N).
     pub drag: [f64; 3],
     /// |Σ t V − D| / |D| (−).
     pub rel_error: f64,
@@ -248,9 +258,11 @@ pub struct BladeResult {
     pub snapshots: usize,
     /// Steps of the whole run.
     pub steps: u64,
-    /// Wall-clock seconds of the stages: fill, consolidation (incl. unloading and relax), cut
-    /// (incl. coarse-graining).
-    pub wall_seconds: [f64; 3],
+    /// The runner's state hash at the end (hex): equal bits give equal hashes.
+    pub state_hash: String,
+    /// Wall-clock seconds of this call (the run, or only its read-back when it had finished
+    /// before).
+    pub wall_seconds: f64,
     /// The force time series of the cut.
     #[serde(skip)]
     pub rows: Vec<ForceRow>,

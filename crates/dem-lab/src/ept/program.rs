@@ -61,19 +61,19 @@ pub fn particles_file(seed: u64) -> String {
 }
 
 /// A float as TOML writes it back exactly (shortest round-trip form; `inf` for infinity).
-fn num(x: f64) -> String {
+pub(crate) fn num(x: f64) -> String {
     if x.is_infinite() {
         return if x > 0.0 { "inf".into() } else { "-inf".into() };
     }
     format!("{x:?}")
 }
 
-fn vec3(v: [f64; 3]) -> String {
+pub(crate) fn vec3(v: [f64; 3]) -> String {
     format!("[{}, {}, {}]", num(v[0]), num(v[1]), num(v[2]))
 }
 
 /// A serialisable value as an inline TOML value.
-fn inline<T: Serialize + ?Sized>(v: &T) -> anyhow::Result<String> {
+pub(crate) fn inline<T: Serialize + ?Sized>(v: &T) -> anyhow::Result<String> {
     let val = toml::Value::try_from(v).context("law as TOML")?;
     Ok(val.to_string())
 }
