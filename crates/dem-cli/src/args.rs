@@ -75,6 +75,16 @@ pub(crate) struct EptArgs {
     /// gives the bits of that run of the sweep. Edit them to change the protocol.
     #[arg(long, value_name = "DIR")]
     pub(crate) write_scenario: Option<PathBuf>,
+    /// After the sweep, run it again with every stage speed halved (consolidation and
+    /// unconfined strain rates, die speed) into `OUT/half_speed/` and compare the mean σu per
+    /// σc: `rate_check.csv`, `rate_check.json` (bound 5 %) and a table on stdout.
+    #[arg(long)]
+    pub(crate) rate_check: bool,
+    /// After the sweep, run it again with the particle law's plasticity switched off
+    /// (`law.plasticity_ratio = 0`: an elastic, adhesive powder) into `OUT/elastic/` and draw
+    /// both flow functions in `plastic_vs_elastic.png` (the seed's plastic/elastic contrast).
+    #[arg(long)]
+    pub(crate) compare_elastic: bool,
 }
 
 #[derive(Args, Debug)]

@@ -88,6 +88,30 @@ impl dem_lab::ept::Progress for EptBar {
     }
 }
 
+/// Folder of the elastic reference sweep of `--compare-elastic` inside the output folder.
+pub(crate) const ELASTIC_DIR: &str = "elastic";
+
+/// The material of `text` with `law.plasticity_ratio` set to 0 (the elastic reference of
+/// `--compare-elastic`); a law without that key is refused (exit 2).
+fn elastic_material(text: &str, path: &Path) -> anyhow::Result<dem_lab::EptMaterial> {
+    let mut v: toml::Table = toml::from_str(text).map_err(|e| InputError(format!("{}: {e}", path.display())))?;
+    let law = v.get_mut("law").and_then(|l| l.as_table_mut());
+    match law {
+        Some(l) if l.contains_key("plasticity_ratio") => {
+            l.insert("plasticity_ratio".into(), toml::Value::Float(0.0));
+        }
+        _ => {
+            return Err(InputError(format!(
+                "{}: --compare-elastic needs a `[law]` with `plasticity_ratio` (e.g. type = \"eepa\"); this one has none",
+                path.display()
+            ))
+            .into())
+        }
+    }
+    let t = toml::to_string(&v).context("the elastic material")?;
+    dem_lab::EptMaterial::from_str_named(&t, &format!("{} (plasticity_ratio = 0)", path.display()))
+}
+
 /// `dem ept --write-scenario DIR`: the stage program of every run as a scenario file.
 fn write_scenarios(m: &dem_lab::EptMaterial, dir: &Path) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the folder", dir.display()))?;
@@ -159,8 +183,36 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
         Some(&lines)
     };
     let sweep = dem_lab::ept::run_sweep_until(&m, Some(&out), progress, Some(&stop))?;
+    let elastic = if a.compare_elastic && sweep.state == dem_lab::ept::SweepState::Complete {
+        if let Ok(mut r) = eb.runs.lock() {
+            r.clear();
+        }
+        let me = elastic_material(&text, &a.material)?;
+        Some(dem_lab::ept::run_sweep_until(
+            &me,
+            Some(&out.join(ELASTIC_DIR)),
+            progress,
+            Some(&stop),
+        )?)
+    } else {
+        None
+    };
+    let half = if a.rate_check && sweep.state == dem_lab::ept::SweepState::Complete {
+        if let Ok(mut r) = eb.runs.lock() {
+            r.clear();
+        }
+        let mut mh = dem_lab::EptMaterial::from_str_named(&text, &a.material.display().to_string())?;
+        dem_lab::ept::rate_check::at_speed(&mut mh, 0.5);
+        let dir = out.join(dem_lab::ept::rate_check::HALF_SPEED_DIR);
+        Some(dem_lab::ept::run_sweep_until(&mh, Some(&dir), progress, Some(&stop))?)
+    } else {
+        None
+    };
     eb.bar.finish_and_clear();
-    if let dem_lab::ept::SweepState::Interrupted { signal, missing } = &sweep.state {
+    let stopped = |s: &&dem_lab::ept::Sweep| matches!(s.state, dem_lab::ept::SweepState::Interrupted { .. });
+    let interrupted = [Some(&sweep), elastic.as_ref(), half.as_ref()].into_iter().flatten().find(stopped);
+    if let Some(dem_lab::ept::SweepState::Interrupted { signal, missing }) = interrupted.map(|s| &s.state) {
+        let sweep = interrupted.unwrap_or(&sweep);
         let total = sweep.runs.len() + missing.len();
         eprintln!(
             "interrupted by signal {signal}: {} of {total} runs finished; their flow-function points are in {} (summary.json: \"state\": \"interrupted\")",
@@ -170,6 +222,12 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
         let mut cmd = format!("dem ept {} --out {}", a.material.display(), out.display());
         if let Some(t) = a.threads {
             cmd += &format!(" --threads {t}");
+        }
+        if a.rate_check {
+            cmd += " --rate-check";
+        }
+        if a.compare_elastic {
+            cmd += " --compare-elastic";
         }
         eprintln!(
             "continue with: {cmd}   (or: dem resume {}; finished runs are kept in {}, stopped ones resume from their checkpoints)",
@@ -199,9 +257,58 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
             println!("{:>12.1} {:>12.1} {:>8.2} {:>10.1}", f.sigma_c, f.sigma_u, f.ffc, f.sigma_u_std);
         }
         println!(
-            "slope dσu/dσc = {:.4}; σu d²/f_atp vs (1-η)Z: R² = {:.3}; plots: flow_function.png, unconfined_stress_strain.png; {:.1} s",
+            "slope dσu/dσc = {:.4}; σu d²/f_atp vs (1-η)Z: R² = {:.3}; plots: flow_function.png, unconfined_stress_strain.png, compressibility.png (and, from the first seed, height_profile.png, shear_band.png); {:.1} s",
             sweep.slope, sweep.micro_fit.2, sweep.wall_seconds
         );
+    }
+    if let Some(e) = &elastic {
+        let sets = [
+            ("the material (plastic)".to_string(), sweep.flow_function.as_slice()),
+            ("plasticity_ratio = 0 (elastic)".to_string(), e.flow_function.as_slice()),
+        ];
+        let png = out.join("plastic_vs_elastic.png");
+        dem_lab::ept::pictures::comparison_png(&png, "Plastic against elastic contacts: the flow function", &sets)?;
+        if !a.quiet {
+            println!("plastic against elastic ({}):", png.display());
+            println!("{:>12} {:>12} {:>12}", "sigma_c/Pa", "plastic/Pa", "elastic/Pa");
+            for f in &sweep.flow_function {
+                let el = e
+                    .flow_function
+                    .iter()
+                    .find(|x| x.sigma_c == f.sigma_c)
+                    .map_or(f64::NAN, |x| x.sigma_u);
+                println!("{:>12.1} {:>12.1} {:>12.1}", f.sigma_c, f.sigma_u, el);
+            }
+        }
+    }
+    if let Some(h) = &half {
+        let rc = dem_lab::ept::rate_check::compare(&sweep, h, m.test.max_inertial_number);
+        dem_lab::ept::rate_check::write(&rc, &sweep, h, &out)?;
+        if !a.quiet {
+            println!("rate check ({}): every stage speed halved", out.join("rate_check.csv").display());
+            println!(
+                "{:>12} {:>12} {:>14} {:>8} {:>12} {:>12}",
+                "sigma_c/Pa", "sigma_u/Pa", "half speed/Pa", "change", "max I", "max I half"
+            );
+            for p in &rc.points {
+                println!(
+                    "{:>12.1} {:>12.1} {:>14.1} {:>7.1}% {:>12.2e} {:>12.2e}",
+                    p.sigma_c,
+                    p.sigma_u,
+                    p.sigma_u_half,
+                    100.0 * p.change,
+                    p.max_inertial,
+                    p.max_inertial_half
+                );
+            }
+            println!(
+                "rate independent (|change| ≤ {:.0} % at every σc): {}; quasi-static (every inertial number ≤ {:.0e}): {}",
+                100.0 * rc.max_change,
+                if rc.rate_independent { "yes" } else { "NO" },
+                rc.max_inertial_number,
+                if rc.quasi_static { "yes" } else { "NO" }
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

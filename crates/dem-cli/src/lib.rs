@@ -50,6 +50,7 @@ pub fn main_with(link: impl FnOnce()) -> ExitCode {
         Command::Run(RunArgs { quiet: true, .. })
             | Command::Resume(ResumeArgs { quiet: true, .. })
             | Command::Concrete(args::ConcreteArgs { quiet: true, .. })
+            | Command::Ept(args::EptArgs { quiet: true, .. })
     );
     let filter = std::env::var("RUST_LOG").unwrap_or_else(|_| if quiet { "warn".into() } else { "info".into() });
     let _ = tracing_subscriber::fmt()

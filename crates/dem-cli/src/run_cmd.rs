@@ -65,6 +65,9 @@ pub(crate) fn cmd_resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
             quiet: a.quiet,
             force: a.force,
             write_scenario: None,
+            // a sweep whose rate check had started continues it
+            rate_check: a.checkpoint.join(dem_lab::ept::rate_check::HALF_SPEED_DIR).is_dir(),
+            compare_elastic: a.checkpoint.join(crate::ept_cmd::ELASTIC_DIR).is_dir(),
         });
     }
     // the folder of a run: its checkpoint, output in the same folder

@@ -119,7 +119,8 @@ fn check_whole(dir: &Path, what: &str, material: &str) {
         if name.ends_with(".csv") {
             let text = String::from_utf8(bytes).expect(&ctx);
             assert!(text.ends_with('\n'), "{ctx}: no final newline");
-            let mut lines = text.lines();
+            // the `dem cg` dumps start with `# time`, `# domain` comment lines
+            let mut lines = text.lines().skip_while(|l| l.starts_with('#'));
             let cols = lines.next().expect(&ctx).split(',').count();
             for l in lines {
                 assert_eq!(l.split(',').count(), cols, "{ctx}: row `{l}`");

@@ -65,10 +65,47 @@ fn small_ept_sweep() {
         lo.sigma_u
     );
     assert!(hi.porosity_consolidated < lo.porosity_consolidated);
+    // the pictures' fields: after consolidation in the frictionless die the coarse-grained
+    // σzz in the middle third of the sample is the platen's σc (no arching), and the lateral
+    // stress is below it; the shear-strain slice at the peak has values inside the sample
+    for r in &s.runs {
+        let dir = out.join(dem_lab::ept::output::run_name(r.sigma_c, r.seed));
+        let p = dem_lab::ept::bed_fields::height_profile(r, &dir)
+            .unwrap()
+            .expect("a height profile");
+        let top = p.z.iter().copied().fold(0.0, f64::max);
+        let mid: Vec<usize> = (0..p.z.len()).filter(|&k| p.z[k] > top / 3.0 && p.z[k] < 2.0 * top / 3.0).collect();
+        assert!(mid.len() >= 3, "{} cells in the middle third", mid.len());
+        let szz = mid.iter().map(|&k| p.sigma_zz[k]).sum::<f64>() / mid.len() as f64;
+        let slat = mid.iter().map(|&k| p.sigma_lateral[k]).sum::<f64>() / mid.len() as f64;
+        eprintln!(
+            "σc = {}: CG σzz {szz:.0} Pa, lateral {slat:.0} Pa in the middle third (held {:.0} Pa, K0 {:.2})",
+            r.sigma_c, r.sigma_c_reached, r.k0
+        );
+        assert!(
+            (szz / r.sigma_c_reached - 1.0).abs() < 0.15,
+            "σzz {szz} Pa against σc {} Pa",
+            r.sigma_c_reached
+        );
+        assert!(slat > 0.0 && slat < szz, "lateral {slat} Pa");
+        let b = dem_lab::ept::bed_fields::shear_band(r, &dir).unwrap().expect("a shear-band slice");
+        let n = b.gamma.iter().filter(|g| g.is_finite()).count();
+        let gmax = b.gamma.iter().copied().filter(|g| g.is_finite()).fold(0.0, f64::max);
+        assert!(n > b.gamma.len() / 4 && gmax > 0.0, "{n} of {} nodes, γ max {gmax}", b.gamma.len());
+        assert!(
+            b.strain.0 < r.strain_at_peak + 0.006 && b.strain.1 > r.strain_at_peak - 0.006 && b.strain.1 - b.strain.0 < 0.025,
+            "increment ε {:?} across the peak at {}",
+            b.strain,
+            r.strain_at_peak
+        );
+    }
     for f in [
         "flow_function.csv",
         "flow_function.png",
         "unconfined_stress_strain.png",
+        "compressibility.png",
+        "height_profile.png",
+        "shear_band.png",
         "summary.json",
     ] {
         assert!(out.join(f).is_file(), "{f} missing");

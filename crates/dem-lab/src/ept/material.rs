@@ -124,6 +124,11 @@ pub struct EptTest {
     /// Write VTU snapshots at the end of each stage, default true.
     #[serde(default = "default_true")]
     pub snapshots: bool,
+    /// The first seed's runs write contact dumps (the consolidated state and every 1 % strain
+    /// of unconfined compression, about 10 MB per run of 700 spheres) and the sweep draws
+    /// `height_profile.png` and `shear_band.png` from them, default true.
+    #[serde(default = "default_true")]
+    pub pictures: bool,
 }
 
 impl EptTest {

@@ -64,13 +64,16 @@
 //!   recompute).
 //! - **Atomic files** ([`output`]): every file is written through a temporary and a rename.
 
+pub mod bed_fields;
 pub(crate) mod locate;
 pub mod material;
 pub mod output;
 pub mod peak;
+pub mod pictures;
 pub mod plan;
 pub mod point;
 pub mod program;
+pub mod rate_check;
 pub mod reading;
 pub mod store;
 pub mod sweep;

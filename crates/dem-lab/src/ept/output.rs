@@ -20,7 +20,7 @@ pub use dem_io::write_atomic;
 const PNG_TMP: &str = ".tmp.png";
 
 /// Draws a PNG through `draw(tmp)` into a temporary beside `path`, then renames it.
-fn png_atomic(path: &Path, draw: impl FnOnce(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {
+pub(crate) fn png_atomic(path: &Path, draw: impl FnOnce(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(PNG_TMP);
     let tmp = std::path::PathBuf::from(tmp);
@@ -70,6 +70,14 @@ fn step_snapshot(name: &str, kind: &str) -> bool {
         .is_some_and(|d| !d.is_empty() && d.chars().all(|c| c.is_ascii_digit()))
 }
 
+/// A step-named contact dump of the runner, `<kind>_<digits>.csv`.
+fn step_dump(name: &str, kind: &str) -> bool {
+    name.strip_prefix(kind)
+        .and_then(|r| r.strip_prefix('_'))
+        .and_then(|r| r.strip_suffix(".csv"))
+        .is_some_and(|d| !d.is_empty() && d.chars().all(|c| c.is_ascii_digit()))
+}
+
 /// Whether `name` is a file name `dem ept` writes into the folder `folder`.
 fn ours(name: &str, folder: Folder) -> bool {
     match folder {
@@ -87,6 +95,10 @@ fn ours(name: &str, folder: Folder) -> bool {
                     | "manifest.json"
             ) || step_snapshot(name, "particles")
                 || step_snapshot(name, "walls")
+                || step_snapshot(name, "contacts")
+                || name == "contacts.pvd"
+                || step_dump(name, "cg_particles")
+                || step_dump(name, "cg_contacts")
                 || name
                     .strip_prefix("fill_seed")
                     .and_then(|r| r.strip_suffix(".csv"))
@@ -95,7 +107,18 @@ fn ours(name: &str, folder: Folder) -> bool {
         Folder::Out => {
             matches!(
                 name,
-                "flow_function.csv" | "flow_function.png" | "unconfined_stress_strain.png" | "summary.json" | "material.toml"
+                "flow_function.csv"
+                    | "flow_function.png"
+                    | "unconfined_stress_strain.png"
+                    | "compressibility.png"
+                    | "height_profile.png"
+                    | "shear_band.png"
+                    | "summary.json"
+                    | "material.toml"
+                    | "rate_check.csv"
+                    | "rate_check.png"
+                    | "plastic_vs_elastic.png"
+                    | "rate_check.json"
             ) || run_like(name, "run_sc", ".csv")
         }
     }
@@ -128,7 +151,36 @@ pub fn remove_stale_temporaries(out: &Path) {
     }
 }
 
-/// Writes per-run CSVs, `flow_function.csv`, the two PNG plots and `summary.json` into `out`
+/// The pictures drawn from the picture runs' contact dumps ([`super::bed_fields`]):
+/// `height_profile.png` and `shear_band.png`, when at least one run has the dumps. A dump that
+/// cannot be read is reported as a warning and left out.
+fn write_field_pictures(s: &Sweep, out: &Path) -> anyhow::Result<()> {
+    let (mut profiles, mut slices) = (Vec::new(), Vec::new());
+    for r in &s.runs {
+        let dir = out.join(run_name(r.sigma_c, r.seed));
+        match super::bed_fields::height_profile(r, &dir) {
+            Ok(Some(p)) => profiles.push(p),
+            Ok(None) => {}
+            Err(e) => tracing::warn!("{}: no height profile: {e:#}", dir.display()),
+        }
+        match super::bed_fields::shear_band(r, &dir) {
+            Ok(Some(p)) => slices.push(p),
+            Ok(None) => {}
+            Err(e) => tracing::warn!("{}: no shear-band slice: {e:#}", dir.display()),
+        }
+    }
+    if !profiles.is_empty() {
+        png_atomic(&out.join("height_profile.png"), |p| {
+            super::pictures::height_profile_png(p, &profiles)
+        })?;
+    }
+    if !slices.is_empty() {
+        png_atomic(&out.join("shear_band.png"), |p| super::pictures::shear_band_png(p, &slices))?;
+    }
+    Ok(())
+}
+
+/// Writes per-run CSVs, `flow_function.csv`, the PNG plots and `summary.json` into `out`
 /// (the plots only when there is at least one finished run). `summary.json` records the
 /// sweep's state: `"complete"`, or `"interrupted"` with the signal and the missing runs, and
 /// every run's warnings (`"warnings"`).
@@ -157,6 +209,10 @@ pub fn write_outputs(s: &Sweep, out: &Path) -> anyhow::Result<()> {
             plot::flow_function_png(p, &s.flow_function, &s.runs)
         })?;
         png_atomic(&out.join("unconfined_stress_strain.png"), |p| plot::stress_strain_png(p, &s.runs))?;
+        png_atomic(&out.join("compressibility.png"), |p| {
+            super::pictures::compressibility_png(p, &s.runs)
+        })?;
+        write_field_pictures(s, out)?;
     }
     let (state, signal, missing) = match &s.state {
         SweepState::Complete => ("complete", None, Vec::new()),

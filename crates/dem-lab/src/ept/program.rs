@@ -17,6 +17,11 @@
 //! | `relax` | the unconfined sample relaxes | `relax_time` |
 //! | `unconfined` | the platen is lowered at rest to 0.05 d̄ above the sample (records `sample_height` h_u), then descends at `unconfined_strain_rate` · h_u | the first peak of the smoothed curve passed by `post_peak_strain` ([`super::peak`]), or `max_unconfined_strain` |
 //!
+//! With `test.pictures` the first seed's run also writes contact dumps: `unloading` at its start
+//! (the consolidated state) and `unconfined` every [`DUMP_STRAIN`] of strain, which
+//! [`super::bed_fields`] coarse-grains into the height profile and the shear-band slice; the
+//! dumps record the pair forces, which changes no result.
+//!
 //! Readings recorded on the way (summary.json): `fill_height`, `fill_kinetic_energy`,
 //! `loading_*`, `hold_*`, `consolidated_height`, `consolidated_stress`, `die_load` (the die's
 //! radial load, N), `unloaded_height`, `sample_height`, `end_pull_off`. Units SI; stresses
@@ -53,6 +58,22 @@ pub struct Program {
     pub d_mean: f64,
     /// Die radius (m).
     pub die_radius: f64,
+}
+
+/// Axial strain between two contact dumps of the unconfined stage of a picture run (−).
+pub const DUMP_STRAIN: f64 = 0.01;
+
+/// Whether the run of `seed` writes the contact dumps the pictures are drawn from
+/// ([`super::pictures`]): the first seed of the sweep, when `test.pictures` is on. Its
+/// `unloading` stage dumps the consolidated state at its start, its `unconfined` stage every
+/// [`DUMP_STRAIN`] of strain.
+pub fn pictures_run(m: &EptMaterial, seed: u64) -> bool {
+    m.test.pictures && m.test.seeds.first() == Some(&seed)
+}
+
+/// Steps between the unconfined dumps at strain rate `rate` (1/s) and time step `dt` (s).
+pub fn dump_steps(rate: f64, dt: f64) -> u64 {
+    (DUMP_STRAIN / (rate * dt)).round().max(1.0) as u64
 }
 
 /// Name of the particle file of `seed`.
@@ -249,6 +270,14 @@ pub fn program(m: &EptMaterial, sigma_c: f64, seed: u64) -> anyhow::Result<Progr
         num(-c_rate)
     )?;
     writeln!(w, "until = {{ wall_stress = {{ wall = \"platen\", le = 0.0 }} }}")?;
+    let pictures = pictures_run(m, seed);
+    if pictures {
+        writeln!(
+            w,
+            "contacts_every = {}   # steps, more than the stage: one dump of the consolidated state, at its start (the height profile)",
+            (0.9 / c_rate / dt) as u64 + 1
+        )?;
+    }
     writeln!(w, "on_end = [\n    {{ set_motion = {{ wall = \"platen\", motion = {{ kind = \"fixed\" }} }} }},\n    {{ record = {{ name = \"unloaded_height\", quantity = \"wall_z\", wall = \"platen\" }} }},\n    {{ move_wall = {{ wall = \"platen\", by = {} }} }},   # lifted clear while the die slides off\n]\n", vec3([0.0, 0.0, d]))?;
 
     // 5. die removal and relaxation
@@ -275,6 +304,14 @@ pub fn program(m: &EptMaterial, sigma_c: f64, seed: u64) -> anyhow::Result<Progr
     )?;
     writeln!(w, "on_start = [\n    {{ approach_wall = {{ wall = \"platen\", gap = {} }} }},\n    {{ record = {{ name = \"sample_height\", quantity = \"wall_z\", wall = \"platen\" }} }},\n    {{ strain_rate = {{ wall = \"platen\", rate = {}, length = \"sample_height\" }} }},\n]", num(0.05 * d), num(u_rate))?;
     writeln!(w, "until = {{ smoothed_peak_passed = {{ wall = \"platen\", base = \"pedestal\", every = {}, smooth_strain = {}, peak_drop = {}, peak_drop_strain = {}, plateau_modulus_fraction = {}, post_peak_strain = {} }} }}", t.record_every, num(t.smooth_strain), num(t.peak_drop), num(t.peak_drop_strain), num(t.plateau_modulus_fraction), num(t.post_peak_strain))?;
+    if pictures {
+        writeln!(
+            w,
+            "contacts_every = {}   # steps: a dump every {} strain (the shear-band picture)",
+            dump_steps(u_rate, dt),
+            num(DUMP_STRAIN)
+        )?;
+    }
     writeln!(
         w,
         "on_end = [{{ record = {{ name = \"end_pull_off\", quantity = \"mean_pull_off\" }} }}]\n"
