@@ -85,6 +85,11 @@ pub(crate) struct EptArgs {
     /// both flow functions in `plastic_vs_elastic.png` (the seed's plastic/elastic contrast).
     #[arg(long)]
     pub(crate) compare_elastic: bool,
+    /// Print the readings as one JSON line on stdout (the flow function, the fit, every run's
+    /// σu with its rule and state, and the rate check and elastic reference when they ran),
+    /// for a calibration loop; progress and the log go to stderr.
+    #[arg(long)]
+    pub(crate) json: bool,
 }
 
 #[derive(Args, Debug)]

@@ -236,7 +236,8 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
         );
         return Ok(ExitCode::from(u8::try_from(128 + *signal).unwrap_or(255)));
     }
-    if !a.quiet {
+    let human = !a.quiet && !a.json;
+    if human {
         if sweep.reused == sweep.runs.len() {
             println!(
                 "{}: the sweep of this material was already complete ({} runs); nothing recomputed (delete {} to recompute)",
@@ -261,6 +262,7 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
             sweep.slope, sweep.micro_fit.2, sweep.wall_seconds
         );
     }
+    let mut rate = None;
     if let Some(e) = &elastic {
         let sets = [
             ("the material (plastic)".to_string(), sweep.flow_function.as_slice()),
@@ -268,7 +270,7 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
         ];
         let png = out.join("plastic_vs_elastic.png");
         dem_lab::ept::pictures::comparison_png(&png, "Plastic against elastic contacts: the flow function", &sets)?;
-        if !a.quiet {
+        if human {
             println!("plastic against elastic ({}):", png.display());
             println!("{:>12} {:>12} {:>12}", "sigma_c/Pa", "plastic/Pa", "elastic/Pa");
             for f in &sweep.flow_function {
@@ -284,7 +286,8 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
     if let Some(h) = &half {
         let rc = dem_lab::ept::rate_check::compare(&sweep, h, m.test.max_inertial_number);
         dem_lab::ept::rate_check::write(&rc, &sweep, h, &out)?;
-        if !a.quiet {
+        rate = Some(rc.clone());
+        if human {
             println!("rate check ({}): every stage speed halved", out.join("rate_check.csv").display());
             println!(
                 "{:>12} {:>12} {:>14} {:>8} {:>12} {:>12}",
@@ -310,5 +313,49 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string(&json_line(&out, &sweep, elastic.as_ref(), rate.as_ref()))?
+        );
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The readings of a finished sweep as one JSON object (`dem ept --json`, for calibration
+/// loops): the output folder, the flow function, the linear fit, every run's σu with its rule
+/// and strain, fill and consolidation state, inertial check and warnings, and the rate check
+/// and elastic reference when they ran. Units SI.
+fn json_line(
+    out: &Path,
+    s: &dem_lab::ept::Sweep,
+    elastic: Option<&dem_lab::ept::Sweep>,
+    rate: Option<&dem_lab::ept::rate_check::RateCheck>,
+) -> serde_json::Value {
+    let runs: Vec<serde_json::Value> = s
+        .runs
+        .iter()
+        .map(|r| {
+            serde_json::json!({
+                "sigma_c": r.sigma_c, "seed": r.seed, "sigma_u": r.sigma_u, "sigma_u_rule": r.sigma_u_rule,
+                "strain_at_peak": r.strain_at_peak, "fill_porosity": r.fill_porosity, "bulk_density": r.bulk_density,
+                "porosity_consolidated": r.porosity_consolidated, "k0": r.k0, "quasi_static": r.quasi_static,
+                "max_at_strain_cap": r.max_at_strain_cap, "warnings": r.warnings,
+            })
+        })
+        .collect();
+    let mut v = serde_json::json!({
+        "out": out.display().to_string(),
+        "flow_function": s.flow_function,
+        "slope": s.slope,
+        "intercept_pa": s.intercept,
+        "runs": runs,
+    });
+    if let Some(e) = elastic {
+        v["elastic_flow_function"] = serde_json::json!(e.flow_function);
+    }
+    if let Some(r) = rate {
+        v["rate_check"] = serde_json::json!(r);
+    }
+    v
 }

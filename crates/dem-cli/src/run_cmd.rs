@@ -68,6 +68,7 @@ pub(crate) fn cmd_resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
             // a sweep whose rate check had started continues it
             rate_check: a.checkpoint.join(dem_lab::ept::rate_check::HALF_SPEED_DIR).is_dir(),
             compare_elastic: a.checkpoint.join(crate::ept_cmd::ELASTIC_DIR).is_dir(),
+            json: false,
         });
     }
     // the folder of a run: its checkpoint, output in the same folder

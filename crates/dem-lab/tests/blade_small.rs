@@ -9,7 +9,9 @@
 //!   steady window equals mean drag × travel within 2 % (constant speed);
 //! * the time-averaged horizontal stress σxx ahead of the blade (0 < ξ < 3 mm, tip < z <
 //!   surface) is compressive (positive);
-//! * the outputs are written.
+//! * the outputs are written;
+//! * a run stopped by the signal flag part-way and called again continues from its checkpoint
+//!   to the bits of the uninterrupted run.
 #![allow(clippy::unwrap_used)]
 
 use std::path::Path;
@@ -72,5 +74,25 @@ fn small_blade_cut() {
     ] {
         assert!(out.join(name).is_file(), "{name} missing");
     }
+    // stopped by a signal part-way (the flag a SIGTERM handler sets) and called again: the run
+    // continues from its checkpoint and ends with the bits of the uninterrupted run
+    let cut = std::env::temp_dir().join(format!("dem_blade_small_cut_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&cut);
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let flag = std::sync::Arc::clone(&stop);
+    let killer = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_secs_f64(0.4 * r.wall_seconds.max(1.0)));
+        flag.store(15, std::sync::atomic::Ordering::SeqCst);
+    });
+    let first = dem_lab::blade::run_until(&m, &t, Some(&cut), false, &stop).unwrap();
+    killer.join().unwrap();
+    assert!(first.is_none(), "the run finished before the stop flag was set");
+    let ck = cut.join(dem_lab::blade::driver::RUN_DIR).join("checkpoint.ckpt");
+    assert!(ck.is_file(), "no checkpoint after the stop");
+    let resumed = dem_lab::blade::run(&m, &t, Some(&cut), false).unwrap();
+    assert_eq!(resumed.state_hash, r.state_hash, "resumed run differs");
+    assert_eq!(resumed.drag_mean.to_bits(), r.drag_mean.to_bits());
+    assert_eq!(resumed.work_total.to_bits(), r.work_total.to_bits());
+    std::fs::remove_dir_all(&cut).ok();
     std::fs::remove_dir_all(&out).ok();
 }

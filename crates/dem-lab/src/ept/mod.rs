@@ -42,6 +42,14 @@
 //! in unconfined compression; [`reading`]); above `max_inertial_number` (default 10⁻³) the run
 //! is not `quasi_static` and gets a warning naming the strain rate that would pass.
 //!
+//! **Pictures** ([`output`], [`pictures`], [`bed_fields`]): the flow function with its seed
+//! spread and the Jenike classes, the unconfined stress–strain curves, the compressibility
+//! curves (σv against bulk density, loading and unloading), and from the contact dumps of the
+//! first seed's runs (`test.pictures`) the coarse-grained stress profile with height after
+//! consolidation and the shear-strain increment across the first peak on a vertical slice.
+//! The **rate check** ([`rate_check`], `dem ept --rate-check`) repeats the sweep with every
+//! stage speed halved and compares σu per σc.
+//!
 //! All stresses are compressive-positive (Pa); strains are engineering strains (−), positive in
 //! compression; A is the die cross-section. The sweep ([`run_sweep`]) fills once per seed and
 //! runs every σc of that seed from a copy of the same settled simulation, running (σc, seed)
