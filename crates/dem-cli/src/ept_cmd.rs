@@ -48,6 +48,15 @@ struct EptBar {
     t0: Instant,
 }
 
+impl EptBar {
+    /// Forgets the runs of the previous sweep (a second sweep reuses the (σc, seed) keys).
+    fn new_sweep(&self) {
+        if let Ok(mut r) = self.runs.lock() {
+            r.clear();
+        }
+    }
+}
+
 impl dem_lab::ept::Progress for EptBar {
     fn start(&self, runs: usize) {
         self.bar.set_message(format!("{runs} run(s)"));
@@ -184,9 +193,7 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
     };
     let sweep = dem_lab::ept::run_sweep_until(&m, Some(&out), progress, Some(&stop))?;
     let elastic = if a.compare_elastic && sweep.state == dem_lab::ept::SweepState::Complete {
-        if let Ok(mut r) = eb.runs.lock() {
-            r.clear();
-        }
+        eb.new_sweep();
         let me = elastic_material(&text, &a.material)?;
         Some(dem_lab::ept::run_sweep_until(
             &me,
@@ -198,9 +205,7 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
         None
     };
     let half = if a.rate_check && sweep.state == dem_lab::ept::SweepState::Complete {
-        if let Ok(mut r) = eb.runs.lock() {
-            r.clear();
-        }
+        eb.new_sweep();
         let mut mh = dem_lab::EptMaterial::from_str_named(&text, &a.material.display().to_string())?;
         dem_lab::ept::rate_check::at_speed(&mut mh, 0.5);
         let dir = out.join(dem_lab::ept::rate_check::HALF_SPEED_DIR);

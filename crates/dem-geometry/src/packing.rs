@@ -17,7 +17,6 @@
 //!    (by more than 0.3 `porosity_tolerance`), μ is lowered (× `friction_factor`, then 0) and
 //!    step 3 repeats: the packing densifies further at the same low stress.
 //!
-//!
 //! With `porosity_basis = "whole"` the target is the porosity of the whole vessel instead (the
 //! count of step 1 without the wall layer, and step 4 compares the global porosity): what a
 //! specimen's solid volume over its outer volume gives, as a specimen table usually states it.

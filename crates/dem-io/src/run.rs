@@ -89,7 +89,7 @@ const CONTACTS: usize = 3;
 const NONE: u64 = u64::MAX;
 
 pub use crate::outdir::{check_out_dir, check_run_dir, OutDirError};
-pub use contacts::{cg_dump_names, contacts_vtu_name, history_arrays, CONTACTS_PVD};
+pub use contacts::{cg_dump_names, cg_dump_steps, contacts_vtu_name, history_arrays, CONTACTS_PVD};
 pub use files::{bonds_name, BONDS_PVD, SPECIMEN_PVD};
 
 /// One progress report, sent every few steps.

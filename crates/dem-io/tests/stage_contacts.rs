@@ -78,15 +78,7 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn dump_steps(out: &Path) -> Vec<u64> {
-    let mut v: Vec<u64> = std::fs::read_dir(out)
-        .unwrap()
-        .filter_map(|e| {
-            let n = e.ok()?.file_name().into_string().ok()?;
-            n.strip_prefix("cg_contacts_")?.strip_suffix(".csv")?.parse().ok()
-        })
-        .collect();
-    v.sort_unstable();
-    v
+    dem_io::run::cg_dump_steps(out).unwrap()
 }
 
 fn summary(out: &Path) -> serde_json::Value {

@@ -94,7 +94,8 @@ pub const REGIONS: [Region; 5] = [
     },
 ];
 
-const COLOURS: [RGBColor; 6] = [
+/// The colours of the plots drawn one colour per σc (or per data set), in order.
+pub(crate) const COLOURS: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -102,6 +103,47 @@ const COLOURS: [RGBColor; 6] = [
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
 ];
+
+/// The colour key of a plot drawn one colour per consolidation stress: the distinct σc (Pa),
+/// ascending, each with its colour from [`COLOURS`].
+pub(crate) struct SigmaColours(Vec<f64>);
+
+impl SigmaColours {
+    /// The key of the stresses `sigma_c` (Pa).
+    pub(crate) fn new(sigma_c: impl Iterator<Item = f64>) -> Self {
+        let mut levels: Vec<f64> = sigma_c.collect();
+        levels.sort_by(f64::total_cmp);
+        levels.dedup();
+        Self(levels)
+    }
+
+    /// The colour of `sigma_c` (Pa).
+    pub(crate) fn colour(&self, sigma_c: f64) -> RGBColor {
+        COLOURS[self.0.iter().position(|&l| l == sigma_c).unwrap_or(0) % COLOURS.len()]
+    }
+
+    /// The legend entries: a heading and one line per σc, in kPa with `decimals` decimals.
+    pub(crate) fn legend(&self, decimals: usize) -> Vec<LegendEntry> {
+        let mut v = vec![LegendEntry::text("consolidation stress σc:")];
+        for &l in &self.0 {
+            v.push(LegendEntry::line(
+                format!("σc = {:.*} kPa", decimals, l * 1e-3),
+                LineStyle::solid(self.colour(l), 2),
+            ));
+        }
+        v
+    }
+}
+
+/// A ±`e` bar about (`x`, `y`) in `chart`'s data coordinates, drawn on `root` with end caps
+/// 12 pixels wide (the seed spread of a flow-function point).
+pub(crate) fn error_bar(root: &Area<'_>, chart: &Chart<'_, '_>, (x, y, e): (f64, f64, f64), colour: RGBColor) -> anyhow::Result<()> {
+    let (a, b) = (chart.backend_coord(&(x, y - e)), chart.backend_coord(&(x, y + e)));
+    let bar = LineStyle::solid(colour, 2);
+    bar.draw(root, &[a, b])?;
+    bar.draw(root, &[(a.0 - 6, a.1), (a.0 + 6, a.1)])?;
+    bar.draw(root, &[(b.0 - 6, b.1), (b.0 + 6, b.1)])
+}
 
 /// Colour of the mean flow function (and its error bars).
 pub const MEAN_COLOUR: RGBColor = COLOURS[0];
@@ -281,12 +323,7 @@ pub fn flow_function_canvas(flow: &[FlowPoint], runs: &[RunResult], size: (u32, 
             LineStyle::markers(RUN_COLOUR, 4).draw(chart.plotting_area(), &[(r.sigma_c * kpa, r.sigma_u * kpa)])?;
         }
         for f in flow.iter().filter(|f| f.n > 1) {
-            let (x, y, e) = (f.sigma_c * kpa, f.sigma_u * kpa, f.sigma_u_std * kpa);
-            let (a, b) = (chart.backend_coord(&(x, y - e)), chart.backend_coord(&(x, y + e)));
-            let bar = LineStyle::solid(MEAN_COLOUR, 2);
-            bar.draw(&root, &[a, b])?;
-            bar.draw(&root, &[(a.0 - 6, a.1), (a.0 + 6, a.1)])?;
-            bar.draw(&root, &[(b.0 - 6, b.1), (b.0 + 6, b.1)])?;
+            error_bar(&root, &chart, (f.sigma_c * kpa, f.sigma_u * kpa, f.sigma_u_std * kpa), MEAN_COLOUR)?;
         }
         let pts: Vec<(f64, f64)> = flow.iter().map(|f| (f.sigma_c * kpa, f.sigma_u * kpa)).collect();
         LineStyle::solid(MEAN_COLOUR, 3).with_marker(5).draw(chart.plotting_area(), &pts)?;
@@ -340,22 +377,14 @@ pub fn stress_strain_canvas(runs: &[RunResult], size: (u32, u32)) -> anyhow::Res
     let xmax = curves.iter().flatten().map(|p| p.0).fold(0.0, f64::max).max(1e-9) * 1.02;
     let ymax = curves.iter().flatten().map(|p| p.1).fold(0.0, f64::max).max(1e-9) * 1.15;
     let ymin = curves.iter().flatten().map(|p| p.1).fold(0.0, f64::min) * 1.1;
-    let mut levels: Vec<f64> = runs.iter().map(|r| r.sigma_c).collect();
-    levels.sort_by(f64::total_cmp);
-    levels.dedup();
+    let key = SigmaColours::new(runs.iter().map(|r| r.sigma_c));
     let mut seeds: Vec<u64> = runs.iter().map(|r| r.seed).collect();
     seeds.sort_unstable();
     seeds.dedup();
-    let colour = |sc: f64| COLOURS[levels.iter().position(|&l| l == sc).unwrap_or(0) % COLOURS.len()];
+    let colour = |sc: f64| key.colour(sc);
     let dash = |seed: u64| seed_dash(seeds.iter().position(|&s| s == seed).unwrap_or(0));
 
-    let mut legend = vec![LegendEntry::text("consolidation stress σc:")];
-    for &l in &levels {
-        legend.push(LegendEntry::line(
-            format!("σc = {:.1} kPa", l * 1e-3),
-            LineStyle::solid(colour(l), 2),
-        ));
-    }
+    let mut legend = key.legend(1);
     legend.push(LegendEntry::text(""));
     legend.push(LegendEntry::text("seed:"));
     for &s in &seeds {

@@ -1,11 +1,13 @@
 //! What the lab's rigs built in Rust share: the materials and contact laws of an
 //! [`EptMaterial`] declared on a [`SimulationBuilder`] (the powder tester's trial rig of
-//! [`crate::ept::plan`]). The tests themselves run as stage programs (`ept::program`,
+//! [`crate::ept::plan`]), and the random loose fill of the powder tester and the blade box. The tests themselves run as stage programs (`ept::program`,
 //! `blade::program`, `concrete::program`), whose walls change only through stage actions.
 
 use crate::ept::{EptMaterial, WallSpec};
 use anyhow::Context;
-use dem_core::{ContactLawConfig, Material, SimulationBuilder};
+use dem_core::{ContactLawConfig, Material, Particles, SimulationBuilder, Vec3};
+use dem_geometry::insertion::{place_spheres, push_spheres, Rng};
+use dem_geometry::Region;
 
 /// A copy of a contact-law configuration (typetag configs are serde values: a round trip
 /// through TOML clones them).
@@ -31,4 +33,29 @@ pub(crate) fn declare_materials(b: &mut SimulationBuilder, m: &EptMaterial, side
     b.interaction("powder", "platen", clone_law(m.platen_law.as_deref().unwrap_or(m.law.as_ref()))?);
     b.interaction("powder", side, clone_law(m.die_law.as_deref().unwrap_or(m.law.as_ref()))?);
     Ok(())
+}
+
+/// The loose fill of a rig: spheres of `radii` (m, in that order) placed at random without
+/// overlaps in `region` (at most 20,000 attempts each), with material 1 (`powder`) of `density`
+/// (kg/m³), at rest. A sphere that finds no place is an error of `test`, which names the key
+/// `fraction_key` that sets how densely the region is filled.
+pub(crate) fn random_fill(
+    test: &str,
+    region: &Region,
+    radii: &[f64],
+    density: f64,
+    rng: &mut Rng,
+    fraction_key: &str,
+) -> anyhow::Result<Particles> {
+    let (placed, failed) = place_spheres(region, radii, &[], rng, 20_000)?;
+    if !failed.is_empty() {
+        anyhow::bail!(
+            "{test} fill: {} of {} particles found no place; lower `{fraction_key}`",
+            failed.len(),
+            radii.len()
+        );
+    }
+    let mut p = Particles::default();
+    push_spheres(&mut p, &placed, 1, density, 0, Vec3::zeros());
+    Ok(p)
 }

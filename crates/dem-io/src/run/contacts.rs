@@ -35,6 +35,20 @@ pub fn cg_dump_names(step: u64) -> (String, String) {
     (format!("cg_particles_{step:09}.csv"), format!("cg_contacts_{step:09}.csv"))
 }
 
+/// The steps of the `dem cg` dumps present in `dir` (from the names of [`cg_dump_names`]'s
+/// particle dumps), ascending.
+pub fn cg_dump_steps(dir: &Path) -> anyhow::Result<Vec<u64>> {
+    let entries = std::fs::read_dir(dir).map_err(|e| io_error("list", dir, e))?;
+    let mut steps: Vec<u64> = entries
+        .filter_map(|e| {
+            let name = e.ok()?.file_name().into_string().ok()?;
+            name.strip_prefix("cg_particles_")?.strip_suffix(".csv")?.parse().ok()
+        })
+        .collect();
+    steps.sort_unstable();
+    Ok(steps)
+}
+
 /// Writes `path` as [`crate::write_atomic`] does (to [`crate::tmp_path`], synced, renamed;
 /// the temporary file removed on failure), for writers that take a path.
 fn atomically(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {

@@ -61,11 +61,12 @@ pub fn run_until(
     let t0 = Instant::now();
     let blade = BladeMesh::read(t)?;
     let prog = program(m, t, &blade)?;
-    let scratch = out.is_none().then(scratch_dir);
-    let dir = match (out, &scratch) {
-        (Some(o), _) => o.join(RUN_DIR),
-        (None, Some(s)) => s.clone(),
-        (None, None) => unreachable!("a scratch folder exists without `out`"),
+    let (dir, scratch) = match out {
+        Some(o) => (o.join(RUN_DIR), None),
+        None => {
+            let s = scratch_dir();
+            (s.clone(), Some(s))
+        }
     };
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create the run folder", dir.display()))?;
     let stl = std::fs::read(&t.blade_stl).with_context(|| format!("{}: cannot read the blade", t.blade_stl.display()))?;
@@ -225,14 +226,7 @@ fn blade_frame_fields(
     d: f64,
     x_front: &dyn Fn(f64) -> f64,
 ) -> anyhow::Result<(Vec<CgCheck>, Fields)> {
-    let mut steps: Vec<u64> = std::fs::read_dir(dir)
-        .with_context(|| format!("{}: cannot list", dir.display()))?
-        .filter_map(|e| {
-            let name = e.ok()?.file_name().into_string().ok()?;
-            name.strip_prefix("cg_particles_")?.strip_suffix(".csv")?.parse().ok()
-        })
-        .collect();
-    steps.sort_unstable();
+    let steps = dem_io::run::cg_dump_steps(dir)?;
     let mut avg = TimeAverage::new(cg_config(t, bed_height, d, 0.0));
     let mut checks = Vec::new();
     for step in steps {

@@ -25,8 +25,8 @@ use super::BladeTest;
 use crate::ept::program::{inline, num, vec3};
 use crate::ept::EptMaterial;
 use anyhow::{bail, Context};
-use dem_core::{Particles, Vec3};
-use dem_geometry::insertion::{place_spheres, push_spheres, Rng};
+use dem_core::Particles;
+use dem_geometry::insertion::Rng;
 use dem_geometry::Region;
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -70,16 +70,7 @@ fn fill_particles(m: &EptMaterial, t: &BladeTest) -> anyhow::Result<(Particles, 
         lo: [0.0, 0.0, 0.0],
         hi: [t.length, t.width, h_fill],
     };
-    let (placed, failed) = place_spheres(&region, &radii, &[], &mut rng, 20_000)?;
-    if !failed.is_empty() {
-        bail!(
-            "blade fill: {} of {} particles found no place; lower `fill_solid_fraction`",
-            failed.len(),
-            radii.len()
-        );
-    }
-    let mut p = Particles::default();
-    push_spheres(&mut p, &placed, 1, m.particles.density, 0, Vec3::zeros());
+    let p = crate::rig::random_fill("blade", &region, &radii, m.particles.density, &mut rng, "fill_solid_fraction")?;
     Ok((p, h_fill))
 }
 

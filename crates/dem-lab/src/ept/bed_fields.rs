@@ -148,17 +148,8 @@ pub fn shear_band(r: &RunResult, dir: &Path) -> anyhow::Result<Option<StrainSlic
     else {
         return Ok(None);
     };
-    let mut steps: Vec<u64> = std::fs::read_dir(dir)
-        .with_context(|| format!("{}: cannot list", dir.display()))?
-        .filter_map(|e| {
-            let n = e.ok()?.file_name().into_string().ok()?;
-            n.strip_prefix("cg_particles_")?.strip_suffix(".csv")?.parse().ok()
-        })
-        .filter(|&k| k >= start && k <= end)
-        .collect();
-    steps.sort_unstable();
     let mut dumps = Vec::new();
-    for k in steps {
+    for k in dem_io::run::cg_dump_steps(dir)?.into_iter().filter(|&k| k >= start && k <= end) {
         if let Some(s) = read_dump(dir, k)? {
             dumps.push(s);
         }

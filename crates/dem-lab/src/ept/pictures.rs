@@ -13,7 +13,7 @@
 
 use super::bed_fields::{HeightProfile, StrainSlice};
 use super::{FlowPoint, RunResult};
-use crate::plot::{curve_axes, AXIS_PX, LEGEND_PX, TICK_PX, TITLE_PX};
+use crate::plot::{curve_axes, error_bar, SigmaColours, AXIS_PX, COLOURS, LEGEND_PX, TICK_PX, TITLE_PX};
 use dem_analysis::plot::{draw_legend, font, legend_size, plot_err, tick_label, Canvas, Dash, LegendEntry, LineStyle};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -21,15 +21,6 @@ use std::path::Path;
 
 /// Default size (width, height) in pixels of the compressibility plot.
 pub const COMPRESSIBILITY_SIZE: (u32, u32) = (1200, 700);
-
-const COLOURS: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-];
 
 /// A curve: (x, y) points.
 pub type Curve = Vec<(f64, f64)>;
@@ -66,17 +57,9 @@ pub fn compressibility_canvas(runs: &[RunResult], size: (u32, u32)) -> anyhow::R
     let ymax = all().map(|p| p.1).fold(0.0, f64::max).max(1e-9) * 1.08;
     let (xlo, xhi) = if xlo < xhi { (xlo, xhi) } else { (0.0, 1.0) };
     let pad = 0.03 * (xhi - xlo);
-    let mut levels: Vec<f64> = runs.iter().map(|r| r.sigma_c).collect();
-    levels.sort_by(f64::total_cmp);
-    levels.dedup();
-    let colour = |sc: f64| COLOURS[levels.iter().position(|&l| l == sc).unwrap_or(0) % COLOURS.len()];
-    let mut legend = vec![LegendEntry::text("consolidation stress σc:")];
-    for &l in &levels {
-        legend.push(LegendEntry::line(
-            format!("σc = {:.0} kPa", l * 1e-3),
-            LineStyle::solid(colour(l), 2),
-        ));
-    }
+    let key = SigmaColours::new(runs.iter().map(|r| r.sigma_c));
+    let colour = |sc: f64| key.colour(sc);
+    let mut legend = key.legend(0);
     legend.push(LegendEntry::text(""));
     legend.push(LegendEntry::line("loading", LineStyle::solid(BLACK, 2)));
     legend.push(LegendEntry::line("unloading", LineStyle::solid(BLACK, 2).dashed(Dash::Dashed)));
@@ -137,17 +120,9 @@ pub fn height_profile_canvas(profiles: &[HeightProfile], size: (u32, u32)) -> an
         .max(1e-9)
         * 1.1e-3;
     let zmax = profiles.iter().flat_map(|p| p.z.iter().copied()).fold(0.0, f64::max).max(1e-9) * 1.05e3;
-    let mut levels: Vec<f64> = profiles.iter().map(|p| p.sigma_c).collect();
-    levels.sort_by(f64::total_cmp);
-    levels.dedup();
-    let colour = |sc: f64| COLOURS[levels.iter().position(|&l| l == sc).unwrap_or(0) % COLOURS.len()];
-    let mut legend = vec![LegendEntry::text("consolidation stress σc:")];
-    for &l in &levels {
-        legend.push(LegendEntry::line(
-            format!("σc = {:.0} kPa", l * 1e-3),
-            LineStyle::solid(colour(l), 2),
-        ));
-    }
+    let key = SigmaColours::new(profiles.iter().map(|p| p.sigma_c));
+    let colour = |sc: f64| key.colour(sc);
+    let mut legend = key.legend(0);
     legend.push(LegendEntry::text(""));
     legend.push(LegendEntry::line("vertical σzz", LineStyle::solid(BLACK, 2)));
     legend.push(LegendEntry::line(
@@ -362,12 +337,7 @@ pub fn comparison_canvas(title: &str, sets: &[(String, &[FlowPoint])], size: (u3
         for (k, (_, flow)) in sets.iter().enumerate() {
             let c = COLOURS[k % COLOURS.len()];
             for f in flow.iter().filter(|f| f.n > 1 && f.sigma_u.is_finite()) {
-                let (x, y, e) = (f.sigma_c * kpa, f.sigma_u * kpa, f.sigma_u_std * kpa);
-                let (a, b) = (chart.backend_coord(&(x, y - e)), chart.backend_coord(&(x, y + e)));
-                let bar = LineStyle::solid(c, 2);
-                bar.draw(&root, &[a, b])?;
-                bar.draw(&root, &[(a.0 - 6, a.1), (a.0 + 6, a.1)])?;
-                bar.draw(&root, &[(b.0 - 6, b.1), (b.0 + 6, b.1)])?;
+                error_bar(&root, &chart, (f.sigma_c * kpa, f.sigma_u * kpa, f.sigma_u_std * kpa), c)?;
             }
             let line: Curve = flow
                 .iter()

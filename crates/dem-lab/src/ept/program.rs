@@ -31,8 +31,8 @@
 use super::material::EptMaterial;
 use super::tester::geometry;
 use anyhow::Context;
-use dem_core::{Particles, Vec3};
-use dem_geometry::insertion::{place_spheres, push_spheres, Rng};
+use dem_core::Particles;
+use dem_geometry::insertion::Rng;
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -111,17 +111,7 @@ fn fill_particles(m: &EptMaterial, seed: u64) -> anyhow::Result<Particles> {
         radius: g.radius,
         height: g.fill_height,
     };
-    let (placed, failed) = place_spheres(&region, &radii, &[], &mut rng, 20_000)?;
-    if !failed.is_empty() {
-        anyhow::bail!(
-            "ept fill: {} of {} particles found no place; lower `test.fill_solid_fraction`",
-            failed.len(),
-            radii.len()
-        );
-    }
-    let mut p = Particles::default();
-    push_spheres(&mut p, &placed, 1, m.particles.density, 0, Vec3::zeros());
-    Ok(p)
+    crate::rig::random_fill("ept", &region, &radii, m.particles.density, &mut rng, "test.fill_solid_fraction")
 }
 
 /// The program of the run (σc = `sigma_c` Pa, `seed`) of material `m`.
