@@ -85,6 +85,28 @@ fn every_bad_key_is_refused_with_its_line_key_and_range() {
             &["test.consolidation_strain_rate", "> 0"],
         ),
         (
+            "consolidation_strain_rate = 20.0",
+            "consolidation_strain_rate = 20.0\nconsolidation_inertial_number = 1e-4",
+            None,
+            &[
+                "test.consolidation_inertial_number",
+                "test.consolidation_strain_rate",
+                "one of them",
+            ],
+        ),
+        (
+            "consolidation_strain_rate = 20.0",
+            "consolidation_inertial_number = 0.0",
+            None,
+            &["test.consolidation_inertial_number", "0 < I ≤ test.max_inertial_number"],
+        ),
+        (
+            "consolidation_strain_rate = 20.0",
+            "max_inertial_number = 10.0\nconsolidation_inertial_number = 1.0",
+            None,
+            &["test.consolidation_inertial_number", "per step"],
+        ),
+        (
             "unconfined_strain_rate = 20.0",
             "unconfined_strain_rate = 0.0",
             None,

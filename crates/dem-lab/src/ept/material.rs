@@ -56,9 +56,22 @@ pub struct EptTest {
     /// Solid fraction of the random insertion before settling (−), 0 < φ < 0.6, default 0.3.
     #[serde(default = "default_fill_fraction")]
     pub fill_solid_fraction: f64,
-    /// Platen strain rate during consolidation and unloading (1/s), finite > 0, default 0.5.
-    #[serde(default = "default_rate")]
-    pub consolidation_strain_rate: f64,
+    /// Platen strain rate during consolidation and unloading (1/s, relative to the fill
+    /// height), finite > 0; default 0.5, unless `consolidation_inertial_number` is given (the
+    /// two keys exclude each other). Read it with [`EptTest::consolidation_rate`].
+    #[serde(default)]
+    pub consolidation_strain_rate: Option<f64>,
+    /// Target inertial number of consolidation and unloading (−), 0 < I* ≤
+    /// `max_inertial_number`: instead of one strain rate for every σc, each σc gets the rate
+    /// γ̇ = I* √(σc/ρ_p) / d̄ (1/s, relative to the fill height; ρ_p the particle density, d̄
+    /// the mean diameter of the run), so that every consolidation is equally quasi-static. The
+    /// inertial number reported at the end of loading is I* · h_fill/h_c (the platen speed over
+    /// the consolidated height h_c), about 1.15 I* at 13 % compaction. Low stresses get slow
+    /// platens, high stresses fast ones: with one rate, the lowest σc is the least quasi-static
+    /// (measured on the shipped example: 2 s⁻¹ gave I = 8.2e-4 at 20 kPa and σu moved by −7 %
+    /// when that rate was halved).
+    #[serde(default)]
+    pub consolidation_inertial_number: Option<f64>,
     /// Platen strain rate during unconfined compression (1/s), finite > 0, default 0.5.
     #[serde(default = "default_rate")]
     pub unconfined_strain_rate: f64,
@@ -137,6 +150,17 @@ impl EptTest {
     pub fn settle_displacement(&self) -> f64 {
         self.settle_displacement.unwrap_or(if self.settle_ke > 0.0 { 1e-4 } else { 0.0 })
     }
+
+    /// The platen strain rate of consolidation and unloading at the consolidation stress
+    /// `sigma_c` (Pa) for particles of density `density` (kg/m³) and mean diameter `d_mean`
+    /// (m), in 1/s relative to the fill height: I* √(σc/ρ_p) / d̄ with
+    /// `consolidation_inertial_number` = I*, else `consolidation_strain_rate` (default 0.5).
+    pub fn consolidation_rate(&self, sigma_c: f64, density: f64, d_mean: f64) -> f64 {
+        match self.consolidation_inertial_number {
+            Some(i) => i * (sigma_c / density).sqrt() / d_mean,
+            None => self.consolidation_strain_rate.unwrap_or_else(default_rate),
+        }
+    }
 }
 
 fn default_seeds() -> Vec<u64> {
@@ -145,7 +169,7 @@ fn default_seeds() -> Vec<u64> {
 fn default_fill_fraction() -> f64 {
     0.3
 }
-fn default_rate() -> f64 {
+pub(super) fn default_rate() -> f64 {
     0.5
 }
 fn default_die_speed() -> f64 {
@@ -337,7 +361,29 @@ impl EptMaterial {
                 format!("`test.fill_solid_fraction` = {}; allowed: 0 < φ < 0.6", t.fill_solid_fraction),
             ));
         }
-        finite_pos(&["test", "consolidation_strain_rate"], t.consolidation_strain_rate, "1/s")?;
+        if let Some(r) = t.consolidation_strain_rate {
+            finite_pos(&["test", "consolidation_strain_rate"], r, "1/s")?;
+        }
+        finite_pos(&["test", "max_inertial_number"], t.max_inertial_number, "")?;
+        if let Some(i) = t.consolidation_inertial_number {
+            if t.consolidation_strain_rate.is_some() {
+                return Err(KeyError::new(
+                    at_key(&["test", "consolidation_inertial_number"]),
+                    "`test.consolidation_inertial_number` and `test.consolidation_strain_rate` are both given; \
+                     allowed: one of them (the inertial number chooses the strain rate per σc)"
+                        .into(),
+                ));
+            }
+            if !(i > 0.0 && i <= t.max_inertial_number) {
+                return Err(KeyError::new(
+                    at_key(&["test", "consolidation_inertial_number"]),
+                    format!(
+                        "`test.consolidation_inertial_number` = {i}; allowed: 0 < I ≤ test.max_inertial_number = {}",
+                        t.max_inertial_number
+                    ),
+                ));
+            }
+        }
         finite_pos(&["test", "unconfined_strain_rate"], t.unconfined_strain_rate, "1/s")?;
         finite_pos(&["test", "die_speed"], t.die_speed, "m/s")?;
         finite_nonneg(&["test", "hold_time"], t.hold_time, "s")?;

@@ -13,7 +13,9 @@
 //!    overlaps, adhesion, tangential springs, rolling torques —, neighbour lists, walls), not
 //!    rebuilt from the particles, so the bed does not re-settle;
 //! 2. **confined consolidation**: the top platen, lowered at rest to just above the bed,
-//!    descends at the strain rate `consolidation_strain_rate` · h₀ until the platen stress
+//!    descends at the strain rate `consolidation_strain_rate` · h₀ (or, with
+//!    `consolidation_inertial_number` = I*, at the rate I* √(σc/ρ_p)/d̄ chosen per σc so that
+//!    every consolidation is equally quasi-static) until the platen stress
 //!    reaches σc, then a PI servo holds σc for `hold_time`; the die wall's radial stress gives
 //!    K₀ = σ_h/σ_v;
 //! 3. **unloading**: the platen rises at the same strain rate until its stress falls to zero;

@@ -104,15 +104,19 @@ pub(crate) fn plan(m: &EptMaterial) -> Result<Plan, KeyError> {
         d_mean,
         fill_height: h_fill,
     };
+    // the consolidation's slowest and fastest platen (strain rates per σc), and the key that sets them
+    let rho = m.particles.density;
+    let rates = t.consolidation_stresses.iter().map(|&sc| t.consolidation_rate(sc, rho, d_mean));
+    let c_slow = rates.clone().fold(f64::INFINITY, f64::min);
+    let c_fast = rates.fold(0.0, f64::max);
+    let (c_key, c_unit, c_value) = match t.consolidation_inertial_number {
+        Some(i) => ("consolidation_inertial_number", "", i),
+        None => ("consolidation_strain_rate", "1/s", c_slow),
+    };
     // step bounds of the stages (as in stages.rs)
     let bounds = [
         ("max_settle_time", t.max_settle_time / dt, "s", t.max_settle_time),
-        (
-            "consolidation_strain_rate",
-            0.9 / (t.consolidation_strain_rate * dt),
-            "1/s",
-            t.consolidation_strain_rate,
-        ),
+        (c_key, 0.9 / (c_slow * dt), c_unit, c_value),
         ("hold_time", t.hold_time / dt, "s", t.hold_time),
         ("die_speed", (h_fill + 2.5 * d_mean) / (t.die_speed * dt), "m/s", t.die_speed),
         ("relax_time", t.relax_time / dt, "s", t.relax_time),
@@ -124,11 +128,12 @@ pub(crate) fn plan(m: &EptMaterial) -> Result<Plan, KeyError> {
         ),
     ];
     for (key, steps, unit, v) in bounds {
+        let sp = if unit.is_empty() { "" } else { " " };
         if steps.is_nan() || steps > MAX_STAGE_STEPS {
             return Err(KeyError::new(
                 at_key(&["test", key]),
                 format!(
-                    "`test.{key}` = {v} {unit} makes its stage up to {steps:.3e} steps of dt = {dt:.4e} s; \
+                    "`test.{key}` = {v}{sp}{unit} makes its stage up to {steps:.3e} steps of dt = {dt:.4e} s; \
                      allowed: at most {MAX_STAGE_STEPS:.0e} steps per stage"
                 ),
             ));
@@ -137,31 +142,25 @@ pub(crate) fn plan(m: &EptMaterial) -> Result<Plan, KeyError> {
     // travel per step: platen (strain rate × loose height), die, free fall
     let travel = MAX_STEP_TRAVEL * d_min;
     let speeds = [
-        (
-            "consolidation_strain_rate",
-            t.consolidation_strain_rate * h_fill,
-            t.consolidation_strain_rate,
-            "1/s",
-            h_fill,
-        ),
+        (c_key, c_fast * h_fill, c_value, c_unit),
         (
             "unconfined_strain_rate",
             t.unconfined_strain_rate * h_fill,
             t.unconfined_strain_rate,
             "1/s",
-            h_fill,
         ),
-        ("die_speed", t.die_speed, t.die_speed, "m/s", 1.0),
+        ("die_speed", t.die_speed, t.die_speed, "m/s"),
     ];
-    for (key, speed, v, unit, per) in speeds {
+    for (key, speed, v, unit) in speeds {
+        let sp = if unit.is_empty() { "" } else { " " };
         if speed * dt > travel {
             return Err(KeyError::new(
                 at_key(&["test", key]),
                 format!(
-                    "`test.{key}` = {v} {unit} moves the wall {:.3e} m per step of {dt:.4e} s; allowed: ≤ {:.4e} {unit} \
+                    "`test.{key}` = {v}{sp}{unit} moves the wall {:.3e} m per step of {dt:.4e} s; allowed: ≤ {:.4e}{sp}{unit} \
                      (at most {} % of the smallest particle diameter per step)",
                     speed * dt,
-                    travel / dt / per,
+                    v * travel / (speed * dt),
                     100.0 * MAX_STEP_TRAVEL
                 ),
             ));

@@ -334,7 +334,8 @@ pub fn read_run(m: &EptMaterial, sigma_c: f64, seed: u64, p: &Program, dir: &Pat
     let (su, rule) = reading.sigma_u(&cfg).context("ept: no unconfined record")?;
     let rule = rule.name();
     let at = &rows[uc[su.index]];
-    let v_c = t.consolidation_strain_rate * h0;
+    let c_rate = t.consolidation_rate(sigma_c, rho, d);
+    let v_c = c_rate * h0;
     let v_u = t.unconfined_strain_rate * h_u;
     let inertial_consolidation = inertial_number(v_c, h_c, d, rho, sigma_c);
     let inertial_unloading = inertial_number(v_c, h_c, d, rho, sigma_c);
@@ -361,31 +362,27 @@ pub fn read_run(m: &EptMaterial, sigma_c: f64, seed: u64, p: &Program, dir: &Pat
         ));
     }
     let bound = t.max_inertial_number;
-    for (stage, i, key, rate) in [
-        (
-            "confined consolidation",
-            inertial_consolidation,
-            "consolidation_strain_rate",
-            t.consolidation_strain_rate,
-        ),
-        (
-            "unloading",
-            inertial_unloading,
-            "consolidation_strain_rate",
-            t.consolidation_strain_rate,
-        ),
+    // the key that sets each stage's speed, and its value
+    let (c_key, c_value, c_unit) = match t.consolidation_inertial_number {
+        Some(i) => ("consolidation_inertial_number", i, ""),
+        None => ("consolidation_strain_rate", c_rate, " 1/s"),
+    };
+    for (stage, i, key, value, unit) in [
+        ("confined consolidation", inertial_consolidation, c_key, c_value, c_unit),
+        ("unloading", inertial_unloading, c_key, c_value, c_unit),
         (
             "unconfined compression",
             inertial_unconfined,
             "unconfined_strain_rate",
             t.unconfined_strain_rate,
+            " 1/s",
         ),
     ] {
         if i.is_nan() || i > bound {
             warnings.push(format!(
                 "{stage} is not quasi-static: inertial number {i:.3e} > test.max_inertial_number = {bound:e} \
-                 (test.{key} ≤ {:.3e} 1/s would keep it below)",
-                rate * bound / i
+                 (test.{key} ≤ {:.3e}{unit} would keep it below)",
+                value * bound / i
             ));
         }
     }

@@ -10,7 +10,7 @@
 //! | stage | what happens | ends |
 //! |---|---|---|
 //! | `fill` | the spheres (placed at random in the die, `fill_seedS.csv`) settle under gravity | E_kin < `settle_ke` · N m̄ g d̄, or the mean displacement over 500 steps < `settle_displacement` · r̄ (after the free-fall time), or `max_settle_time`; records `fill_height` (the bed height: mean top of the highest 5 %) |
-//! | `consolidation` | the platen is lowered at rest to 0.05 d̄ above the highest particle, then descends at `consolidation_strain_rate` · `fill_height` | platen stress ≥ σc; a monitor gives the loading stiffness `loading_slope` (Pa/m, the tangent over the last `record_every` steps) |
+//! | `consolidation` | the platen is lowered at rest to 0.05 d̄ above the highest particle, then descends at the consolidation strain rate · `fill_height` (`consolidation_strain_rate`, or per σc I* √(σc/ρ_p)/d̄ with `consolidation_inertial_number` = I*) | platen stress ≥ σc; a monitor gives the loading stiffness `loading_slope` (Pa/m, the tangent over the last `record_every` steps) |
 //! | `hold`, `hold_end` | a PI servo holds σc, tuned to the loading stiffness (time constant 3000 steps, integral time 9000 steps), no faster than the consolidation speed | `hold_time` / 2 each; the second half's mean stress is `hold_mean` |
 //! | `unloading` | the platen rises at the consolidation strain rate | platen stress ≤ 0; then the platen stops and is lifted one mean diameter clear of the sample (records `unloaded_height` before) |
 //! | `die_removal` | the die slides down at `die_speed` until its rim is 1.5 d̄ below the pedestal, then is removed | its travel time |
@@ -221,13 +221,17 @@ pub fn program(m: &EptMaterial, sigma_c: f64, seed: u64) -> anyhow::Result<Progr
     writeln!(w, "on_end = [\n    {{ record = {{ name = \"fill_height\", quantity = \"bed_height\" }} }},\n    {{ record = {{ name = \"fill_kinetic_energy\", quantity = \"kinetic_energy\" }} }},\n]\n")?;
 
     // 2. consolidation
-    let c_rate = t.consolidation_strain_rate;
+    let c_rate = t.consolidation_rate(sigma_c, m.particles.density, d);
     writeln!(
         w,
         "[[stage]]\nname = \"consolidation\"\ntime = {}   # s, upper bound: 90 % strain",
         num(0.9 / c_rate)
     )?;
-    writeln!(w, "on_start = [\n    {{ approach_wall = {{ wall = \"platen\", gap = {} }} }},\n    {{ strain_rate = {{ wall = \"platen\", rate = {}, length = \"fill_height\" }} }},\n]", num(0.05 * d), num(c_rate))?;
+    let rate_note = match t.consolidation_inertial_number {
+        Some(i) => format!("   # 1/s: inertial number {} at σc, I* √(σc/ρ_p) / d̄", num(i)),
+        None => String::new(),
+    };
+    writeln!(w, "on_start = [\n    {{ approach_wall = {{ wall = \"platen\", gap = {} }} }},\n    {{ strain_rate = {{ wall = \"platen\", rate = {}, length = \"fill_height\" }} }},{rate_note}\n]", num(0.05 * d), num(c_rate))?;
     writeln!(
         w,
         "until = {{ wall_stress = {{ wall = \"platen\", ge = {} }} }}   # Pa: σc",

@@ -9,7 +9,7 @@
 //! `rate_check.json` (the same points, the bound `max_change` = 5 % of ept.md §5 and whether every
 //! point and every inertial number stayed within their bounds).
 
-use super::material::EptMaterial;
+use super::material::{default_rate, EptMaterial};
 use super::sweep::Sweep;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -22,10 +22,14 @@ pub const HALF_SPEED_DIR: &str = "half_speed";
 pub const MAX_CHANGE: f64 = 0.05;
 
 /// `m` with every stage speed multiplied by `factor` (> 0): consolidation and unconfined strain
-/// rates and the die speed.
+/// rates (or the consolidation's target inertial number, which scales its rate) and the die
+/// speed.
 pub fn at_speed(m: &mut EptMaterial, factor: f64) {
     let t = &mut m.test;
-    t.consolidation_strain_rate *= factor;
+    match t.consolidation_inertial_number.as_mut() {
+        Some(i) => *i *= factor,
+        None => t.consolidation_strain_rate = Some(t.consolidation_strain_rate.unwrap_or_else(default_rate) * factor),
+    }
     t.unconfined_strain_rate *= factor;
     t.die_speed *= factor;
 }
