@@ -42,6 +42,12 @@ pub(crate) enum Command {
     /// stress-strain plot and the specimen pictures. Stopped runs continue with the same
     /// command or `dem resume OUT`.
     Concrete(ConcreteArgs),
+    /// Calibrate contact parameters to measured bulk readings (a flow function, bulk
+    /// densities) through the virtual powder tester: a Latin hypercube, then batches of
+    /// expected-improvement proposals on a Kriging surrogate, until the fit is within the
+    /// measurement noise or the budget is spent; writes evaluations.csv, result.json,
+    /// report.md and PNGs. Stopped studies continue with the same command or `--resume DIR`.
+    Calibrate(CalibrateArgs),
     /// Coarse-grain snapshot files (particles and contacts CSV) into continuum fields (VTI, CSV,
     /// PNG profiles), as described by a TOML file. Every key and every dump row is checked
     /// before any work (exit 2 naming the file and key, or line and column); the output folders
@@ -90,6 +96,37 @@ pub(crate) struct EptArgs {
     /// for a calibration loop; progress and the log go to stderr.
     #[arg(long)]
     pub(crate) json: bool,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct CalibrateArgs {
+    /// The study file (TOML), e.g. examples/calibrate/study.toml (not with --resume).
+    #[arg(required_unless_present = "resume", conflicts_with = "resume")]
+    pub(crate) study: Option<PathBuf>,
+    /// Output folder, the record of the study (default: `<study name>_calibration`).
+    #[arg(long, conflicts_with = "resume")]
+    pub(crate) out: Option<PathBuf>,
+    /// Continue the study recorded in this folder (its copies of the study and material
+    /// files): finished evaluations are read back, stopped ones resume from their checkpoints.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) resume: Option<PathBuf>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    pub(crate) threads: Option<usize>,
+    /// No progress output.
+    #[arg(long, short)]
+    pub(crate) quiet: bool,
+    /// Print result.json as one JSON line on stdout; the log goes to stderr.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Check the study file and its material (every key, each parameter at both bounds) and
+    /// stop, running nothing.
+    #[arg(long)]
+    pub(crate) check: bool,
+    /// Write into a non-empty output folder that holds something else than a study of this
+    /// study file.
+    #[arg(long)]
+    pub(crate) force: bool,
 }
 
 #[derive(Args, Debug)]

@@ -9,6 +9,7 @@
 
 mod args;
 mod bench;
+mod calibrate_cmd;
 mod check_cmd;
 mod concrete_cmd;
 mod ept_cmd;
@@ -51,7 +52,10 @@ pub fn main_with(link: impl FnOnce()) -> ExitCode {
             | Command::Resume(ResumeArgs { quiet: true, .. })
             | Command::Concrete(args::ConcreteArgs { quiet: true, .. })
             | Command::Ept(args::EptArgs { quiet: true, .. })
+            | Command::Calibrate(args::CalibrateArgs { quiet: true, .. })
     );
+    // a study runs hundreds of tester runs: their stage lines stay out of its log (warnings stay)
+    let quiet = quiet || matches!(&cli.command, Command::Calibrate(_));
     let filter = std::env::var("RUST_LOG").unwrap_or_else(|_| if quiet { "warn".into() } else { "info".into() });
     let _ = tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::new(filter))
@@ -111,6 +115,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Ept(a) => cmd_ept(a),
+        Command::Calibrate(a) => calibrate_cmd::cmd_calibrate(a),
         Command::Concrete(a) => concrete_cmd::cmd_concrete(a),
         Command::Cg { config } => {
             // Bad input (a `dem_analysis::CgInputError` in the chain) becomes an `InputError`,
