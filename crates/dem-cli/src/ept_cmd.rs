@@ -295,16 +295,18 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
         if human {
             println!("rate check ({}): every stage speed halved", out.join("rate_check.csv").display());
             println!(
-                "{:>12} {:>12} {:>14} {:>8} {:>12} {:>12}",
-                "sigma_c/Pa", "sigma_u/Pa", "half speed/Pa", "change", "max I", "max I half"
+                "{:>12} {:>12} {:>14} {:>8} {:>10} {:>12} {:>12}",
+                "sigma_c/Pa", "sigma_u/Pa", "half speed/Pa", "change", "seed s.e.", "max I", "max I half"
             );
             for p in &rc.points {
+                let se = p.change_se.map_or("—".to_string(), |v| format!("{:.1}%", 100.0 * v));
                 println!(
-                    "{:>12.1} {:>12.1} {:>14.1} {:>7.1}% {:>12.2e} {:>12.2e}",
+                    "{:>12.1} {:>12.1} {:>14.1} {:>7.1}% {:>10} {:>12.2e} {:>12.2e}",
                     p.sigma_c,
                     p.sigma_u,
                     p.sigma_u_half,
                     100.0 * p.change,
+                    se,
                     p.max_inertial,
                     p.max_inertial_half
                 );

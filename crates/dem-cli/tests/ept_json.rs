@@ -48,8 +48,15 @@ fn json_line_holds_the_readings_of_the_files() {
     let rc = &v["rate_check"];
     assert_eq!(rc["points"].as_array().unwrap().len(), 2);
     assert!(rc["rate_independent"].is_boolean() && rc["quasi_static"].is_boolean());
+    // one seed: no standard error of the change (null in JSON, an empty CSV field)
+    assert!(rc["points"][0]["change_se"].is_null(), "{rc}");
     let rcsv = std::fs::read_to_string(out.join("rate_check.csv")).unwrap();
     assert_eq!(rcsv.lines().count(), 3);
+    assert!(
+        rcsv.starts_with("sigma_c_pa,sigma_u_pa,sigma_u_half_pa,change,change_se,"),
+        "{rcsv}"
+    );
+    assert_eq!(rcsv.lines().nth(1).unwrap().split(',').nth(4), Some(""), "{rcsv}");
     assert_eq!(v["elastic_flow_function"].as_array().unwrap().len(), 2);
     for f in [
         "rate_check.png",

@@ -4,7 +4,7 @@
 //! per σc, the mean σu over the seeds at both speeds, the relative change, and the largest
 //! inertial number of each sweep (`dem ept --rate-check`, into `OUT/half_speed/`).
 //!
-//! Files: `rate_check.png` (both flow functions), `rate_check.csv` (`sigma_c_pa, sigma_u_pa, sigma_u_half_pa, change, sigma_u_std_pa,
+//! Files: `rate_check.png` (both flow functions), `rate_check.csv` (`sigma_c_pa, sigma_u_pa, sigma_u_half_pa, change, change_se (empty with one seed), sigma_u_std_pa,
 //! sigma_u_half_std_pa, seeds, max_inertial, max_inertial_half`; change = σu_half/σu − 1) and
 //! `rate_check.json` (the same points, the bound `max_change` = 5 % of ept.md §5 and whether every
 //! point and every inertial number stayed within their bounds).
@@ -45,6 +45,10 @@ pub struct RatePoint {
     pub sigma_u_half: f64,
     /// σu_half / σu − 1 (−).
     pub change: f64,
+    /// Standard error of the change from the seeds: the sample s.d. over the seeds of the
+    /// per-seed change σu_half(seed)/σu(seed) − 1, over √seeds (−); none with one seed. A
+    /// change within about two of these is seed noise, not a rate effect.
+    pub change_se: Option<f64>,
     /// Sample standard deviation of σu over the seeds at full speed (Pa).
     pub sigma_u_std: f64,
     /// The same at half speed (Pa).
@@ -80,6 +84,26 @@ fn max_inertial(s: &Sweep, sigma_c: f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The standard error of the mean per-seed change at `sigma_c` (see [`RatePoint::change_se`]).
+fn paired_se(full: &Sweep, half: &Sweep, sigma_c: f64) -> Option<f64> {
+    let d: Vec<f64> = full
+        .runs
+        .iter()
+        .filter(|r| r.sigma_c == sigma_c)
+        .filter_map(|r| {
+            let h = half.runs.iter().find(|x| x.sigma_c == sigma_c && x.seed == r.seed)?;
+            Some(h.sigma_u / r.sigma_u - 1.0)
+        })
+        .collect();
+    if d.len() < 2 {
+        return None;
+    }
+    let n = d.len() as f64;
+    let m = d.iter().sum::<f64>() / n;
+    let se = (d.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+    se.is_finite().then_some(se)
+}
+
 /// Compares the sweep at full speed with the one at half speed.
 pub fn compare(full: &Sweep, half: &Sweep, max_inertial_number: f64) -> RateCheck {
     let points: Vec<RatePoint> = full
@@ -92,6 +116,7 @@ pub fn compare(full: &Sweep, half: &Sweep, max_inertial_number: f64) -> RateChec
                 sigma_u: f.sigma_u,
                 sigma_u_half: h.sigma_u,
                 change: h.sigma_u / f.sigma_u - 1.0,
+                change_se: paired_se(full, half, f.sigma_c),
                 sigma_u_std: f.sigma_u_std,
                 sigma_u_half_std: h.sigma_u_std,
                 seeds: f.n.min(h.n),
@@ -115,13 +140,22 @@ pub fn compare(full: &Sweep, half: &Sweep, max_inertial_number: f64) -> RateChec
 /// their seed spread) into `out`.
 pub fn write(rc: &RateCheck, full: &Sweep, half: &Sweep, out: &Path) -> anyhow::Result<()> {
     let mut csv = String::from(
-        "sigma_c_pa,sigma_u_pa,sigma_u_half_pa,change,sigma_u_std_pa,sigma_u_half_std_pa,seeds,max_inertial,max_inertial_half\n",
+        "sigma_c_pa,sigma_u_pa,sigma_u_half_pa,change,change_se,sigma_u_std_pa,sigma_u_half_std_pa,seeds,max_inertial,max_inertial_half\n",
     );
     for p in &rc.points {
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{}",
-            p.sigma_c, p.sigma_u, p.sigma_u_half, p.change, p.sigma_u_std, p.sigma_u_half_std, p.seeds, p.max_inertial, p.max_inertial_half
+            "{},{},{},{},{},{},{},{},{},{}",
+            p.sigma_c,
+            p.sigma_u,
+            p.sigma_u_half,
+            p.change,
+            p.change_se.map_or(String::new(), |v| v.to_string()),
+            p.sigma_u_std,
+            p.sigma_u_half_std,
+            p.seeds,
+            p.max_inertial,
+            p.max_inertial_half
         )?;
     }
     dem_io::write_atomic(&out.join("rate_check.csv"), csv.as_bytes())?;
