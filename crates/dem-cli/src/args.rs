@@ -22,7 +22,8 @@ pub(crate) enum Command {
         /// The scenario file (TOML).
         scenario: PathBuf,
     },
-    /// Continue a run from a checkpoint, bit for bit.
+    /// Continue a run from a checkpoint, bit for bit (or a sweep, a concrete test or a
+    /// calibration study from its folder).
     Resume(ResumeArgs),
     /// List every registered contact law, bond model and wall type with its parameters.
     Models {
@@ -176,7 +177,8 @@ pub(crate) struct RunArgs {
 pub(crate) struct ResumeArgs {
     /// The checkpoint file (`checkpoint.ckpt` in a run's output folder), a run's output folder
     /// (its `checkpoint.ckpt` is read), or the output folder of an interrupted `dem ept` sweep
-    /// (it holds `material.toml`): the sweep is continued.
+    /// (it holds `material.toml`): the sweep is continued; or a `dem calibrate` study folder
+    /// (it holds `study.toml`): the study is continued.
     pub(crate) checkpoint: PathBuf,
     /// Output folder (default: the checkpoint's folder).
     #[arg(long)]

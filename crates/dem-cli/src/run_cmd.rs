@@ -55,6 +55,19 @@ pub(crate) fn cmd_run(a: RunArgs) -> anyhow::Result<ExitCode> {
 }
 
 pub(crate) fn cmd_resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
+    // the folder of a calibration study (it holds a material.toml too: checked first)
+    if a.checkpoint.is_dir() && a.checkpoint.join(dem_lab::calibrate::driver::STUDY_FILE).is_file() {
+        return crate::calibrate_cmd::cmd_calibrate(crate::args::CalibrateArgs {
+            study: None,
+            out: None,
+            resume: Some(a.checkpoint.clone()),
+            threads: a.threads,
+            quiet: a.quiet,
+            json: false,
+            check: false,
+            force: false,
+        });
+    }
     // the folder of a powder-tester sweep: continue the sweep (finished runs are read back,
     // stopped ones resume from their checkpoints)
     if a.checkpoint.is_dir() && a.checkpoint.join("material.toml").is_file() {

@@ -1,6 +1,7 @@
 //! `dem calibrate` on a tiny powder tester (40 spheres, two σc, one seed per evaluation):
 //! `--check` runs nothing; SIGTERM at three points, each followed by `--resume DIR`, ends in the
-//! `result.json` and `evaluations.csv` of an uninterrupted study; `--json` prints the result.
+//! `result.json` and `evaluations.csv` of an uninterrupted study; `--json` prints the result;
+//! `dem resume DIR` on a study folder continues the study.
 #![allow(clippy::unwrap_used)]
 
 use std::os::unix::process::ExitStatusExt;
@@ -143,6 +144,18 @@ fn check_runs_nothing_and_a_killed_study_resumes_to_the_same_result() {
     assert_eq!(
         std::fs::read(out.join("evaluations.csv")).unwrap(),
         std::fs::read(full.join("evaluations.csv")).unwrap()
+    );
+    // `dem resume` on a study folder continues the study (a finished one: re-read, unchanged),
+    // not a powder-tester sweep of its material.toml
+    let o = dem().arg("resume").arg(&out).arg("-q").output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read(out.join("result.json")).unwrap(),
+        std::fs::read(full.join("result.json")).unwrap()
+    );
+    assert!(
+        !out.join("flow_function.csv").exists(),
+        "dem resume ran a sweep in the study folder"
     );
     std::fs::remove_dir_all(&d).ok();
 }
