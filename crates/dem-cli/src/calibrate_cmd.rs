@@ -9,8 +9,6 @@ use dem_lab::calibrate::{run_study, Evaluation, Study, StudyProgress, StudyState
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, AtomicUsize};
-use std::sync::Arc;
 
 /// Progress on stderr: a bar with the ETA over the budget on a terminal, and one line per
 /// evaluation and per batch.
@@ -47,13 +45,7 @@ impl StudyProgress for Lines {
 /// the study. SIGINT/SIGTERM stop it (every running sweep checkpoints; exit 128 + signal) and
 /// print the command that continues it.
 pub(crate) fn cmd_calibrate(a: CalibrateArgs) -> anyhow::Result<ExitCode> {
-    let stop = Arc::new(AtomicUsize::new(0));
-    let again = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&again))?;
-        signal_hook::flag::register(sig, Arc::clone(&again))?;
-        signal_hook::flag::register_usize(sig, Arc::clone(&stop), sig as usize)?;
-    }
+    let stop = crate::run_cmd::install_signals()?;
     set_threads(a.threads)?;
     let (study, out) = match (&a.resume, &a.study) {
         (Some(dir), _) => {

@@ -8,8 +8,6 @@ use dem_io::run::OutDirError;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, AtomicUsize};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Output-folder rule of the virtual tests (`dem ept`, `dem concrete`): a missing or empty
@@ -144,13 +142,7 @@ fn write_scenarios(m: &dem_lab::EptMaterial, dir: &Path) -> anyhow::Result<ExitC
 /// `OUT/runs/`) are read back, the rest computed; a folder holding a complete sweep of the
 /// material is re-read with nothing recomputed (exit 0).
 pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
-    let stop = Arc::new(AtomicUsize::new(0));
-    let again = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&again))?;
-        signal_hook::flag::register(sig, Arc::clone(&again))?;
-        signal_hook::flag::register_usize(sig, Arc::clone(&stop), sig as usize)?;
-    }
+    let stop = crate::run_cmd::install_signals()?;
     set_threads(a.threads)?;
     let text = std::fs::read_to_string(&a.material)
         .map_err(|e| InputError(format!("{}: cannot read the material file: {e}", a.material.display())))?;

@@ -142,8 +142,7 @@ fn synthetic_study(mat: fn(f64, f64, &str) -> String, budget: usize, std_factor:
         .filter(|r| r.sigma_c == sweep.runs[0].sigma_c)
         .map(|r| r.bulk_density)
         .collect();
-    let mean = rho.iter().sum::<f64>() / rho.len() as f64;
-    let sd = (rho.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (rho.len() as f64 - 1.0)).sqrt();
+    let (mean, sd) = dem_lab::ept::mean_std(&rho);
     writeln!(
         s,
         "[[measurement]]\nreading = \"fill_bulk_density\"\nvalue = {mean:e}\nstd = {:e}\n",

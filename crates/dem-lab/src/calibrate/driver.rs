@@ -21,11 +21,11 @@
 //! study gives the `result.json` of an uninterrupted one. A folder holding a finished study is
 //! re-read and its report rewritten, nothing recomputed.
 
-use super::method::{initial_design, propose, Predict, ReadingData, ReadingSurrogate, SURROGATE_SAMPLES};
+use super::method::{initial_design, propose, ReadingData, ReadingSurrogate, SURROGATE_SAMPLES};
 use super::outcome::{chi2_95, Evaluation, ParameterResult, StudyResult};
 use super::scaling::scale;
 use super::study::{Scale, StudyFile};
-use super::virtual_test::{objective, readings, stresses, BaseMaterial};
+use super::virtual_test::{objective, readings, BaseMaterial};
 use crate::ept::{run_sweep_until, SweepState};
 use anyhow::Context;
 use rayon::prelude::*;
@@ -66,7 +66,7 @@ pub trait StudyProgress: Sync {
 }
 
 /// A checked study, ready to run: the study file, its material and their texts.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Study {
     /// The study file.
     pub file: StudyFile,
@@ -88,7 +88,7 @@ impl Study {
         let base = BaseMaterial::parse(material_text, material_name)?;
         let src = dem_io::locate::Source::new(name, text);
         let seeds = file.seeds.clone();
-        let sc = stresses(&file.measurement, true, 1.0e4);
+        let sc = base.stresses(&file.measurement, true);
         for (i, p) in file.parameter.iter().enumerate() {
             for (k, v) in [("key", p.at_unit(0.5)), ("lower", p.lower), ("upper", p.upper)] {
                 if let Err(e) = base.at(std::slice::from_ref(p), &[v], &seeds, &sc) {
@@ -168,43 +168,34 @@ fn evaluate(study: &Study, out: &Path, index: usize, p: &Proposal, stop: &Atomic
     let f = &study.file;
     let params: Vec<f64> = f.parameter.iter().zip(&p.unit).map(|(q, &u)| q.at_unit(u)).collect();
     let dir = eval_dir(out, index);
-    let fail = |msg: String| Evaluation {
-        index,
-        batch: p.batch,
-        unit: p.unit.clone(),
-        params: params.clone(),
-        readings: Vec::new(),
-        objective: f64::NAN,
-        failure: Some(msg),
+    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let sc = study.base.stresses(&f.measurement, true);
+    // the fitted readings, or why there are none
+    let outcome: Result<Vec<_>, String> = match study.base.at(&f.parameter, &params, &f.seeds, &sc) {
+        Err(e) => Err(format!("{e:#}")),
+        Ok((_, m)) => match run_sweep_until(&m, Some(&dir), None, Some(stop)) {
+            Err(e) => Err(format!("{e:#}")),
+            Ok(s) if s.state != SweepState::Complete => return Ok(None),
+            Ok(s) => readings(&s, study.base.density(), &f.measurement, true).map_err(|e| format!("{e:#}")),
+        },
     };
-    let sc = stresses(&f.measurement, true, 1.0e4);
-    let e = match study.base.at(&f.parameter, &params, &f.seeds, &sc) {
-        Err(e) => fail(format!("{e:#}")),
-        Ok((_, m)) => {
-            std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-            match run_sweep_until(&m, Some(&dir), None, Some(stop)) {
-                Err(e) => fail(format!("{e:#}")),
-                Ok(s) if s.state != SweepState::Complete => return Ok(None),
-                Ok(s) => match readings(&s, study.base.density(), &f.measurement, true) {
-                    Err(e) => fail(format!("{e:#}")),
-                    Ok(r) => Evaluation {
-                        index,
-                        batch: p.batch,
-                        unit: p.unit.clone(),
-                        params: params.clone(),
-                        objective: objective(&r),
-                        readings: r,
-                        failure: None,
-                    },
-                },
-            }
-        }
-    };
-    if stop.load(Ordering::SeqCst) != 0 && e.failure.is_some() {
+    if stop.load(Ordering::SeqCst) != 0 && outcome.is_err() {
         // a failure while stopping may be the stop itself: leave it to the continuation
         return Ok(None);
     }
-    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let (readings, failure) = match outcome {
+        Ok(r) => (r, None),
+        Err(why) => (Vec::new(), Some(why)),
+    };
+    let e = Evaluation {
+        index,
+        batch: p.batch,
+        unit: p.unit.clone(),
+        params,
+        objective: if failure.is_some() { f64::NAN } else { objective(&readings) },
+        readings,
+        failure,
+    };
     write_json(&dir.join("evaluation.json"), &e)?;
     Ok(Some(e))
 }
@@ -289,36 +280,32 @@ pub fn run_study(
                 _ => todo.push(i),
             }
         }
-        if !todo.is_empty() {
-            let done: Vec<anyhow::Result<Option<Evaluation>>> = todo
-                .par_iter()
-                .map(|&i| {
-                    let r = evaluate(study, out, i, &proposals[i], stop);
-                    if let (Ok(Some(e)), Some(pr)) = (&r, progress) {
-                        pr.evaluation(e, false, budget);
-                    }
-                    r
-                })
-                .collect();
-            let mut stopped = false;
-            for r in done {
-                match r? {
-                    Some(e) => evals.push(e),
-                    None => stopped = true,
+        let done: Vec<anyhow::Result<Option<Evaluation>>> = todo
+            .par_iter()
+            .map(|&i| {
+                let r = evaluate(study, out, i, &proposals[i], stop);
+                if let (Ok(Some(e)), Some(pr)) = (&r, progress) {
+                    pr.evaluation(e, false, budget);
                 }
-            }
-            evals.sort_by_key(|e| e.index);
-            write_evaluations_csv(out, study, &evals)?;
-            let s = stop.load(Ordering::SeqCst);
-            if stopped || s != 0 {
-                // keep only the leading run of finished evaluations in order
-                return Ok(StudyState::Interrupted {
-                    signal: s,
-                    finished: evals.len(),
-                });
+                r
+            })
+            .collect();
+        let mut stopped = false;
+        for r in done {
+            match r? {
+                Some(e) => evals.push(e),
+                None => stopped = true,
             }
         }
+        evals.sort_by_key(|e| e.index);
         write_evaluations_csv(out, study, &evals)?;
+        let s = stop.load(Ordering::SeqCst);
+        if stopped || s != 0 {
+            return Ok(StudyState::Interrupted {
+                signal: s,
+                finished: evals.len(),
+            });
+        }
         let best = evals
             .iter()
             .map(|e| e.objective)
@@ -425,7 +412,7 @@ fn finish(
             best.index, best.objective
         ));
     }
-    let all_sc = stresses(&f.measurement, false, 1.0e4);
+    let all_sc = study.base.stresses(&f.measurement, false);
     let (_, cm) = study.base.at(&f.parameter, &best.params, &cseeds, &all_sc)?;
     let cdir = out.join("confirm");
     std::fs::create_dir_all(&cdir).with_context(|| format!("{}: cannot create", cdir.display()))?;

@@ -95,33 +95,6 @@ pub fn propose(x: &[Vec<f64>], j: &[f64], q: usize, seed: u64) -> anyhow::Result
     Ok(p)
 }
 
-/// A Kriging surrogate of ln(1 + J) over the unit cube.
-pub struct Surrogate {
-    gp: GaussianProcess<f64, ConstantMean, SquaredExponentialCorr>,
-}
-
-impl Surrogate {
-    /// Fitted to the evaluated points `x` and their objectives `j`.
-    pub fn fit(x: &[Vec<f64>], j: &[f64]) -> anyhow::Result<Self> {
-        let xd = matrix(x)?;
-        let y = Array1::from(surrogate_values(j));
-        let gp = Kriging::params()
-            .nugget(1e-6)
-            .fit(&Dataset::new(xd, y))
-            .map_err(|e| anyhow::anyhow!("calibration: the surrogate cannot be fitted: {e}"))?;
-        Ok(Self { gp })
-    }
-
-    /// Predicted J at the points `u` (unit cube).
-    pub fn predict(&self, u: &[Vec<f64>]) -> anyhow::Result<Vec<f64>> {
-        let p = self
-            .gp
-            .predict(&matrix(u)?)
-            .map_err(|e| anyhow::anyhow!("calibration: the surrogate cannot predict: {e}"))?;
-        Ok(p.iter().map(|v| v.exp_m1().max(0.0)).collect())
-    }
-}
-
 /// One fitted reading's surrogate and its place in the objective.
 struct ReadingModel {
     gp: GaussianProcess<f64, ConstantMean, SquaredExponentialCorr>,
@@ -196,24 +169,18 @@ impl ReadingSurrogate {
         }
         Ok(j)
     }
-}
-
-/// The predicted objective of a surrogate at points of the unit cube.
-pub trait Predict {
-    /// Predicted J at the points `u`.
-    fn predict_j(&self, u: &[Vec<f64>]) -> anyhow::Result<Vec<f64>>;
 
     /// The surrogate samples (unit cube) whose predicted J is at most `threshold`, from a
     /// Latin hypercube of `n` points seeded by `seed`.
-    fn acceptable(&self, dim: usize, n: usize, threshold: f64, seed: u64) -> anyhow::Result<Vec<Vec<f64>>> {
+    pub fn acceptable(&self, dim: usize, n: usize, threshold: f64, seed: u64) -> anyhow::Result<Vec<Vec<f64>>> {
         let u = rows(&Lhs::new(&unit_limits(dim)).with_rng(Xoshiro256Plus::seed_from_u64(seed)).sample(n));
-        let j = self.predict_j(&u)?;
+        let j = self.predict(&u)?;
         Ok(u.into_iter().zip(j).filter(|(_, j)| *j <= threshold).map(|(u, _)| u).collect())
     }
 
     /// Per parameter: the range of predicted ln(1 + J) along its bounds, the other parameters
     /// at `best` (unit cube).
-    fn sensitivity(&self, best: &[f64]) -> anyhow::Result<Vec<f64>> {
+    pub fn sensitivity(&self, best: &[f64]) -> anyhow::Result<Vec<f64>> {
         let mut out = Vec::new();
         for i in 0..best.len() {
             let line: Vec<Vec<f64>> = (0..=20)
@@ -223,23 +190,11 @@ pub trait Predict {
                     p
                 })
                 .collect();
-            let l: Vec<f64> = self.predict_j(&line)?.iter().map(|j| j.ln_1p()).collect();
+            let l: Vec<f64> = self.predict(&line)?.iter().map(|j| j.ln_1p()).collect();
             let (lo, hi) = l.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| (a.0.min(v), a.1.max(v)));
             out.push(hi - lo);
         }
         Ok(out)
-    }
-}
-
-impl Predict for Surrogate {
-    fn predict_j(&self, u: &[Vec<f64>]) -> anyhow::Result<Vec<f64>> {
-        self.predict(u)
-    }
-}
-
-impl Predict for ReadingSurrogate {
-    fn predict_j(&self, u: &[Vec<f64>]) -> anyhow::Result<Vec<f64>> {
-        self.predict(u)
     }
 }
 
@@ -284,8 +239,6 @@ mod tests {
         }
         let best = j.iter().copied().fold(f64::INFINITY, f64::min);
         assert!(best < 0.5, "best J {best}");
-        let s = Surrogate::fit(&x, &j).unwrap();
-        let acc = s.acceptable(2, 2000, best + 5.991, 1).unwrap();
         // the surrogate of the readings: two "readings" u0 and u1 measured at 0.3, 0.7 with s.d. 0.1
         let data: Vec<ReadingData> = [0.3, 0.7]
             .iter()
@@ -305,12 +258,7 @@ mod tests {
         for u in &racc {
             assert!(bowl(u) < 6.5, "{u:?} J = {}", bowl(u));
         }
-        assert!(!acc.is_empty());
-        // the acceptable set of J ≤ ~6 is the disc of radius ~0.245 around (0.3, 0.7)
-        for u in &acc {
-            assert!(bowl(u) < 12.0, "{u:?} J = {}", bowl(u));
-        }
-        let sens = s.sensitivity(&[0.3, 0.7]).unwrap();
+        let sens = r.sensitivity(&[0.3, 0.7]).unwrap();
         assert!(sens.iter().all(|v| *v > 1.0), "{sens:?}");
     }
 }

@@ -12,24 +12,26 @@
 
 use super::outcome::ReadingValue;
 use super::study::{Measurement, Parameter, ReadingKind};
-use crate::ept::{EptMaterial, Sweep};
+use crate::ept::{mean_std, EptMaterial, Sweep};
 use anyhow::{bail, Context};
 
 /// The base material of a study: the TOML tree of its file.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct BaseMaterial {
     tree: toml::Table,
     name: String,
+    material: EptMaterial,
 }
 
 impl BaseMaterial {
     /// Parses and checks the material file `text` (named `name` in errors).
     pub fn parse(text: &str, name: &str) -> anyhow::Result<Self> {
-        EptMaterial::from_str_named(text, name)?;
+        let material = EptMaterial::from_str_named(text, name)?;
         let tree: toml::Table = toml::from_str(text).with_context(|| format!("{name}: not TOML"))?;
         Ok(Self {
             tree,
             name: name.to_string(),
+            material,
         })
     }
 
@@ -61,28 +63,32 @@ impl BaseMaterial {
         Ok((text, m))
     }
 
-    /// The material's particle density (kg/m³).
-    pub fn density(&self) -> f64 {
-        self.tree
-            .get("particles")
-            .and_then(|p| p.get("density"))
-            .and_then(|d| d.as_float().or_else(|| d.as_integer().map(|i| i as f64)))
-            .unwrap_or(f64::NAN)
+    /// The material as its file gives it (before any parameter is set).
+    pub fn material(&self) -> &EptMaterial {
+        &self.material
     }
 
-    /// The number at a dotted key path, if there is one.
+    /// The particle density (kg/m³).
+    pub fn density(&self) -> f64 {
+        self.material.particles.density
+    }
+
+    /// The consolidation stresses (Pa) a sweep needs for `measurements` (see [`stresses`]),
+    /// the material's own first stress when no measurement has one.
+    pub fn stresses(&self, measurements: &[Measurement], fitted_only: bool) -> Vec<f64> {
+        let first = self.material.test.consolidation_stresses.first().copied().unwrap_or(f64::NAN);
+        stresses(measurements, fitted_only, first)
+    }
+
+    /// The number at a dotted key path of the material file, if there is one.
     pub fn number(&self, key: &str) -> Option<f64> {
-        let mut v: Option<&toml::Value> = None;
+        let (last, tables) = key.rsplit_once('.').map_or((key, ""), |(t, l)| (l, t));
         let mut t = &self.tree;
-        for (i, k) in key.split('.').enumerate() {
-            let x = t.get(k.trim())?;
-            if i + 1 == key.split('.').count() {
-                v = Some(x);
-            } else {
-                t = x.as_table()?;
-            }
+        for k in tables.split('.').filter(|k| !k.is_empty()) {
+            t = t.get(k.trim())?.as_table()?;
         }
-        v.and_then(|x| x.as_float().or_else(|| x.as_integer().map(|i| i as f64)))
+        let v = t.get(last.trim())?;
+        v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
     }
 }
 
@@ -110,8 +116,9 @@ fn set_number(t: &mut toml::Table, key: &str, v: f64) -> anyhow::Result<()> {
     bail!("`{key}`: an empty key path")
 }
 
-/// The consolidation stresses a sweep needs for `measurements` (sorted, distinct), those of
-/// the fitted ones only when `fitted_only`; the material's own first stress when none has one.
+/// The consolidation stresses (Pa) a sweep needs for `measurements` (sorted, distinct), those
+/// of the fitted ones only when `fitted_only`; `fallback` (the material's own first stress)
+/// when none has one.
 pub fn stresses(measurements: &[Measurement], fitted_only: bool, fallback: f64) -> Vec<f64> {
     let mut s: Vec<f64> = measurements
         .iter()
@@ -156,17 +163,11 @@ pub fn readings(sweep: &Sweep, density: f64, measurements: &[Measurement], fitte
         if vals.is_empty() {
             bail!("the sweep has no run for the reading {}", m.label());
         }
-        let n = vals.len() as f64;
-        let mean = vals.iter().sum::<f64>() / n;
-        let std = if vals.len() > 1 {
-            (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-        } else {
-            0.0
-        };
+        let (mean, std) = mean_std(&vals);
         if !(mean.is_finite() && std.is_finite()) {
             bail!("the reading {} is not finite ({mean})", m.label());
         }
-        let se = std / n.sqrt();
+        let se = std / (vals.len() as f64).sqrt();
         let s2 = m.std_dev().powi(2) + se * se;
         let term = if m.fit { m.weight * (mean - m.value).powi(2) / s2 } else { 0.0 };
         out.push(ReadingValue {

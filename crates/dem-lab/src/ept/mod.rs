@@ -95,5 +95,5 @@ pub use peak::SmoothedPeakPassed;
 pub use point::{read_run, run_point, write_program, PointOutcome, RunResult, PROGRAM_FILE};
 pub use program::{program, Program};
 pub use reading::{inertial_number, Reading, ReadingConfig};
-pub use sweep::{linear_fit, run_sweep, run_sweep_until, FlowPoint, LineProgress, Progress, Sweep, SweepState};
+pub use sweep::{linear_fit, mean_std, run_sweep, run_sweep_until, FlowPoint, LineProgress, Progress, Sweep, SweepState};
 pub use tester::Row;

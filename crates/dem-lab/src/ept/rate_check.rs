@@ -98,9 +98,7 @@ fn paired_se(full: &Sweep, half: &Sweep, sigma_c: f64) -> Option<f64> {
     if d.len() < 2 {
         return None;
     }
-    let n = d.len() as f64;
-    let m = d.iter().sum::<f64>() / n;
-    let se = (d.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+    let se = super::sweep::mean_std(&d).1 / (d.len() as f64).sqrt();
     se.is_finite().then_some(se)
 }
 

@@ -293,6 +293,21 @@ fn distinct_run_names(m: &EptMaterial) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The mean and the sample standard deviation (n − 1) of `v`; the s.d. is 0 for a single
+/// value, and both are NaN for none.
+pub fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let std = if v.len() > 1 {
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    } else if v.len() == 1 {
+        0.0
+    } else {
+        f64::NAN
+    };
+    (mean, std)
+}
+
 /// The flow function (a point per σc with at least one finished run, mean over its seeds in
 /// sweep order) and the fits.
 fn summarise(m: &EptMaterial, runs: Vec<RunResult>, state: SweepState, reused: usize, t0: Instant) -> Sweep {
@@ -302,13 +317,7 @@ fn summarise(m: &EptMaterial, runs: Vec<RunResult>, state: SweepState, reused: u
         if su.is_empty() {
             continue;
         }
-        let n = su.len() as f64;
-        let mean = su.iter().sum::<f64>() / n;
-        let std = if su.len() > 1 {
-            (su.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-        } else {
-            0.0
-        };
+        let (mean, std) = mean_std(&su);
         flow.push(FlowPoint {
             sigma_c: sc,
             sigma_u: mean,
