@@ -15,6 +15,7 @@
 
 pub mod body_force;
 pub mod bond;
+pub mod clump;
 pub mod damping;
 pub mod domain;
 pub mod guard;
