@@ -43,8 +43,9 @@ pub(crate) enum Command {
     /// stress-strain plot and the specimen pictures. Stopped runs continue with the same
     /// command or `dem resume OUT`.
     Concrete(ConcreteArgs),
-    /// Calibrate contact parameters to measured bulk readings (a flow function, bulk
-    /// densities) through the virtual powder tester: a Latin hypercube, then batches of
+    /// Calibrate contact or bond parameters to measured bulk readings (a flow function and bulk
+    /// densities through the virtual powder tester; UCS, σt, E and ν through the concrete
+    /// test): a Latin hypercube, then batches of
     /// expected-improvement proposals on a Kriging surrogate, until the fit is within the
     /// measurement noise or the budget is spent; writes evaluations.csv, result.json,
     /// report.md and PNGs. Stopped studies continue with the same command or `--resume DIR`.

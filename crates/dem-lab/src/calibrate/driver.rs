@@ -4,9 +4,9 @@
 //! |---|---|
 //! | `study.toml`, `material.toml` | copies of the study file and its material file |
 //! | `proposals.json` | every proposed point, in order, with its batch (written before it runs) |
-//! | `evals/eNNNN/` | the powder-tester sweep of evaluation NNNN (its runs, `flow_function.csv`, ...) and `evaluation.json` (parameters, readings, J) once finished |
+//! | `evals/eNNNN/` | the virtual test of evaluation NNNN: the powder-tester sweep (its runs, `flow_function.csv`, ...) or one concrete suite per seed (`seed_S/`, as `dem concrete --out` writes it); and `evaluation.json` (parameters, readings, J) once finished |
 //! | `evaluations.csv` | one row per finished evaluation: index, batch, parameters, J, the fitted readings, failure |
-//! | `confirm/` | the sweep of the best point with the confirmation seeds, at every σc of the measurements |
+//! | `confirm/` | the virtual test of the best point with the confirmation seeds, for every measurement (fitted or predicted) |
 //! | `result.json`, `report.md`, `*.png` | the result ([`super::outcome::StudyResult`]) and the report |
 //!
 //! The study proceeds in batches: the initial design (batch 0), then `batch` proposals at a
@@ -25,8 +25,7 @@ use super::method::{initial_design, propose, ReadingData, ReadingSurrogate, SURR
 use super::outcome::{chi2_95, Evaluation, ParameterResult, StudyResult};
 use super::scaling::scale;
 use super::study::{Scale, StudyFile};
-use super::virtual_test::{objective, readings, BaseMaterial};
-use crate::ept::{run_sweep_until, SweepState};
+use super::virtual_test::{objective, BaseMaterial};
 use anyhow::Context;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -85,13 +84,12 @@ impl Study {
     /// the study file's line and key.
     pub fn new(text: &str, name: &str, material_text: &str, material_name: &str) -> anyhow::Result<Self> {
         let file = StudyFile::parse(text, name)?;
-        let base = BaseMaterial::parse(material_text, material_name)?;
+        let base = BaseMaterial::parse(file.test, material_text, material_name)?;
         let src = dem_io::locate::Source::new(name, text);
         let seeds = file.seeds.clone();
-        let sc = base.stresses(&file.measurement, true);
         for (i, p) in file.parameter.iter().enumerate() {
             for (k, v) in [("key", p.at_unit(0.5)), ("lower", p.lower), ("upper", p.upper)] {
-                if let Err(e) = base.at(std::slice::from_ref(p), &[v], &seeds, &sc) {
+                if let Err(e) = base.at(std::slice::from_ref(p), &[v], &seeds, &file.measurement, true) {
                     let what = if k == "key" {
                         format!("`parameter[{i}].key` = \"{}\" is not a number the material file takes", p.key)
                     } else {
@@ -163,20 +161,20 @@ fn read_json<T: for<'a> Deserialize<'a>>(path: &Path) -> Option<T> {
     std::fs::read_to_string(path).ok().and_then(|t| serde_json::from_str(&t).ok())
 }
 
-/// Runs one evaluation (its sweep into its folder); `None` when a signal stopped it.
+/// Runs one evaluation (its virtual test into its folder); `None` when a signal stopped it.
 fn evaluate(study: &Study, out: &Path, index: usize, p: &Proposal, stop: &AtomicUsize) -> anyhow::Result<Option<Evaluation>> {
     let f = &study.file;
     let params: Vec<f64> = f.parameter.iter().zip(&p.unit).map(|(q, &u)| q.at_unit(u)).collect();
     let dir = eval_dir(out, index);
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    let sc = study.base.stresses(&f.measurement, true);
+    let base = &study.base;
     // the fitted readings, or why there are none
-    let outcome: Result<Vec<_>, String> = match study.base.at(&f.parameter, &params, &f.seeds, &sc) {
+    let outcome: Result<Vec<_>, String> = match base.at(&f.parameter, &params, &f.seeds, &f.measurement, true) {
         Err(e) => Err(format!("{e:#}")),
-        Ok((_, m)) => match run_sweep_until(&m, Some(&dir), None, Some(stop)) {
+        Ok(c) => match base.run(&c, &dir, stop) {
             Err(e) => Err(format!("{e:#}")),
-            Ok(s) if s.state != SweepState::Complete => return Ok(None),
-            Ok(s) => readings(&s, study.base.density(), &f.measurement, true).map_err(|e| format!("{e:#}")),
+            Ok(None) => return Ok(None),
+            Ok(Some(done)) => base.readings(&done, &f.measurement, true).map_err(|e| format!("{e:#}")),
         },
     };
     if stop.load(Ordering::SeqCst) != 0 && outcome.is_err() {
@@ -412,18 +410,16 @@ fn finish(
             best.index, best.objective
         ));
     }
-    let all_sc = study.base.stresses(&f.measurement, false);
-    let (_, cm) = study.base.at(&f.parameter, &best.params, &cseeds, &all_sc)?;
+    let cm = study.base.at(&f.parameter, &best.params, &cseeds, &f.measurement, false)?;
     let cdir = out.join("confirm");
     std::fs::create_dir_all(&cdir).with_context(|| format!("{}: cannot create", cdir.display()))?;
-    let cs = run_sweep_until(&cm, Some(&cdir), None, Some(stop)).context("the confirmation run")?;
-    if cs.state != SweepState::Complete {
+    let Some(cs) = study.base.run(&cm, &cdir, stop).context("the confirmation run")? else {
         return Ok(StudyState::Interrupted {
             signal: stop.load(Ordering::SeqCst),
             finished: evals.len(),
         });
-    }
-    let confirmation = readings(&cs, study.base.density(), &f.measurement, false)?;
+    };
+    let confirmation = study.base.readings(&cs, &f.measurement, false)?;
     let rel = |fit: bool| {
         let e: Vec<f64> = confirmation
             .iter()
@@ -437,7 +433,7 @@ fn finish(
         }
     };
     let result = StudyResult {
-        test: "ept".into(),
+        test: f.test.name().into(),
         stop: stop_reason.into(),
         evaluations: evals.len(),
         fitted_readings: n_fit,

@@ -1,7 +1,9 @@
-//! The report of a calibration study ([`write_report`]): `report.md` and four PNG plots, the
-//! flow function measured against calibrated ([`flow_function_canvas`]), the convergence of the
-//! objective ([`convergence_canvas`]), the pairwise scatter of the parameters with the acceptable
-//! set ([`pairs_canvas`]) and the sensitivity of J to each parameter ([`sensitivity_canvas`]).
+//! The report of a calibration study ([`write_report`]): `report.md` and its PNG plots, every
+//! reading of the confirmation as calibrated / measured ([`readings_canvas`], any virtual test),
+//! the flow function measured against calibrated ([`flow_function_canvas`], when there are σu
+//! readings), the convergence of the objective ([`convergence_canvas`]), the pairwise scatter of
+//! the parameters with the acceptable set ([`pairs_canvas`]) and the sensitivity of J to each
+//! parameter ([`sensitivity_canvas`]).
 //!
 //! The plots follow [`crate::plot`]: text in the font embedded in dem-analysis, titles, axis
 //! titles with units, legends beside the data, never over it. Values that are not finite (the
@@ -20,6 +22,10 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::fmt::Write as _;
 use std::ops::Range;
 use std::path::Path;
+
+#[path = "readings_plot.rs"]
+mod readings_plot;
+pub use readings_plot::{readings_canvas, READINGS_SIZE};
 
 /// Everything the report needs.
 pub struct ReportInput<'a> {
@@ -70,17 +76,24 @@ const GREY: RGBColor = RGBColor(110, 110, 110);
 const EVAL: RGBColor = RGBColor(40, 40, 40);
 const LIGHT: RGBColor = RGBColor(158, 202, 225);
 
-/// Writes report.md, flow_function.png, convergence.png, pairs.png, sensitivity.png into `dir`
+/// Whether the report has a flow-function plot: the confirmation has a σu reading.
+fn has_flow_function(result: &StudyResult) -> bool {
+    result.confirmation.iter().any(|r| r.reading == "sigma_u")
+}
+
+/// Writes report.md, readings.png, flow_function.png (only when the confirmation has σu
+/// readings, [`has_flow_function`]), convergence.png, pairs.png, sensitivity.png into `dir`
 /// (created if missing), each atomically.
 pub fn write_report(dir: &Path, r: &ReportInput<'_>) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the report folder", dir.display()))?;
     let n = r.result.parameters.len();
-    let pngs = [
-        ("flow_function.png", flow_function_canvas(r.result, FLOW_FUNCTION_SIZE)?),
-        ("convergence.png", convergence_canvas(r.result, r.evaluations, CONVERGENCE_SIZE)?),
-        ("pairs.png", pairs_canvas(r.result, r.evaluations, r.acceptable, pairs_size(n))?),
-        ("sensitivity.png", sensitivity_canvas(r.result, sensitivity_size(n))?),
-    ];
+    let mut pngs = vec![("readings.png", readings_canvas(r.result, READINGS_SIZE)?)];
+    if has_flow_function(r.result) {
+        pngs.push(("flow_function.png", flow_function_canvas(r.result, FLOW_FUNCTION_SIZE)?));
+    }
+    pngs.push(("convergence.png", convergence_canvas(r.result, r.evaluations, CONVERGENCE_SIZE)?));
+    pngs.push(("pairs.png", pairs_canvas(r.result, r.evaluations, r.acceptable, pairs_size(n))?));
+    pngs.push(("sensitivity.png", sensitivity_canvas(r.result, sensitivity_size(n))?));
     for (name, canvas) in pngs {
         dem_io::write_atomic(&dir.join(name), &canvas.png()?)?;
     }
@@ -104,7 +117,7 @@ fn text(a: &Area<'_>, s: &str, at: (i32, i32), h: HPos, size: u32, colour: RGBCo
 
 /// A marker of the scatter plots, drawn in pixels: a filled circle of a colour and radius, a
 /// hollow (white-filled) one, a filled square and a × of a half-side, the best point (a large
-/// red circle with a black rim).
+/// red circle with a black rim), a line sample 32 px long (for a legend row).
 #[derive(Clone, Copy)]
 enum Mark {
     Dot(RGBColor, u32),
@@ -112,6 +125,7 @@ enum Mark {
     Square(RGBColor, i32),
     Cross(RGBColor, i32),
     Best,
+    Line(RGBColor, Dash),
 }
 
 impl Mark {
@@ -131,6 +145,7 @@ impl Mark {
                 put(a, &Circle::new((x, y), 8, BEST.filled()))?;
                 put(a, &Circle::new((x, y), 8, BLACK.stroke_width(2)))
             }
+            Mark::Line(c, dash) => LineStyle::solid(c, 2).dashed(dash).draw(a, &[(x - 16, y), (x + 16, y)]),
         }
     }
 }
@@ -582,14 +597,27 @@ fn pct(v: f64) -> String {
     }
 }
 
-/// The plots section of report.md: each image with how to read it.
-const PLOTS_MD: &str = "## Plots
+/// The plots section of report.md: the readings plot, each image with how to read it.
+const READINGS_MD: &str = "## Plots
 
+![Readings](readings.png)
+
+Every reading of the confirmation, one per column, as calibrated / measured so that readings of different units share one axis: \
+black squares at 1 are the measurements, blue circles the calibrated model run with fresh seeds (filled where the reading was \
+fitted, hollow where it is predicted); bars are ± 1 s.d. divided by the measured value; a circle on the dashed line at 1 matches \
+its measurement.
+";
+
+/// The flow-function plot in report.md (ept studies, [`has_flow_function`]).
+const FLOW_FUNCTION_MD: &str = "
 ![Flow function](flow_function.png)
 
 σu against σc in kPa: black squares are the measurements, blue circles the calibrated model run with fresh seeds (filled where \
 the reading was fitted, hollow where it is predicted); bars are ± 1 s.d.
+";
 
+/// The other plots in report.md.
+const PLOTS_MD: &str = "
 ![Convergence](convergence.png)
 
 J of each evaluation on a log axis and the best so far: below the dashed noise level the fit is as close as the measurement \
@@ -613,6 +641,17 @@ the bulk readings (flow function, bulk densities), not for the particle-scale on
 | key | rule | calibrated | scaled |
 |---|---|---|---|
 ";
+
+/// The unit of a reading kind in report.md: Pa for the strengths and stresses (`sigma_u`, `ucs`,
+/// `sigma_t`, `youngs_modulus`), kg/m³ for the densities, − for the rest (strains, plasticity,
+/// `poisson_ratio`).
+fn unit(reading: &str) -> &'static str {
+    match reading {
+        "sigma_u" | "ucs" | "sigma_t" | "youngs_modulus" => "Pa",
+        "fill_bulk_density" | "bulk_density" => "kg/m³",
+        _ => "−",
+    }
+}
 
 /// The text of report.md.
 fn report_markdown(r: &ReportInput<'_>) -> anyhow::Result<String> {
@@ -651,11 +690,7 @@ fn report_markdown(r: &ReportInput<'_>) -> anyhow::Result<String> {
     md.push_str("| reading | unit | measured | calibrated | relative error | use |\n|---|---|---|---|---|---|\n");
     for c in &res.confirmation {
         let rel = pct((c.mean - c.measured).abs() / c.measured.abs());
-        let unit = match c.reading.as_str() {
-            "sigma_u" => "Pa",
-            "fill_bulk_density" | "bulk_density" => "kg/m³",
-            _ => "−",
-        };
+        let unit = unit(&c.reading);
         let (m, ms, y, ys) = (num(c.measured), num(c.measured_std), num(c.mean), num(c.std));
         let used = if c.fit { "fitted" } else { "predicted" };
         writeln!(md, "| `{}` | {unit} | {m} ± {ms} | {y} ± {ys} | {rel} | {used} |", c.label)?;
@@ -689,6 +724,10 @@ fn report_markdown(r: &ReportInput<'_>) -> anyhow::Result<String> {
         writeln!(md, "- evaluation {} (batch {}): {why}", e.index, e.batch)?;
     }
     md.push('\n');
+    md.push_str(READINGS_MD);
+    if has_flow_function(res) {
+        md.push_str(FLOW_FUNCTION_MD);
+    }
     md.push_str(PLOTS_MD);
     Ok(md)
 }

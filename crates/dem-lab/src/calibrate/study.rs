@@ -2,9 +2,10 @@
 //!
 //! ```toml
 //! description = "EPT example powder: pull-off force and adhesive stiffness"
-//! test = "ept"                      # the virtual test: the powder tester
+//! test = "ept"                      # the virtual test: "ept" (powder tester) or "concrete"
 //! material = "material.toml"        # its material file, relative to this file
-//! seeds = [1, 2]                    # seeds of every evaluation (replace test.seeds)
+//! seeds = [1, 2]                    # seeds of every evaluation (replace test.seeds;
+//!                                   # concrete: specimen.seed, one run per seed)
 //! confirm_seeds = [101, 102, 103]   # fresh seeds of the confirmation run (default: 3 new ones)
 //! seed = 1                          # the study's own seed (design and infill)
 //!
@@ -15,8 +16,9 @@
 //! scale = "log"                     # "linear" (default) or "log"
 //!
 //! [[measurement]]
-//! reading = "sigma_u"               # sigma_u, bulk_density, strain, bulk_plasticity (at sigma_c)
-//! sigma_c = 20.0e3                  # Pa                 or fill_bulk_density (no sigma_c)
+//! reading = "sigma_u"               # ept: sigma_u, bulk_density, strain, bulk_plasticity (at
+//! sigma_c = 20.0e3                  # sigma_c, Pa) or fill_bulk_density (no sigma_c); concrete:
+//!                                   # ucs, sigma_t, youngs_modulus, poisson_ratio (no sigma_c)
 //! value = 2300.0                    # Pa (the reading's unit)
 //! std = 230.0                       # measurement s.d.; default 10 % of |value|
 //! weight = 1.0                      # default 1
@@ -35,7 +37,8 @@
 //! path the material file does not take as a number (checked by setting it there); bounds that
 //! are not finite, not increasing, not positive on a log scale, or outside the law's valid range
 //! (the material is built at each bound); no measurement, or none fitted with a positive
-//! weight; a reading without the σc it needs or with one it does not take; a non-finite value
+//! weight; a reading of the other test; a reading without the σc it needs or with one it does
+//! not take; `[scaling]` in a concrete study; a non-finite value
 //! or a non-positive s.d.; a budget smaller than the initial design, an initial design smaller
 //! than parameters + 1, a batch of 0 or more than 64; empty or repeated seeds.
 
@@ -47,8 +50,40 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum TestKind {
-    /// The Edinburgh Powder Tester sweep (`dem ept`).
+    /// The Edinburgh Powder Tester sweep (`dem ept`); material: an EPT material file.
     Ept,
+    /// The bonded-concrete cylinder and Brazilian disc (`dem concrete`); material: a concrete
+    /// material file, whose `specimen.seed` each evaluation seed replaces.
+    Concrete,
+}
+
+impl TestKind {
+    /// The name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ept => "ept",
+            Self::Concrete => "concrete",
+        }
+    }
+
+    /// The readings this test gives, by file name.
+    pub fn readings(self) -> &'static [ReadingKind] {
+        match self {
+            Self::Ept => &[
+                ReadingKind::SigmaU,
+                ReadingKind::BulkDensity,
+                ReadingKind::Strain,
+                ReadingKind::BulkPlasticity,
+                ReadingKind::FillBulkDensity,
+            ],
+            Self::Concrete => &[
+                ReadingKind::Ucs,
+                ReadingKind::SigmaT,
+                ReadingKind::YoungsModulus,
+                ReadingKind::PoissonRatio,
+            ],
+        }
+    }
 }
 
 /// How a parameter is spaced between its bounds.
@@ -109,6 +144,16 @@ pub enum ReadingKind {
     BulkPlasticity,
     /// Bulk density of the settled fill, before consolidation (kg/m³).
     FillBulkDensity,
+    /// Concrete: uniaxial compressive strength, the peak platen stress of the cylinder (Pa).
+    Ucs,
+    /// Concrete: Brazilian splitting tensile strength 2 P_max/(π D t) of the disc (Pa); the
+    /// Eurocode 2 axial f_ctm is 0.9 of it (EN 1992-1-1 §3.1.2(8)).
+    SigmaT,
+    /// Concrete: the 10-40 % chord modulus of the stress against the gauge (mid-height) strain
+    /// of the cylinder (Pa).
+    YoungsModulus,
+    /// Concrete: Poisson's ratio of the cylinder over the same chord, −lateral/axial strain (−).
+    PoissonRatio,
 }
 
 impl ReadingKind {
@@ -120,12 +165,24 @@ impl ReadingKind {
             Self::Strain => "strain",
             Self::BulkPlasticity => "bulk_plasticity",
             Self::FillBulkDensity => "fill_bulk_density",
+            Self::Ucs => "ucs",
+            Self::SigmaT => "sigma_t",
+            Self::YoungsModulus => "youngs_modulus",
+            Self::PoissonRatio => "poisson_ratio",
         }
     }
 
     /// Whether the reading is taken at a consolidation stress.
     pub fn needs_sigma_c(self) -> bool {
-        !matches!(self, Self::FillBulkDensity)
+        matches!(self, Self::SigmaU | Self::BulkDensity | Self::Strain | Self::BulkPlasticity)
+    }
+
+    /// The test that gives the reading.
+    pub fn test(self) -> TestKind {
+        match self {
+            Self::Ucs | Self::SigmaT | Self::YoungsModulus | Self::PoissonRatio => TestKind::Concrete,
+            _ => TestKind::Ept,
+        }
     }
 }
 
@@ -325,6 +382,19 @@ impl StudyFile {
             );
         }
         for (i, m) in self.measurement.iter().enumerate() {
+            if m.reading.test() != self.test {
+                let allowed: Vec<&str> = self.test.readings().iter().map(|r| r.name()).collect();
+                return err(
+                    idx("measurement", i, "reading"),
+                    format!(
+                        "`measurement[{i}].reading` = \"{}\" is a reading of the {} test; allowed for test = \"{}\": {}",
+                        m.reading.name(),
+                        m.reading.test().name(),
+                        self.test.name(),
+                        allowed.join(", ")
+                    ),
+                );
+            }
             match (m.reading.needs_sigma_c(), m.sigma_c) {
                 (true, None) => {
                     return err(
@@ -419,6 +489,12 @@ impl StudyFile {
             }
         }
         if let Some(s) = &self.scaling {
+            if self.test == TestKind::Concrete {
+                return err(
+                    at_key(&["scaling"]),
+                    "`scaling` is given in a concrete study; allowed: only for test = \"ept\" (the rules of calibration.md §4 are those of adhesive contacts, not of bond strengths, whose specimen-size effect they do not cover)".into(),
+                );
+            }
             if !(s.factor.is_finite() && s.factor > 0.0) {
                 return err(
                     at_key(&["scaling", "factor"]),

@@ -1,7 +1,9 @@
 //! The virtual test of a study at one parameter vector: the material file with the free
-//! parameters set (by key path, in the TOML tree of the material), its seeds and consolidation
-//! stresses replaced by the study's, its contact dumps off (`test.pictures = false`); and the
-//! readings of the finished sweep beside the measurements (the objective's terms).
+//! parameters set (by key path, in the TOML tree of the material) and its seeds replaced by the
+//! study's; for the powder tester its consolidation stresses replaced by those of the
+//! measurements and its contact dumps off (`test.pictures = false`), for the concrete test see
+//! [`super::virtual_concrete`]; and the readings of the finished runs beside the measurements
+//! (the objective's terms).
 //!
 //! ## The objective
 //!
@@ -11,22 +13,58 @@
 //! the simulation adds to the measurement's; with one seed it is 0).
 
 use super::outcome::ReadingValue;
-use super::study::{Measurement, Parameter, ReadingKind};
-use crate::ept::{mean_std, EptMaterial, Sweep};
+use super::study::{Measurement, Parameter, ReadingKind, TestKind};
+use super::virtual_concrete::{self, SeedReadings};
+use crate::concrete::material::ConcreteMaterial;
+use crate::ept::{mean_std, run_sweep_until, EptMaterial, Sweep, SweepState};
 use anyhow::{bail, Context};
+use std::path::Path;
+use std::sync::atomic::AtomicUsize;
 
-/// The base material of a study: the TOML tree of its file.
+/// The parsed material: the powder tester's, or a checked concrete material (set up per seed
+/// by [`virtual_concrete::configure`]).
+#[derive(Debug)]
+enum Parsed {
+    Ept(Box<EptMaterial>),
+    Concrete,
+}
+
+/// The base material of a study: the TOML tree of its file and the material it gives.
 #[derive(Debug)]
 pub struct BaseMaterial {
     tree: toml::Table,
     name: String,
-    material: EptMaterial,
+    material: Parsed,
+}
+
+/// The virtual test at one parameter vector, ready to run.
+#[derive(Debug)]
+pub enum Configured {
+    /// A powder-tester sweep over the seeds and consolidation stresses.
+    Ept(Box<EptMaterial>),
+    /// One concrete suite per seed.
+    Concrete(Vec<(u64, ConcreteMaterial)>),
+}
+
+/// The finished virtual test.
+#[derive(Debug)]
+pub enum Finished {
+    /// The powder-tester sweep.
+    Ept(Sweep),
+    /// The readings of each seed's concrete suite.
+    Concrete(Vec<SeedReadings>),
 }
 
 impl BaseMaterial {
-    /// Parses and checks the material file `text` (named `name` in errors).
-    pub fn parse(text: &str, name: &str) -> anyhow::Result<Self> {
-        let material = EptMaterial::from_str_named(text, name)?;
+    /// Parses and checks the material file `text` of a `test` study (named `name` in errors).
+    pub fn parse(test: TestKind, text: &str, name: &str) -> anyhow::Result<Self> {
+        let material = match test {
+            TestKind::Ept => Parsed::Ept(Box::new(EptMaterial::from_str_named(text, name)?)),
+            TestKind::Concrete => {
+                ConcreteMaterial::from_str_named(text, name)?;
+                Parsed::Concrete
+            }
+        };
         let tree: toml::Table = toml::from_str(text).with_context(|| format!("{name}: not TOML"))?;
         Ok(Self {
             tree,
@@ -35,14 +73,29 @@ impl BaseMaterial {
         })
     }
 
-    /// The material with `values` at the keys of `params`, the seeds `seeds` and the
-    /// consolidation stresses `stresses` (Pa), as TOML text and checked (refused as the
-    /// material file itself would be, the message naming the parameters).
-    pub fn at(&self, params: &[Parameter], values: &[f64], seeds: &[u64], stresses: &[f64]) -> anyhow::Result<(String, EptMaterial)> {
+    /// The virtual test with `values` at the keys of `params` and the seeds `seeds`, for the
+    /// readings of `measurements` (the fitted ones only with `fitted_only`: the consolidation
+    /// stresses of the sweep, the concrete tests run); checked as the material file itself
+    /// would be, the message naming the parameters.
+    pub fn at(
+        &self,
+        params: &[Parameter],
+        values: &[f64],
+        seeds: &[u64],
+        measurements: &[Measurement],
+        fitted_only: bool,
+    ) -> anyhow::Result<Configured> {
         let mut t = self.tree.clone();
         for (p, &v) in params.iter().zip(values) {
             set_number(&mut t, &p.key, v)?;
         }
+        let what: Vec<String> = params.iter().zip(values).map(|(p, v)| format!("{} = {v:e}", p.key)).collect();
+        let what = format!("{} with {}", self.name, what.join(", "));
+        if let Parsed::Concrete = self.material {
+            let tests = virtual_concrete::tests_for(measurements, fitted_only);
+            return Ok(Configured::Concrete(virtual_concrete::configure(&t, seeds, &tests, &what)?));
+        }
+        let stresses = self.stresses(measurements, fitted_only);
         let test = t
             .entry("test")
             .or_insert_with(|| toml::Value::Table(toml::Table::new()))
@@ -58,26 +111,31 @@ impl BaseMaterial {
         );
         test.insert("pictures".into(), toml::Value::Boolean(false));
         let text = toml::to_string(&t).context("the material of an evaluation")?;
-        let what: Vec<String> = params.iter().zip(values).map(|(p, v)| format!("{} = {v:e}", p.key)).collect();
-        let m = EptMaterial::from_str_named(&text, &format!("{} with {}", self.name, what.join(", ")))?;
-        Ok((text, m))
+        Ok(Configured::Ept(Box::new(EptMaterial::from_str_named(&text, &what)?)))
     }
 
-    /// The material as its file gives it (before any parameter is set).
-    pub fn material(&self) -> &EptMaterial {
-        &self.material
-    }
-
-    /// The particle density (kg/m³).
-    pub fn density(&self) -> f64 {
-        self.material.particles.density
+    /// Runs (or continues, or reads back) the configured test in `dir`; `None` when a signal
+    /// stopped it (its checkpoints are kept).
+    pub fn run(&self, c: &Configured, dir: &Path, stop: &AtomicUsize) -> anyhow::Result<Option<Finished>> {
+        match c {
+            Configured::Ept(m) => {
+                let s = run_sweep_until(m, Some(dir), None, Some(stop))?;
+                Ok((s.state == SweepState::Complete).then_some(Finished::Ept(s)))
+            }
+            Configured::Concrete(runs) => Ok(virtual_concrete::run(runs, dir, stop)?.map(Finished::Concrete)),
+        }
     }
 
     /// The consolidation stresses (Pa) a sweep needs for `measurements` (see [`stresses`]),
-    /// the material's own first stress when no measurement has one.
+    /// the material's own first stress when no measurement has one (empty for concrete).
     pub fn stresses(&self, measurements: &[Measurement], fitted_only: bool) -> Vec<f64> {
-        let first = self.material.test.consolidation_stresses.first().copied().unwrap_or(f64::NAN);
-        stresses(measurements, fitted_only, first)
+        match &self.material {
+            Parsed::Ept(m) => {
+                let first = m.test.consolidation_stresses.first().copied().unwrap_or(f64::NAN);
+                stresses(measurements, fitted_only, first)
+            }
+            Parsed::Concrete => Vec::new(),
+        }
     }
 
     /// The number at a dotted key path of the material file, if there is one.
@@ -89,6 +147,22 @@ impl BaseMaterial {
         }
         let v = t.get(last.trim())?;
         v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
+    }
+
+    /// The readings of a finished test beside `measurements` (see [`readings`]).
+    pub fn readings(&self, f: &Finished, measurements: &[Measurement], fitted_only: bool) -> anyhow::Result<Vec<ReadingValue>> {
+        match f {
+            Finished::Ept(s) => {
+                let density = match &self.material {
+                    Parsed::Ept(m) => m.particles.density,
+                    Parsed::Concrete => f64::NAN,
+                };
+                readings(measurements, fitted_only, |m| sweep_values(s, density, m))
+            }
+            Finished::Concrete(runs) => readings(measurements, fitted_only, |m| {
+                runs.iter().filter_map(|r| r.get(m.reading)).collect()
+            }),
+        }
     }
 }
 
@@ -133,35 +207,45 @@ pub fn stresses(measurements: &[Measurement], fitted_only: bool, fallback: f64) 
     s
 }
 
-/// The readings of a finished sweep beside `measurements` (those fitted, or all with
-/// `fitted_only` false), with each fitted reading's term of J; a reading the sweep lacks (no
-/// run at its σc) or that is not finite is an error.
-pub fn readings(sweep: &Sweep, density: f64, measurements: &[Measurement], fitted_only: bool) -> anyhow::Result<Vec<ReadingValue>> {
+/// The values of a sweep (one per seed) for measurement `m`.
+fn sweep_values(sweep: &Sweep, density: f64, m: &Measurement) -> Vec<f64> {
+    match m.reading {
+        ReadingKind::FillBulkDensity => {
+            // every σc of a seed continues the same fill: one value per seed
+            let first = sweep.runs.iter().map(|r| r.sigma_c).fold(f64::INFINITY, f64::min);
+            sweep.runs.iter().filter(|r| r.sigma_c == first).map(|r| r.bulk_density).collect()
+        }
+        k => {
+            let sc = m.sigma_c.unwrap_or(f64::NAN);
+            sweep
+                .runs
+                .iter()
+                .filter(|r| (r.sigma_c - sc).abs() <= 1e-9 * sc.abs())
+                .filter_map(|r| match k {
+                    ReadingKind::SigmaU => Some(r.sigma_u),
+                    ReadingKind::BulkDensity => Some(density * (1.0 - r.porosity_consolidated)),
+                    ReadingKind::Strain => Some(r.strain_consolidated),
+                    ReadingKind::BulkPlasticity => Some(r.bulk_plasticity),
+                    _ => None,
+                })
+                .collect()
+        }
+    }
+}
+
+/// The readings beside `measurements` (those fitted, or all with `fitted_only` false), each
+/// from the values over the seeds that `values` gives, with each fitted reading's term of J;
+/// a reading without values (no run gave it) or that is not finite is an error.
+pub fn readings(
+    measurements: &[Measurement],
+    fitted_only: bool,
+    values: impl Fn(&Measurement) -> Vec<f64>,
+) -> anyhow::Result<Vec<ReadingValue>> {
     let mut out = Vec::new();
     for m in measurements.iter().filter(|m| m.fit || !fitted_only) {
-        let vals: Vec<f64> = match m.reading {
-            ReadingKind::FillBulkDensity => {
-                // every σc of a seed continues the same fill: one value per seed
-                let first = sweep.runs.iter().map(|r| r.sigma_c).fold(f64::INFINITY, f64::min);
-                sweep.runs.iter().filter(|r| r.sigma_c == first).map(|r| r.bulk_density).collect()
-            }
-            k => {
-                let sc = m.sigma_c.unwrap_or(f64::NAN);
-                sweep
-                    .runs
-                    .iter()
-                    .filter(|r| (r.sigma_c - sc).abs() <= 1e-9 * sc.abs())
-                    .map(|r| match k {
-                        ReadingKind::SigmaU => r.sigma_u,
-                        ReadingKind::BulkDensity => density * (1.0 - r.porosity_consolidated),
-                        ReadingKind::Strain => r.strain_consolidated,
-                        _ => r.bulk_plasticity,
-                    })
-                    .collect()
-            }
-        };
+        let vals = values(m);
         if vals.is_empty() {
-            bail!("the sweep has no run for the reading {}", m.label());
+            bail!("the virtual test has no run for the reading {}", m.label());
         }
         let (mean, std) = mean_std(&vals);
         if !(mean.is_finite() && std.is_finite()) {
