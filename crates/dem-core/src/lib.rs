@@ -46,7 +46,7 @@ pub use material::Material;
 pub use nalgebra::{UnitQuaternion, Vector3};
 pub use particles::Particles;
 pub use scatter::{first_pairs, ForceSink, NO_PAIR};
-pub use simulation::{LostParticles, LostPolicy, Simulation, SimulationBuilder};
+pub use simulation::{Clump, ClumpId, LostParticles, LostPolicy, Simulation, SimulationBuilder};
 pub use stage::{ActionContext, Readings, StageAction, StageClock, StageCondition, StageConditionConfig};
 pub use timers::{Phase, Timers};
 pub use wall::{Wall, WallConfig, WallLoad, WallPoint};

@@ -4,6 +4,9 @@ use crate::Vec3;
 use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};
 
+/// Owner value of a particle that belongs to no clump (a free sphere), in [`Particles::clump`].
+pub const NO_CLUMP: u32 = u32::MAX;
+
 /// Spheres as structure-of-arrays. Index `k` of every array is the same particle; indices change
 /// when particles are re-sorted for locality at neighbour rebuilds, `id` never does.
 ///
@@ -40,6 +43,18 @@ pub struct Particles {
     pub id: Vec<u64>,
     /// Coordination number of the last force pass (contacts with positive overlap, walls excluded).
     pub coordination: Vec<u32>,
+    /// Owning clump of each particle: the clump's index in
+    /// [`Simulation::clumps`](crate::Simulation::clumps), or [`NO_CLUMP`] for a free sphere.
+    /// A clump member is never integrated as a sphere: it carries the clump mass `M` (kg) in
+    /// `mass` (for the effective mass of contact damping, clumps.md §4.2), zero `inv_mass` and
+    /// `inv_inertia`, and its position, velocity, angular velocity and orientation are set from
+    /// the clump's rigid-body state after every drift. Empty in data written before clumps
+    /// existed (read as "no clumps").
+    #[serde(default)]
+    pub clump: Vec<u32>,
+    /// Index of each clump member in its template's member list (0 for free spheres).
+    #[serde(default)]
+    pub member: Vec<u16>,
 }
 
 impl Particles {
@@ -75,11 +90,16 @@ impl Particles {
         self.material.push(material);
         self.id.push(id);
         self.coordination.push(0);
+        if self.clump.len() + 1 == self.pos.len() {
+            self.clump.push(NO_CLUMP);
+            self.member.push(0);
+        }
         self.n_local = self.pos.len();
     }
 
     /// Reorders every array so that new index `k` holds old particle `perm[k]`.
     pub fn permute(&mut self, perm: &[u32]) {
+        let n = self.pos.len();
         fn apply<T: Clone>(v: &mut Vec<T>, perm: &[u32]) {
             let out: Vec<T> = perm.iter().map(|&k| v[k as usize].clone()).collect();
             *v = out;
@@ -97,6 +117,16 @@ impl Particles {
         apply(&mut self.material, perm);
         apply(&mut self.id, perm);
         apply(&mut self.coordination, perm);
+        // owner arrays travel with the particles (absent in data written before clumps)
+        if self.clump.len() == n && self.member.len() == n {
+            apply(&mut self.clump, perm);
+            apply(&mut self.member, perm);
+        }
+    }
+
+    /// True when particle `k` is a clump member (see [`clump`](Self::clump)).
+    pub fn is_member(&self, k: usize) -> bool {
+        self.clump.get(k).is_some_and(|&c| c != NO_CLUMP)
     }
 
     /// Index of each id: `map[id] = index` is not stored; this returns a sorted (id, index) list.
@@ -111,10 +141,16 @@ impl Particles {
         self.id.iter().position(|&x| x == id)
     }
 
-    /// Total translational plus rotational kinetic energy (J).
+    /// Total translational plus rotational kinetic energy (J) of the spheres as stored. Clump
+    /// members are not counted (they carry the clump mass; use
+    /// [`Simulation::kinetic_energy`](crate::Simulation::kinetic_energy), which counts each
+    /// clump once).
     pub fn kinetic_energy(&self) -> f64 {
         let mut e = 0.0;
         for k in 0..self.len() {
+            if self.is_member(k) {
+                continue;
+            }
             e += 0.5 * self.mass[k] * self.vel[k].norm_squared();
             if self.inv_inertia[k] > 0.0 {
                 e += 0.5 * self.omega[k].norm_squared() / self.inv_inertia[k];

@@ -2,16 +2,18 @@
 
 mod access;
 mod builder;
+mod clumps;
 mod diagnose;
 mod lost;
 mod snapshot;
 pub use builder::SimulationBuilder;
+pub use clumps::{Clump, ClumpId};
 pub use snapshot::{LawSnapshot, NeighbourSnapshot};
 
 use crate::law::{ContactModel, Kin, PairInput, PairOut, PosRad, WallOut};
 use crate::material::Material;
 use crate::neighbour::CellGrid;
-use crate::particles::Particles;
+use crate::particles::{Particles, NO_CLUMP};
 use crate::store::{ContactStore, Key};
 use crate::timers::{Phase, Timers};
 use crate::wall::{Wall, WallLoad, WallPoint};
@@ -110,6 +112,12 @@ pub struct Simulation {
     max_step_fraction: f64,
     /// The largest overlap at build (ids, overlap / smaller radius), for blow-up reports.
     initial_overlap: Option<(u64, u64, f64)>,
+    /// Rigid clumps (see the `clumps` module), indexed by [`ClumpId`].
+    clumps: Vec<Clump>,
+    /// Clump → members map: clump c's members (particle indices, template order) are
+    /// `clump_members[clump_start[c]..clump_start[c + 1]]`; rebuilt after every re-sort.
+    clump_start: Vec<u32>,
+    clump_members: Vec<u32>,
 }
 
 /// What a simulation does with particles found outside a non-periodic axis of its box at a
@@ -179,16 +187,20 @@ impl Simulation {
 
     /// One velocity-Verlet step, as a fixed pipeline of timed stages:
     ///
-    /// 1. half-kick v and ω with last step's forces, drift x, rotate orientations;
+    /// 1. half-kick v and ω with last step's forces, drift x, rotate orientations; clumps:
+    ///    half-kick and drift each body, then place its members (they are skipped as spheres);
     /// 2. walls advance (controllers read last step's wall loads);
     /// 3. neighbour rebuild when 2·max|Δx| > skin or max|Δx| + wall motion > skin;
     /// 4. gather: packed copies of positions and velocities, accumulators reset to gravity;
     /// 5. pair forces, one monomorphic pass per law, added to both particles in pair-list order
     ///    (no atomics, same bits for any thread count; see the `scatter` module);
     /// 6. particle-wall forces, added in a fixed order;
-    /// 7. second half-kick.
+    /// 7. second half-kick (clumps: after the reduction of their members' forces).
     pub fn step(&mut self) -> anyhow::Result<()> {
         let dt = self.dt;
+        if self.particles.clump.len() != self.particles.len() {
+            self.ensure_clump_arrays()?;
+        }
         // 1. half-kick + drift
         let t0 = Instant::now();
         let (max_d2, bad) = {
@@ -207,8 +219,12 @@ impl Simulation {
                 .zip(p.inv_inertia.par_iter())
                 .zip(xb.par_iter())
                 .zip(p.radius.par_iter())
+                .zip(p.clump.par_iter())
                 .with_min_len(1024)
-                .map(|(((((((((x, v), w), q), f), t), im), ii), x0), r)| {
+                .map(|((((((((((x, v), w), q), f), t), im), ii), x0), r), c)| {
+                    if *c != NO_CLUMP {
+                        return (0.0, false); // a clump member: placed from its body below
+                    }
                     *v += f * (0.5 * dt * im);
                     *w += t * (0.5 * dt * ii);
                     let dx = *v * dt;
@@ -222,6 +238,12 @@ impl Simulation {
                     ((*x - x0).norm_squared(), !ok)
                 })
                 .reduce(|| (0.0, false), |a, b| (a.0.max(b.0), a.1 | b.1))
+        };
+        let (max_d2, bad) = if self.clumps.is_empty() {
+            (max_d2, bad)
+        } else {
+            let (d2, b) = self.drift_clumps();
+            (max_d2.max(d2), bad | b)
         };
         self.timers.add(Phase::Integrate, t0);
         if bad {
@@ -267,6 +289,7 @@ impl Simulation {
                 })
                 .reduce(|| false, |a, b| a | b)
         };
+        let bad = if self.clumps.is_empty() { bad } else { self.kick_clumps() | bad };
         self.timers.add(Phase::Integrate, t0);
         if bad {
             return Err(self.diagnose_blow_up().into());
@@ -304,6 +327,9 @@ impl Simulation {
                     s.t = Vec3::zeros();
                     s.z = 0;
                 });
+        }
+        if !self.clumps.is_empty() {
+            self.clear_member_gravity();
         }
         self.timers.add(Phase::Gather, t0);
 
@@ -420,6 +446,9 @@ impl Simulation {
             }
             self.timers.add(Phase::Bond, t0);
         }
+        if !self.clumps.is_empty() {
+            self.reduce_clumps();
+        }
         Ok(())
     }
 
@@ -429,10 +458,13 @@ impl Simulation {
     pub fn rebuild(&mut self) -> anyhow::Result<()> {
         self.timers.rebuilds += 1;
         self.force_rebuild = false;
+        self.ensure_clump_arrays()?;
         for x in self.particles.pos.iter_mut() {
             self.domain.wrap(x);
         }
+        self.wrap_clumps();
         self.handle_lost()?;
+        self.index_clumps(true)?;
         let n = self.particles.len();
         // radii may have changed since the last build (growth, insertion, removal)
         self.r_max = self.particles.radius.iter().copied().fold(0.0, f64::max);
@@ -442,6 +474,7 @@ impl Simulation {
             let perm = grid.sort_permutation(&self.particles.pos);
             if perm.iter().enumerate().any(|(k, &p)| k as u32 != p) {
                 self.particles.permute(&perm);
+                self.index_clumps(false)?;
             }
         }
         let p = &self.particles;
@@ -456,6 +489,10 @@ impl Simulation {
             .with_min_len(4096)
             .map(|pr| {
                 let (i, j) = (pr[0] as usize, pr[1] as usize);
+                // members of one clump never interact (clumps.md §5)
+                if p.clump[i] != NO_CLUMP && p.clump[i] == p.clump[j] {
+                    return NO_LAW;
+                }
                 if !self.excluded.is_empty() && self.excluded.contains(&(p.id[i], p.id[j])) {
                     return NO_LAW;
                 }
@@ -578,8 +615,11 @@ impl Simulation {
         if p.is_empty() {
             return Ok(());
         }
+        self.ensure_clump_arrays()?;
         let nm = self.materials.len();
         let mut seen: std::collections::HashSet<u64> = self.particles.id.iter().copied().collect();
+        // ids once given to clump members are never reused
+        seen.extend(self.clumps.iter().flat_map(|c| c.member_ids().iter().copied()));
         for k in 0..p.len() {
             let r = p.radius[k];
             if !(r > 0.0 && r.is_finite()) {
@@ -621,6 +661,9 @@ impl Simulation {
         q.id.extend_from_slice(&p.id);
         q.coordination.extend_from_slice(&p.coordination);
         q.n_local = q.pos.len();
+        // added particles are free spheres
+        q.clump.resize(q.n_local, NO_CLUMP);
+        q.member.resize(q.n_local, 0);
         for w in self.walls.iter_mut() {
             w.prepare(self.skin, self.dt);
         }
@@ -697,9 +740,23 @@ impl Simulation {
         out
     }
 
-    /// Gravitational potential energy Σ −m g·x (J), relative to the origin.
+    /// Gravitational potential energy Σ −m g·x (J), relative to the origin; a clump counts
+    /// once, with its mass at its centre of mass.
     pub fn potential_energy(&self) -> f64 {
         let p = &self.particles;
-        (0..p.len()).map(|k| -p.mass[k] * self.gravity.dot(&p.pos[k])).sum()
+        let e: f64 = (0..p.len())
+            .filter(|&k| !p.is_member(k))
+            .map(|k| -p.mass[k] * self.gravity.dot(&p.pos[k]))
+            .sum();
+        if self.clumps.is_empty() {
+            return e;
+        }
+        let c: f64 = self
+            .clumps
+            .iter()
+            .filter(|c| c.is_alive())
+            .map(|c| -c.body().mass() * self.gravity.dot(&c.body().x))
+            .sum();
+        e + c
     }
 }

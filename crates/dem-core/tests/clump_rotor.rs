@@ -297,12 +297,19 @@ proptest! {
         prop_assert!((b.q.coords - b0.q.coords).norm() <= 1e-12);
         prop_assert!((b.l_body - b0.l_body).norm() <= 1e-12 * lnorm);
         prop_assert!((b.x - b0.x).norm() <= 1e-12 * (1.0 + dt));
-        // n steps forward and back, through the standalone flow.
+        // n steps forward and back, through the standalone flow, at a step that turns each body
+        // axis by at most 0.05 rad (the accuracy bound of clumps.md §6): at large |ω| dt the
+        // split map is no longer close to the integrable top and round-off grows exponentially
+        let w_max = (0..3).map(|i| (b0.l_body[i] / inertia[i]).abs()).fold(0.0, f64::max);
+        let h = dt / w_max.max(1e-12);
         let (mut qq, mut l) = (b0.q, b0.l_body);
-        for _ in 0..n { (qq, l) = free_rotor(qq, l, inertia, dt); }
-        for _ in 0..n { (qq, l) = free_rotor(qq, l, inertia, -dt); }
-        prop_assert!((qq.coords - b0.q.coords).norm() <= 1e-11);
-        prop_assert!((l - b0.l_body).norm() <= 1e-11 * lnorm);
+        for _ in 0..n { (qq, l) = free_rotor(qq, l, inertia, h); }
+        for _ in 0..n { (qq, l) = free_rotor(qq, l, inertia, -h); }
+        // round-off grows with the steps; a scheme that is not reversible would be off by
+        // O((|ω| h)²) ≈ 1e-3 here
+        let tol = 1e-12 * n as f64;
+        prop_assert!((qq.coords - b0.q.coords).norm() <= tol, "q off by {:e}, tolerance {tol:e}", (qq.coords - b0.q.coords).norm());
+        prop_assert!((l - b0.l_body).norm() <= tol * lnorm, "L off by {:e}", (l - b0.l_body).norm() / lnorm);
     }
 
     #[test]

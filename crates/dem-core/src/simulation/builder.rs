@@ -26,7 +26,11 @@ pub struct SimulationBuilder {
     sort_particles: bool,
     hooks: Vec<Box<dyn crate::hook::ForceHook>>,
     excluded: std::collections::BTreeSet<Key>,
+    clumps: Vec<PendingClump>,
 }
+
+/// A clump to add at build: template, material, x (m), q, v (m/s), ω (rad/s).
+struct PendingClump(crate::clump::ClumpTemplate, u16, Vec3, nalgebra::UnitQuaternion<f64>, Vec3, Vec3);
 
 impl SimulationBuilder {
     /// A builder for the box `domain`, no gravity, skin 10 % of the mean diameter.
@@ -46,7 +50,26 @@ impl SimulationBuilder {
             sort_particles: true,
             hooks: Vec::new(),
             excluded: Default::default(),
+            clumps: Vec::new(),
         }
+    }
+
+    /// Adds a rigid clump of `template`, built with the simulation: as
+    /// [`Simulation::add_clump`] (arguments, units and ids alike: member ids follow every
+    /// particle id of the builder), but before the default time step and the skin are chosen,
+    /// so both account for the members (clumps.md §6). Clumps are numbered in the order of
+    /// these calls, starting at 0; the material index is checked by [`build`](Self::build).
+    pub fn add_clump(
+        &mut self,
+        template: &crate::clump::ClumpTemplate,
+        material: u16,
+        x: Vec3,
+        q: nalgebra::UnitQuaternion<f64>,
+        v: Vec3,
+        omega_world: Vec3,
+    ) -> super::ClumpId {
+        self.clumps.push(PendingClump(template.clone(), material, x, q, v, omega_world));
+        super::ClumpId((self.clumps.len() - 1) as u32)
     }
 
     /// Adds a force hook (a bond model, a body force); applied from the first force pass on.
@@ -154,7 +177,7 @@ impl SimulationBuilder {
     }
 
     /// Validates everything and builds the simulation (with its first neighbour list and forces).
-    pub fn build(self) -> anyhow::Result<Simulation> {
+    pub fn build(mut self) -> anyhow::Result<Simulation> {
         self.domain.validate()?;
         if self.materials.is_empty() {
             bail!("no materials defined");
@@ -163,6 +186,10 @@ impl SimulationBuilder {
             m.validate()?;
         }
         let nm = self.materials.len();
+        let mut clumps = Vec::new();
+        for PendingClump(t, m, x, q, v, w) in std::mem::take(&mut self.clumps) {
+            super::clumps::push_clump(&mut self.particles, &mut clumps, nm, &t, m, x, q, v, w)?;
+        }
         let p = &self.particles;
         let mut seen = std::collections::HashSet::new();
         for k in 0..p.len() {
@@ -287,6 +314,9 @@ impl SimulationBuilder {
             lost_reported: 0,
             max_step_fraction: 0.5,
             initial_overlap: None,
+            clumps,
+            clump_start: Vec::new(),
+            clump_members: Vec::new(),
         };
         let (mut limit, mut by) = sim.stability_limit();
         for h in &sim.hooks {

@@ -75,13 +75,15 @@ impl Simulation {
                 for &k in &out {
                     gone[k as usize] = true;
                 }
+                // a clump leaves whole
+                self.extend_removal_to_clumps(&mut gone);
                 let keep: Vec<u32> = (0..n as u32).filter(|&k| !gone[k as usize]).collect();
                 self.particles.permute(&keep);
                 self.particles.n_local = self.particles.len();
                 tracing::info!(
                     "step {}: removed {} particle(s) that left the domain (first ids {:?}); {} remain",
                     self.step_count,
-                    out.len(),
+                    n - self.particles.len(),
                     shown,
                     self.particles.len()
                 );

@@ -30,6 +30,10 @@ pub struct NeighbourSnapshot {
     pub pairs: Vec<[u32; 2]>,
     /// Per-law lists and history.
     pub laws: Vec<LawSnapshot>,
+    /// The rigid clumps (bodies, members, last force and torque); their members' owner
+    /// arrays travel with the particles. Empty in checkpoints written before clumps existed.
+    #[serde(default)]
+    pub clumps: Vec<super::Clump>,
 }
 
 impl Simulation {
@@ -68,6 +72,9 @@ impl Simulation {
                 }
             }
         }
+        if !self.clumps.is_empty() {
+            self.hash_clumps(&mut h);
+        }
         for w in &self.walls {
             for x in w.state() {
                 h.f64(x);
@@ -79,6 +86,12 @@ impl Simulation {
     }
 
     /// The largest stable time step over all laws (s), and the law that sets it.
+    ///
+    /// Free spheres: the law's limit for the smallest radius and mass of its materials. Clump
+    /// members (clumps.md §6): the law's limit for the smallest member radius `r_min` and the
+    /// free-sphere mass `m_s(r_min)` of the members' density, times
+    /// `min(1, √(m_lb / m_s(r_min)))` with the clump's lower-bound effective mass `m_lb`; for a
+    /// law whose limit scales as √m (linear spring) that is the limit at `m_lb`.
     pub fn stability_limit(&self) -> (f64, String) {
         let p = &self.particles;
         let mut best = (f64::INFINITY, String::new());
@@ -87,15 +100,31 @@ impl Simulation {
             let mut rmin = f64::INFINITY;
             let mut mmin = f64::INFINITY;
             for k in 0..p.len() {
+                if p.is_member(k) {
+                    continue;
+                }
                 if p.material[k] == a || p.material[k] == b {
                     rmin = rmin.min(p.radius[k]);
                     mmin = mmin.min(p.mass[k]);
                 }
             }
-            if !rmin.is_finite() {
+            let mut lim = if rmin.is_finite() {
+                slot.model.max_time_step(rmin, mmin)
+            } else {
+                f64::INFINITY
+            };
+            for c in self
+                .clumps
+                .iter()
+                .filter(|c| c.is_alive() && (c.material() == a || c.material() == b))
+            {
+                let r = c.min_radius();
+                let ms = self.materials[c.material() as usize].density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+                lim = lim.min(slot.model.max_time_step(r, ms) * (c.lower_bound_mass() / ms).sqrt().min(1.0));
+            }
+            if !lim.is_finite() {
                 continue;
             }
-            let lim = slot.model.max_time_step(rmin, mmin);
             if lim < best.0 {
                 best = (
                     lim,
@@ -127,6 +156,7 @@ impl Simulation {
                     walls: s.walls.clone(),
                 })
                 .collect(),
+            clumps: self.clumps.clone(),
         }
     }
 
@@ -158,6 +188,9 @@ impl Simulation {
         self.pairs = s.pairs;
         self.x_build = s.x_build;
         self.wall_moved = s.wall_moved;
+        self.clumps = s.clumps;
+        self.ensure_clump_arrays()?;
+        self.index_clumps(false)?;
         self.finish_lists();
         Ok(())
     }

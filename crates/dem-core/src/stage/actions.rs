@@ -203,7 +203,7 @@ impl RecordReading {
             "time" => sim.time,
             "step" => sim.step_count as f64,
             "particles" => sim.particles.len() as f64,
-            "kinetic_energy" => sim.particles.kinetic_energy(),
+            "kinetic_energy" => sim.kinetic_energy(),
             "coordination" => sim.coordination(),
             "bed_height" => super::measure::bed_height(&sim.particles),
             "mean_pull_off" => sim.mean_pull_off(),
