@@ -7,6 +7,7 @@
 //! | `scenario.toml` | a copy of the scenario (identifies the folder's owner) |
 //! | `particles.pvd`, `particles_SSSSSSSSS.vtu` | particle snapshots (see [`crate::vtu`]), named by step `S` (9 digits, more past 10⁹) |
 //! | `walls.pvd`, `walls_SSSSSSSSS.vtu` | wall meshes at the same steps (when there are walls) |
+//! | `clumps_SSSSSSSSS.csv` | the clumps at the same steps, one row per clump (when the scenario has clumps; see `run/clumps.rs`) |
 //! | `bonds.pvd`, `bonds_SSSSSSSSS.vtu` | the bonds, intact and broken, as lines at the same steps (when the scenario has `[[bond]]`; see `dem_bond::vtu`) |
 //! | `series.csv` | step, time (s), kinetic energy (J), contacts, coordination, per wall its force (N), then per wall its torque about its reference point (N·m) and the reference point (m), then per wall its compressive normal load `wall{k}_fn` (N, summed over its contacts along the local normal: a die's radial load; [`dem_core::Simulation::wall_normal_force`]), then per wall its servo target `wall{k}_target` (N, 0 without a servo), then the `[output] series` columns by name |
 //! | `events.csv` | what force hooks report (a bond breaking): step, time (s), hook, kind, the two particle ids, position (m), value (SI); only when the scenario has hooks (bonds) |
@@ -37,6 +38,7 @@
 //!   snapshots stay as they were.
 //! - Every I/O error names its path.
 
+mod clumps;
 mod contacts;
 mod files;
 mod program;
@@ -89,6 +91,7 @@ const CONTACTS: usize = 3;
 const NONE: u64 = u64::MAX;
 
 pub use crate::outdir::{check_out_dir, check_run_dir, OutDirError};
+pub use clumps::{clump_table, clumps_csv_name, CLUMP_HEADER};
 pub use contacts::{cg_dump_names, cg_dump_steps, contacts_vtu_name, history_arrays, CONTACTS_PVD};
 pub use files::{bonds_name, BONDS_PVD, SPECIMEN_PVD};
 

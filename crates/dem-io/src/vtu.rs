@@ -3,7 +3,10 @@
 //!
 //! Particles are written in stable-id order as vertex cells with point data `id`, `radius` (m),
 //! `mass` (kg), `velocity` (m/s), `angular_velocity` (rad/s), `force` (N), `material` (index
-//! into the scenario's `[[material]]` list), `coordination` (contacts with positive overlap).
+//! into the scenario's `[[material]]` list), `coordination` (contacts with positive overlap);
+//! with clumps also `clump_id` (the owning clump, −1 for a free sphere), `member_index` (in the
+//! clump's template, −1 for a free sphere) and `orientation` (the owning body's unit
+//! quaternion q_w, q_x, q_y, q_z; a free sphere's own orientation).
 //! Walls are triangle meshes with cell data `wall` (index) and `force` (N, total load on the
 //! wall from the particles); an infinite plane is drawn as its cross-section with the domain
 //! box ([`plane_box_polygon`]), and a plane that misses the box adds nothing.
@@ -144,6 +147,29 @@ fn particle_arrays(sim: &Simulation) -> (Array, Vec<Array>, Vec<u64>) {
         i32s("material", order.iter().map(|&k| p.material[k] as i32)),
         i32s("coordination", order.iter().map(|&k| p.coordination[k] as i32)),
     ];
+    let mut pd = pd;
+    if !sim.clumps().is_empty() {
+        // clump members: the owner (−1 for a free sphere), the template member index and the
+        // body orientation (qw, qx, qy, qz), clumps.md §7
+        pd.push(i64s(
+            "clump_id",
+            order.iter().map(|&k| sim.clump_of(k).map_or(-1, |c| c.index() as i64)),
+        ));
+        pd.push(i32s(
+            "member_index",
+            order
+                .iter()
+                .map(|&k| if sim.clump_of(k).is_some() { p.member[k] as i32 } else { -1 }),
+        ));
+        pd.push(f64s(
+            "orientation",
+            4,
+            order.iter().flat_map(|&k| {
+                let q = p.orientation[k];
+                [q.w, q.i, q.j, q.k]
+            }),
+        ));
+    }
     let ids = order.iter().map(|&k| p.id[k]).collect();
     (points, pd, ids)
 }

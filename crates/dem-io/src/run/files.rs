@@ -174,8 +174,16 @@ impl Runner {
         let wname = if self.has_walls { walls_vtu_name(step) } else { String::new() };
         check_finite_state(sim, &self.out.join(&pname).display().to_string())?;
         let bname = if self.has_bonds { bonds_name(&pname) } else { String::new() };
-        self.manifest.claim(&[&pname, &wname, &bname])?;
+        let cname = if self.scenario.has_clumps() {
+            clumps_csv_name(step)
+        } else {
+            String::new()
+        };
+        self.manifest.claim(&[&pname, &wname, &bname, &cname])?;
         vtu::write_particles_vtu(&self.out.join(&pname), sim)?;
+        if !cname.is_empty() {
+            write_atomic(&self.out.join(&cname), clump_table(sim).as_bytes())?;
+        }
         if self.has_walls {
             vtu::write_walls_vtu(&self.out.join(&wname), sim)?;
         }

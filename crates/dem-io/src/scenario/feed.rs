@@ -15,12 +15,14 @@
 //! The state (next id, each source's [`RateState`], each deletion's count and mass) lives in
 //! a force hook ([`FeedHook`], which adds no force) so that checkpoints carry it.
 
+use super::insertion::shape::random_rotation;
 use super::insertion::Plan;
 use super::Scenario;
+use dem_core::clump::ClumpTemplate;
 use dem_core::hook::{ForceHook, HookContext};
 use dem_core::stage::Readings;
-use dem_core::{HookId, Particles, Simulation, SimulationBuilder, Vec3};
-use dem_geometry::insertion::{sphere_volume, Rate, RateState, Sphere};
+use dem_core::{HookId, Particles, Simulation, SimulationBuilder, UnitQuaternion, Vec3};
+use dem_geometry::insertion::{batch_seed, sphere_volume, Rate, RateState, Rng, SizeDistribution, Sphere};
 
 /// What insertion and deletion have done so far.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -106,6 +108,21 @@ pub struct Feed {
     pub plan: Plan,
     /// The state's hook in the simulation.
     pub hook: HookId<FeedHook>,
+    /// Per insertion source of a one-size clump template, its clump (built once).
+    clumps: Vec<Option<ClumpTemplate>>,
+}
+
+/// Salt of the orientation generator of a clump source (the batch seed of the placement is
+/// `batch_seed(seed, step)`; the orientations use `batch_seed(seed ^ ROTATION_SALT, step)`).
+const ROTATION_SALT: u64 = 0x636c_756d_7073_0001;
+
+/// A clump due to be added after the batch's spheres.
+struct NewClump {
+    template: ClumpTemplate,
+    material: u16,
+    x: Vec3,
+    q: UnitQuaternion<f64>,
+    v: Vec3,
 }
 
 impl Feed {
@@ -117,7 +134,18 @@ impl Feed {
             deleted: vec![(0, 0.0); plan.deletions.len()],
         };
         let hook = b.add_hook(FeedHook { state });
-        Self { plan, hook }
+        let clumps = plan
+            .insertions
+            .iter()
+            .map(|s| {
+                let t = &plan.templates[s.template];
+                match (&t.clump, &t.distribution) {
+                    (Some(c), SizeDistribution::Constant { radius }) => c.shape.template(*radius, t.density, c.mode).ok(),
+                    _ => None,
+                }
+            })
+            .collect();
+        Self { plan, hook, clumps }
     }
 
     /// The state so far.
@@ -149,6 +177,7 @@ impl Feed {
         self.delete(sim, st, readings)?;
         let mut added: Vec<Sphere> = Vec::new();
         let mut p = Particles::default();
+        let mut clumps: Vec<NewClump> = Vec::new();
         for (i, s) in self.plan.insertions.iter().enumerate() {
             let src = &s.source;
             let state = &mut st.sources[i];
@@ -162,7 +191,29 @@ impl Feed {
             let accept = |x: &Vec3, r: f64| walls.iter().all(|w| !w.active() || w.query(x).distance >= r);
             let was_capped = state.capped;
             let batch = src.batch(state, step, time, dt, &existing, &accept)?;
-            for sph in &batch.spheres {
+            if let Some(kind) = &self.plan.templates[s.template].clump {
+                let t = &self.plan.templates[s.template];
+                let mut rng = Rng::new(batch_seed(src.seed ^ ROTATION_SALT, step));
+                for sph in &batch.spheres {
+                    let q = random_rotation([rng.uniform(), rng.uniform(), rng.uniform()]);
+                    let template = match &self.clumps[i] {
+                        Some(c) => c.clone(),
+                        None => kind
+                            .shape
+                            .template(kind.size_of(sph.radius), t.density, kind.mode)
+                            .map_err(|e| anyhow::anyhow!("insertion `{}`: clump of template `{}`: {e}", s.name, t.name))?,
+                    };
+                    clumps.push(NewClump {
+                        template,
+                        material: s.material,
+                        x: sph.pos,
+                        q,
+                        v: s.velocity,
+                    });
+                    added.push(*sph);
+                }
+            }
+            for sph in batch.spheres.iter().filter(|_| self.plan.templates[s.template].clump.is_none()) {
                 let id = st.next_id;
                 st.next_id = id
                     .checked_add(1)
@@ -201,6 +252,14 @@ impl Feed {
         if !p.is_empty() {
             sim.add_particles(p)?;
         }
+        // the clumps' first half-kick has no force yet (their weight comes with the next force
+        // pass); member ids follow every id in use, and the sphere ids continue after them
+        for c in clumps {
+            let id = sim.add_clump(&c.template, c.material, c.x, c.q, c.v, Vec3::zeros())?;
+            if let Some(m) = sim.clump(id).and_then(|c| c.member_ids().iter().max().copied()) {
+                st.next_id = st.next_id.max(m.saturating_add(1));
+            }
+        }
         Ok(())
     }
 
@@ -216,10 +275,28 @@ impl Feed {
         if active.is_empty() {
             return Ok(());
         }
+        let mut hit = vec![false; self.plan.deletions.len()];
+        // a clump goes whole when its centre of mass is inside (counted once, its mass M)
+        let mut clump_gone = vec![false; sim.clumps().len()];
+        for (c, cl) in sim.clumps().iter().enumerate().filter(|(_, c)| c.is_alive()) {
+            let mut x = cl.body().x;
+            sim.domain.wrap(&mut x);
+            if let Some(&d) = active.iter().find(|&&d| self.plan.deletions[d].region.contains(&x)) {
+                clump_gone[c] = true;
+                st.deleted[d].0 += 1;
+                st.deleted[d].1 += cl.body().mass();
+                hit[d] = true;
+            }
+        }
         let p = &sim.particles;
         let mut keep: Vec<u32> = Vec::with_capacity(p.len());
-        let mut hit = vec![false; self.plan.deletions.len()];
         for k in 0..p.len() {
+            if let Some(c) = sim.clump_of(k) {
+                if !clump_gone[c.index()] {
+                    keep.push(k as u32);
+                }
+                continue;
+            }
             // positions drift past a periodic face between rebuilds: test the wrapped one
             let mut x = p.pos[k];
             sim.domain.wrap(&mut x);
@@ -320,6 +397,16 @@ fn images_near(sim: &Simulation, lo: Vec3, hi: Vec3) -> Vec<Sphere> {
 }
 
 impl Scenario {
+    /// Does the scenario have clumps, now or from an `[[insertion]]` of a clump template?
+    /// (Its snapshots then carry the clump columns and a clump table.)
+    pub fn has_clumps(&self) -> bool {
+        !self.sim.clumps().is_empty()
+            || self
+                .feed
+                .as_ref()
+                .is_some_and(|f| f.plan.insertions.iter().any(|s| f.plan.templates[s.template].clump.is_some()))
+    }
+
     /// Deletes and inserts what the scenario's `[[deletion]]` and `[[insertion]]` tables make
     /// due at the current step, recording readings (see [`Feed::between_steps`]); nothing
     /// without them. A driver that steps the simulation itself calls this after every step

@@ -81,6 +81,14 @@ pub struct TemplateSpec {
     /// A particle size distribution (diameters, m); or give `diameter`.
     #[serde(default)]
     pub psd: Option<PsdSpec>,
+    /// The particle shape (default a sphere): a rigid clump `{ kind = "paired" | "chain" |
+    /// "tetra" | "spheres", ... }` whose member diameter is the template's size (see
+    /// [`shape`]).
+    #[serde(default)]
+    pub shape: Option<shape::ShapeSpec>,
+    /// Mass properties of a clump: `"exact"` (default) or `"sum"`.
+    #[serde(default)]
+    pub mass_properties: Option<String>,
 }
 
 /// `psd = { basis, passing | fractions }`: a particle size distribution in diameters (m).
@@ -164,8 +172,10 @@ pub struct Template {
     pub material: u16,
     /// Density of the material (kg/m³).
     pub density: f64,
-    /// Radius distribution (m), sampled by number.
+    /// Radius distribution (m), sampled by number (of a clump: the member size radius d/2).
     pub distribution: SizeDistribution,
+    /// The clump shape, `None` for spheres.
+    pub clump: Option<shape::ClumpKind>,
 }
 
 /// A validated insertion source.
@@ -221,6 +231,14 @@ fn positive(src: &Source, p: Vec<Seg>, key: &str, v: f64, unit: &str) -> Result<
 fn distribution(src: &Source, t: &TemplateSpec, i: usize) -> Result<SizeDistribution, ScenarioError> {
     let p = |k: &str| at!["template", i, k];
     match (t.diameter, &t.psd) {
+        // explicit clump members without a size: taken as given (size: the first member's)
+        (None, None) if matches!(&t.shape, Some(shape::ShapeSpec::Spheres { members }) if !members.is_empty()) => {
+            let r0 = match &t.shape {
+                Some(shape::ShapeSpec::Spheres { members }) => members[0][3],
+                _ => 0.0,
+            };
+            Ok(SizeDistribution::Constant { radius: r0 })
+        }
         (Some(_), Some(_)) => Err(src.error_at(&p("psd"), "keys `diameter` and `psd` are both given; allowed: one of them")),
         (None, None) => Err(src.error_at(
             &at!["template", i],
@@ -426,6 +444,8 @@ pub(super) fn plan(
                 format!("key `material`: unknown material `{}`{hint}", t.material),
             ));
         };
+        let density = spec.materials[material as usize].density;
+        let clump = shape::validate(src, i, t.shape.as_ref(), t.mass_properties.as_deref(), density)?;
         let distribution = distribution(src, t, i)?;
         distribution
             .validate()
@@ -433,8 +453,9 @@ pub(super) fn plan(
         plan.templates.push(Template {
             name: t.name.clone(),
             material,
-            density: spec.materials[material as usize].density,
+            density,
             distribution,
+            clump,
         });
     }
     let mut seen = HashMap::new();
@@ -473,7 +494,12 @@ pub(super) fn plan(
                 ),
             ));
         }
-        let rmax = t.distribution.max_radius();
+        // a clump is placed as its bounding sphere, at the mass of the clump
+        let (placed, density) = match &t.clump {
+            Some(c) => (c.bounding(&t.distribution), t.density * c.fill),
+            None => (t.distribution.clone(), t.density),
+        };
+        let rmax = placed.max_radius();
         if !s.region.fits(rmax) {
             return Err(src.error_at(
                 &p("region"),
@@ -528,8 +554,8 @@ pub(super) fn plan(
         }
         let source = RateSource {
             region: s.region.clone(),
-            distribution: t.distribution.clone(),
-            density: t.density,
+            distribution: placed,
+            density,
             rate,
             start: s.start,
             end,
@@ -541,7 +567,7 @@ pub(super) fn plan(
         source
             .validate()
             .map_err(|e| src.error_at(&at!["insertion", i], format!("insertion[{i}] (`{name}`): {e:#}")))?;
-        let n = source.expected_count();
+        let n = source.expected_count() * t.clump.as_ref().map_or(1.0, |c| c.members as f64);
         expected += n;
         let key = if s.mass_rate.is_some() { "mass_rate" } else { "number_rate" };
         check_particle_count(expected, &format!("insertion[{i}] (`{name}`) over its window")).map_err(|m| {
@@ -588,7 +614,7 @@ impl Plan {
     pub fn mean_radius(&self) -> f64 {
         let (mut n, mut r) = (0.0, 0.0);
         for s in &self.insertions {
-            let d = &s.source.distribution;
+            let d = &self.templates[s.template].distribution;
             let m: f64 = (0..256).map(|k| d.quantile((k as f64 + 0.5) / 256.0)).sum::<f64>() / 256.0;
             let c = s.source.expected_count().max(1.0);
             n += c;
@@ -624,7 +650,12 @@ impl Plan {
                 }
                 let t = &self.templates[s.template];
                 let r = t.distribution.min_radius();
-                let lim = model.max_time_step(r, t.density * sphere_volume(r));
+                // a clump member: its smallest member and the contact lower-bound mass (§6)
+                let (r, m) = match &t.clump {
+                    Some(c) => (r * c.min_radius, c.lower_bound * r.powi(3)),
+                    None => (r, t.density * sphere_volume(r)),
+                };
+                let lim = model.max_time_step(r, m);
                 if lim < best.0 {
                     best = (
                         lim,
@@ -643,6 +674,8 @@ impl Plan {
         Ok(best)
     }
 }
+
+pub mod shape;
 
 #[cfg(test)]
 mod tests;

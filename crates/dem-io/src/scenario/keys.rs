@@ -220,6 +220,26 @@ pub const KEYS: &[(&str, &str, &str, &str, &str)] = &[
          `particledistribution/discrete` by mass)",
     ),
     (
+        "[[template]]",
+        "shape",
+        "-",
+        "a sphere",
+        "a rigid clump (multi-sphere particle) whose member diameter d is the template's size: `{ kind = \"paired\", \
+         aspect_ratio }` (two spheres, 1 < AR ≤ 2), `{ kind = \"chain\", count, spacing_ratio }` (count ≥ 2 collinear \
+         spheres at spacing ratio × d, 0 < ratio ≤ 1), `{ kind = \"tetra\", edge_ratio }` (four spheres, edge ratio × d, \
+         0 < ratio ≤ 1, default 1), `{ kind = \"spheres\", members = [[x, y, z, r], ...] }` (m, ≥ 2 connected members, \
+         scaled by d / (2 r₀) of the first member; as given without `diameter` and `psd`); inserted with uniformly random \
+         orientations, placed as the bounding sphere",
+    ),
+    (
+        "[[template]]",
+        "mass_properties",
+        "-",
+        "\"exact\"",
+        "mass properties of a clump: `\"exact\"` (the union of the members, overlaps counted once) or `\"sum\"` (the \
+         member masses summed, as many codes do)",
+    ),
+    (
         "[[insertion]]",
         "name",
         "-",
