@@ -230,15 +230,13 @@ fn positive(src: &Source, p: Vec<Seg>, key: &str, v: f64, unit: &str) -> Result<
 /// The radius distribution of template `i` (sizes in the file are diameters).
 fn distribution(src: &Source, t: &TemplateSpec, i: usize) -> Result<SizeDistribution, ScenarioError> {
     let p = |k: &str| at!["template", i, k];
-    match (t.diameter, &t.psd) {
-        // explicit clump members without a size: taken as given (size: the first member's)
-        (None, None) if matches!(&t.shape, Some(shape::ShapeSpec::Spheres { members }) if !members.is_empty()) => {
-            let r0 = match &t.shape {
-                Some(shape::ShapeSpec::Spheres { members }) => members[0][3],
-                _ => 0.0,
-            };
-            Ok(SizeDistribution::Constant { radius: r0 })
+    // explicit clump members without a size: taken as given (size: the first member's)
+    if let (None, None, Some(shape::ShapeSpec::Spheres { members })) = (t.diameter, &t.psd, &t.shape) {
+        if let Some(m0) = members.first() {
+            return Ok(SizeDistribution::Constant { radius: m0[3] });
         }
+    }
+    match (t.diameter, &t.psd) {
         (Some(_), Some(_)) => Err(src.error_at(&p("psd"), "keys `diameter` and `psd` are both given; allowed: one of them")),
         (None, None) => Err(src.error_at(
             &at!["template", i],

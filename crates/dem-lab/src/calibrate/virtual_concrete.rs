@@ -13,6 +13,7 @@
 //! of the disc loaded through bearing strips.
 
 use super::study::{Measurement, ReadingKind};
+use super::virtual_test::table;
 use crate::concrete::material::{ConcreteMaterial, TestKind as ConcreteTest};
 use crate::concrete::suite::{self, SuiteOutcome, SuiteProgress};
 use anyhow::{bail, Context};
@@ -85,13 +86,6 @@ pub fn configure(t: &toml::Table, seeds: &[u64], tests: &[ConcreteTest], what: &
         out.push((seed, ConcreteMaterial::from_str_named(&text, what)?));
     }
     Ok(out)
-}
-
-fn table<'a>(t: &'a mut toml::Table, key: &str) -> anyhow::Result<&'a mut toml::Table> {
-    t.entry(key)
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-        .as_table_mut()
-        .with_context(|| format!("the material's `{key}` is not a table"))
 }
 
 /// A suite that reports nothing while it runs (its readings and warnings are in its

@@ -96,11 +96,7 @@ impl BaseMaterial {
             return Ok(Configured::Concrete(virtual_concrete::configure(&t, seeds, &tests, &what)?));
         }
         let stresses = self.stresses(measurements, fitted_only);
-        let test = t
-            .entry("test")
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-            .as_table_mut()
-            .context("the material's `test` is not a table")?;
+        let test = table(&mut t, "test")?;
         test.insert(
             "seeds".into(),
             toml::Value::Array(seeds.iter().map(|&s| toml::Value::Integer(s as i64)).collect()),
@@ -128,7 +124,7 @@ impl BaseMaterial {
 
     /// The consolidation stresses (Pa) a sweep needs for `measurements` (see [`stresses`]),
     /// the material's own first stress when no measurement has one (empty for concrete).
-    pub fn stresses(&self, measurements: &[Measurement], fitted_only: bool) -> Vec<f64> {
+    fn stresses(&self, measurements: &[Measurement], fitted_only: bool) -> Vec<f64> {
         match &self.material {
             Parsed::Ept(m) => {
                 let first = m.test.consolidation_stresses.first().copied().unwrap_or(f64::NAN);
@@ -164,6 +160,14 @@ impl BaseMaterial {
             }),
         }
     }
+}
+
+/// The table at `key` of `t`, created when missing; a non-table there is refused.
+pub(super) fn table<'a>(t: &'a mut toml::Table, key: &str) -> anyhow::Result<&'a mut toml::Table> {
+    t.entry(key)
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        .as_table_mut()
+        .with_context(|| format!("the material's `{key}` is not a table"))
 }
 
 /// Sets the number at the dotted `key` of `t`, creating missing tables; a path through a
