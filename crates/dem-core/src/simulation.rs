@@ -118,6 +118,12 @@ pub struct Simulation {
     /// `clump_members[clump_start[c]..clump_start[c + 1]]`; rebuilt after every re-sort.
     clump_start: Vec<u32>,
     clump_members: Vec<u32>,
+    /// World-frame lever arms `R b_k` (m) of the members, slot for slot with `clump_members`,
+    /// written when a step places the members and reused by the reduction and the second
+    /// kick of that step (the orientation does not change between them); valid only while
+    /// `clump_arms_valid`.
+    clump_arms: Vec<Vec3>,
+    clump_arms_valid: bool,
 }
 
 /// What a simulation does with particles found outside a non-periodic axis of its box at a

@@ -229,20 +229,66 @@ fn omega_body(l_body: &Vec3, inertia: &[f64; 3]) -> Vec3 {
     Vec3::new(l_body.x / inertia[0], l_body.y / inertia[1], l_body.z / inertia[2])
 }
 
+/// Largest |x| (rad) for which [`half_angle_sin_cos`] uses its polynomial: there the first
+/// left-out terms, x¹¹/11! of the sine and x¹⁰/10! of the cosine, are below 3e-17 relative,
+/// under half a unit in the last place.
+const SMALL_ANGLE: f64 = 0.1;
+
+/// Largest |x| (rad) for which [`half_angle_sin_cos`] uses the shorter polynomials (to x⁵ and
+/// x⁴): the usual case, a body turning by less than 0.01 rad per step.
+const TINY_ANGLE: f64 = 5e-3;
+
+/// `(sin x, cos x)` of a sub-rotation's half angle `x` (rad). A step turns a body by far less
+/// than 0.2 rad about any axis (the time step resolves its rotation), so the Taylor polynomials
+/// to x⁹ and x⁸ in Horner form give the sine and cosine to round-off (about 1 ulp, so
+/// `s² + c² = 1` to round-off as well) at a fraction of the cost of the library's `sin_cos`,
+/// which the rotor would call five times per body and step; larger angles use `sin_cos`. The
+/// sine is odd and the cosine even in `x` exactly, so the rotor stays time-reversible. Below
+/// [`TINY_ANGLE`] shorter polynomials reach the same accuracy.
+#[inline]
+fn half_angle_sin_cos(x: f64) -> (f64, f64) {
+    let x2 = x * x;
+    if x.abs() <= TINY_ANGLE {
+        // left out: x⁷/7! (sine) and x⁶/6! (cosine), below 2.2e-17 relative
+        const T3: f64 = -1.0 / 6.0;
+        const T5: f64 = 1.0 / 120.0;
+        const U4: f64 = 1.0 / 24.0;
+        return (x + x * x2 * (T3 + x2 * T5), 1.0 + x2 * (-0.5 + x2 * U4));
+    }
+    if x.abs() > SMALL_ANGLE {
+        return x.sin_cos();
+    }
+    const S3: f64 = -1.0 / 6.0;
+    const S5: f64 = 1.0 / 120.0;
+    const S7: f64 = -1.0 / 5040.0;
+    const S9: f64 = 1.0 / 362_880.0;
+    const C2: f64 = -0.5;
+    const C4: f64 = 1.0 / 24.0;
+    const C6: f64 = -1.0 / 720.0;
+    const C8: f64 = 1.0 / 40_320.0;
+    let s = x + x * x2 * (S3 + x2 * (S5 + x2 * (S7 + x2 * S9)));
+    let c = 1.0 + x2 * (C2 + x2 * (C4 + x2 * (C6 + x2 * C8)));
+    (s, c)
+}
+
 /// One exact sub-rotation `R_k(h)` of the split free rotor about body axis `e_k` (`k` = 0, 1, 2
 /// for axes 1, 2, 3): `φ = h L_b,k / I_k`, `q ← q ⊗ (cos φ/2, sin φ/2 e_k)` and
 /// `L_b ← Rot(e_k, −φ) L_b`. `L_b,k` is unchanged and `R(q) L_b` is invariant.
-#[inline]
-fn sub_rotation(q: &mut Quaternion<f64>, l: &mut Vec3, inertia: &[f64; 3], k: usize, h: f64) {
-    let phi = h * l[k] / inertia[k];
-    let (s, c) = (0.5 * phi).sin_cos();
+///
+/// The axis is a const parameter so that the cyclic indices are known at compile time (five
+/// calls per body and step sit in the step's integrate phase).
+#[inline(always)]
+fn sub_rotation<const K: usize>(q: &mut Quaternion<f64>, l: &mut Vec3, h_over_inertia: &[f64; 3]) {
+    let k = K;
+    let phi = l[k] * h_over_inertia[k];
+    let (s, c) = half_angle_sin_cos(0.5 * phi);
     // Full-angle cosine and sine from the half angle, so that q and L_b turn by the same angle.
     let (cos_phi, sin_phi) = (c * c - s * s, 2.0 * s * c);
     let mut axis = [0.0; 3];
     axis[k] = s;
     *q *= Quaternion::new(c, axis[0], axis[1], axis[2]);
     // Rot(e_k, −φ) on the two components (i, j) cyclic after k.
-    let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+    let (i, j) = const { ((K + 1) % 3, (K + 2) % 3) };
     let (li, lj) = (l[i], l[j]);
     l[i] = cos_phi * li + sin_phi * lj;
     l[j] = cos_phi * lj - sin_phi * li;
@@ -259,12 +305,14 @@ fn sub_rotation(q: &mut Quaternion<f64>, l: &mut Vec3, inertia: &[f64; 3], k: us
 pub fn free_rotor(q: UnitQuaternion<f64>, l_body: Vec3, inertia: [f64; 3], dt: f64) -> (UnitQuaternion<f64>, Vec3) {
     let mut qq = q.into_inner();
     let mut l = l_body;
-    let h = 0.5 * dt;
-    sub_rotation(&mut qq, &mut l, &inertia, 2, h);
-    sub_rotation(&mut qq, &mut l, &inertia, 1, h);
-    sub_rotation(&mut qq, &mut l, &inertia, 0, dt);
-    sub_rotation(&mut qq, &mut l, &inertia, 1, h);
-    sub_rotation(&mut qq, &mut l, &inertia, 2, h);
+    // the step lengths over the moments, outside the chain of dependent sub-rotations
+    let full = [dt / inertia[0], dt / inertia[1], dt / inertia[2]];
+    let half = [0.5 * full[0], 0.5 * full[1], 0.5 * full[2]];
+    sub_rotation::<2>(&mut qq, &mut l, &half);
+    sub_rotation::<1>(&mut qq, &mut l, &half);
+    sub_rotation::<0>(&mut qq, &mut l, &full);
+    sub_rotation::<1>(&mut qq, &mut l, &half);
+    sub_rotation::<2>(&mut qq, &mut l, &half);
     (UnitQuaternion::new_normalize(qq), l)
 }
 
@@ -273,14 +321,31 @@ mod tests {
     use super::*;
 
     #[test]
+    fn half_angle_sin_cos_is_the_library_value_to_round_off() {
+        let mut worst = (0.0f64, 0.0f64);
+        let wide = (-2000..=2000).map(|k| SMALL_ANGLE * k as f64 / 2000.0);
+        for x in wide.chain((-500..=500).map(|k| TINY_ANGLE * k as f64 / 500.0)) {
+            let (s, c) = half_angle_sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            worst.0 = worst.0.max((s - s0).abs() / s0.abs().max(f64::MIN_POSITIVE));
+            worst.1 = worst.1.max((c - c0).abs());
+            assert!((s * s + c * c - 1.0).abs() <= 4.0 * f64::EPSILON, "x = {x}");
+            assert_eq!(half_angle_sin_cos(-x), (-s, c), "x = {x}: odd sine, even cosine");
+        }
+        assert!(worst.0 <= 2.0 * f64::EPSILON && worst.1 <= 2.0 * f64::EPSILON, "{worst:?}");
+        assert_eq!(half_angle_sin_cos(0.3), 0.3f64.sin_cos());
+    }
+
+    #[test]
     fn sub_rotation_keeps_world_momentum() {
         let inertia = [1.0, 2.0, 3.0];
         let q0 = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1);
         let l0 = Vec3::new(0.7, -1.3, 0.4);
-        for k in 0..3 {
+        let turns: [fn(&mut Quaternion<f64>, &mut Vec3, &[f64; 3]); 3] = [sub_rotation::<0>, sub_rotation::<1>, sub_rotation::<2>];
+        for (k, turn) in turns.iter().enumerate() {
             let mut q = q0.into_inner();
             let mut l = l0;
-            sub_rotation(&mut q, &mut l, &inertia, k, 0.37);
+            turn(&mut q, &mut l, &inertia.map(|i| 0.37 / i));
             let q = UnitQuaternion::new_normalize(q);
             assert!((q * l - q0 * l0).norm() < 1e-14);
             assert_eq!(l[k], l0[k]);
@@ -293,7 +358,7 @@ mod tests {
         let inertia = [2.0, 3.0, 4.0];
         let mut q = Quaternion::identity();
         let mut l = Vec3::new(2.0 * 0.5, 0.0, 0.0);
-        sub_rotation(&mut q, &mut l, &inertia, 0, 1.2);
+        sub_rotation::<0>(&mut q, &mut l, &inertia.map(|i| 1.2 / i));
         let expect = UnitQuaternion::from_axis_angle(&Vec3::x_axis(), 0.6);
         assert!((UnitQuaternion::new_normalize(q).angle_to(&expect)).abs() < 1e-15);
     }

@@ -317,6 +317,8 @@ impl SimulationBuilder {
             clumps,
             clump_start: Vec::new(),
             clump_members: Vec::new(),
+            clump_arms: Vec::new(),
+            clump_arms_valid: false,
         };
         let (mut limit, mut by) = sim.stability_limit();
         for h in &sim.hooks {

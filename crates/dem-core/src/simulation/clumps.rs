@@ -306,6 +306,7 @@ impl Simulation {
     /// Rebuilds the clump → member map from the owner arrays. With `repair`, clumps that lost
     /// members (deleted by an outside caller) are removed whole; without, that is an error.
     pub(super) fn index_clumps(&mut self, repair: bool) -> anyhow::Result<()> {
+        self.clump_arms_valid = false;
         if self.clumps.is_empty() {
             self.clump_start.clear();
             self.clump_members.clear();
@@ -398,7 +399,9 @@ impl Simulation {
             c.body.half_kick(c.force, c.torque, 0.5 * dt);
             c.body.drift(dt);
         });
-        self.place_members(true)
+        let r = self.place_members(true);
+        self.clump_arms_valid = true;
+        r
     }
 
     /// Step part 7 for clumps: the second half kick, then the members' velocities. Returns
@@ -415,17 +418,26 @@ impl Simulation {
             })
             .reduce(|| false, |a, b| a | b);
         self.place_members(false);
+        self.clump_arms_valid = false;
         bad
     }
 
     /// Sets the members' kinematics from their bodies (clumps.md §4.1), in clump and member
-    /// order; positions too when `positions`. On a periodic axis a member is placed at the
-    /// image of `x + R b_k` nearest its previous position, so displacements stay continuous.
+    /// order; positions too when `positions`, which also stores the lever arms `R b_k` for the
+    /// rest of the step (without, the stored arms are used when valid). On a periodic axis a
+    /// member is placed at the image of `x + R b_k` nearest its previous position, so
+    /// displacements stay continuous.
     fn place_members(&mut self, positions: bool) -> (f64, bool) {
         let len = self.domain.lengths();
         let periodic = self.domain.periodic;
+        let inv_len = Vec3::new(1.0 / len[0], 1.0 / len[1], 1.0 / len[2]);
         let frac2 = self.max_step_fraction * self.max_step_fraction;
+        let reuse = !positions && self.clump_arms_valid && self.clump_arms.len() == self.clump_members.len();
+        if positions {
+            self.clump_arms.resize(self.clump_members.len(), Vec3::zeros());
+        }
         let p = &mut self.particles;
+        let arms = &mut self.clump_arms;
         let (mut max_d2, mut bad) = (0.0f64, false);
         for (c, cl) in self.clumps.iter().enumerate() {
             if !cl.alive {
@@ -436,13 +448,18 @@ impl Simulation {
             let w = b.omega_world();
             for (m, off) in cl.offsets.iter().enumerate() {
                 let k = self.clump_members[s + m] as usize;
-                let arm = b.q * off;
+                let arm = if reuse { arms[s + m] } else { b.q * off };
                 if positions {
+                    arms[s + m] = arm;
                     let mut x = b.x + arm;
                     let old = p.pos[k];
                     for a in 0..3 {
-                        if periodic[a] {
-                            x[a] += len[a] * ((old[a] - x[a]) / len[a]).round();
+                        // the nearest image differs only after the body or the member was
+                        // wrapped at a rebuild; the test keeps `round` (a library call on
+                        // baseline x86-64) out of the common case
+                        let d = old[a] - x[a];
+                        if periodic[a] && d.abs() >= 0.5 * len[a] {
+                            x[a] += len[a] * (d * inv_len[a]).round();
                         }
                     }
                     let r = p.radius[k];
@@ -474,14 +491,16 @@ impl Simulation {
         let g = self.gravity;
         let p = &self.particles;
         let (start, members) = (&self.clump_start, &self.clump_members);
+        let arms = (self.clump_arms_valid && self.clump_arms.len() == members.len()).then_some(&self.clump_arms);
         self.clumps.par_iter_mut().enumerate().filter(|(_, c)| c.alive).for_each(|(c, cl)| {
             let s = start[c] as usize;
             let (mut f, mut t) = (Vec3::zeros(), Vec3::zeros());
             for (m, off) in cl.offsets.iter().enumerate() {
                 let k = members[s + m] as usize;
                 let fk = p.force[k];
+                let arm = arms.map_or_else(|| cl.body.q * off, |a| a[s + m]);
                 f += fk;
-                t += (cl.body.q * off).cross(&fk) + p.torque[k];
+                t += arm.cross(&fk) + p.torque[k];
             }
             cl.force = f + g * cl.body.mass();
             cl.torque = t;
