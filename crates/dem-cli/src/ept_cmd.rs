@@ -127,7 +127,9 @@ fn write_scenarios(m: &dem_lab::EptMaterial, dir: &Path) -> anyhow::Result<ExitC
             let p = dem_lab::ept::program(m, sc, seed)?;
             let name = format!("{}.toml", dem_lab::ept::output::run_name(sc, seed));
             dem_io::write_atomic(&dir.join(&name), p.scenario.as_bytes())?;
-            dem_io::write_atomic(&dir.join(&p.particles_file), p.particles_csv.as_bytes())?;
+            if let Some(f) = &p.particles_file {
+                dem_io::write_atomic(&dir.join(f), p.particles_csv.as_bytes())?;
+            }
             println!("dem run {}", dir.join(&name).display());
         }
     }

@@ -457,7 +457,7 @@ impl Runner {
             }
         }
         if (st.ke_below.is_some() || st.ke_ratio_below.is_some()) && n.is_multiple_of(st.check_every) {
-            let ke = sim.particles.kinetic_energy();
+            let ke = sim.kinetic_energy();
             self.state.stage_peak_ke = self.state.stage_peak_ke.max(ke);
             if t >= st.min_time - 0.5 * sim.dt {
                 if let Some(k) = st.ke_below {

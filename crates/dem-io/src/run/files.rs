@@ -61,7 +61,7 @@ impl Runner {
             "{},{:e},{:e},{},{:e}",
             sim.step_count,
             sim.time,
-            sim.particles.kinetic_energy(),
+            sim.kinetic_energy(),
             sim.n_contacts(),
             sim.coordination()
         );

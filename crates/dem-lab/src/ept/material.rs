@@ -10,6 +10,7 @@ use super::locate::{at_key, toml_error, KeyError};
 use dem_core::{ContactLawConfig, Material};
 use dem_geometry::SizeDistribution;
 use dem_io::locate::Source;
+use dem_io::scenario::insertion::shape::{self, ClumpKind, ShapeSpec};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -17,9 +18,10 @@ use std::path::Path;
 #[derive(Debug, Deserialize, Serialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct ParticleSpec {
-    /// Radius distribution (m), e.g. `{ kind = "uniform", min = 4.5e-4, max = 5.5e-4 }`.
+    /// Radius distribution (m), e.g. `{ kind = "uniform", min = 4.5e-4, max = 5.5e-4 }`; with
+    /// `shape`, of the member spheres (constant, uniform, discrete or cumulative passing).
     pub distribution: SizeDistribution,
-    /// Number of particles, ≥ 10; a whole number, written as an integer or as a float
+    /// Number of particles (of clumps, with `shape`), ≥ 10; a whole number, written as an integer or as a float
     /// (`1e5`); its memory is estimated before anything is allocated.
     #[serde(deserialize_with = "super::locate::de_count")]
     pub count: usize,
@@ -29,6 +31,44 @@ pub struct ParticleSpec {
     pub youngs_modulus: f64,
     /// Poisson's ratio (−), −1 < ν < 0.5.
     pub poisson_ratio: f64,
+    /// The particle shape (default a sphere): a rigid clump, with the keys and ranges of a
+    /// scenario `[[template]]` `shape` ([`dem_io::scenario::insertion::shape`]), e.g.
+    /// `{ kind = "paired", aspect_ratio = 1.5 }` (1 < AR ≤ 2), `{ kind = "chain", count = 3,
+    /// spacing_ratio = 0.5 }`, `{ kind = "tetra", edge_ratio = 1.0 }` or `{ kind = "spheres",
+    /// members = [[x, y, z, r], ...] }` (m). With a shape, `distribution` gives the radius of
+    /// the MEMBER spheres (d/2) and `count` counts clumps; see [`super::program`](mod@super::program)
+    /// for how the clumps get into the die.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shape: Option<dem_io::scenario::insertion::shape::ShapeSpec>,
+    /// Mass properties of a clump: `"exact"` (default: the union of the members, the overlap
+    /// counted once) or `"sum"` (the member masses summed, as many codes do); only with
+    /// `shape`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_properties: Option<String>,
+}
+
+impl ParticleSpec {
+    /// The validated clump of the particles (`None` for spheres): shape, mass mode and the
+    /// size-independent ratios (every length scales with the member diameter d, every mass
+    /// with d³). Errors name the key under `particles`.
+    pub(crate) fn clump(&self) -> Result<Option<ClumpKind>, KeyError> {
+        match (&self.shape, &self.mass_properties) {
+            (None | Some(ShapeSpec::Sphere), Some(mp)) => Err(KeyError::new(
+                at_key(&["particles", "mass_properties"]),
+                format!(
+                    "`particles.mass_properties` = \"{mp}\" for spheres; allowed: only with `particles.shape` = a clump \
+                     (paired, chain, tetra, spheres), and then \"exact\" or \"sum\""
+                ),
+            )),
+            _ => shape::check(
+                &at_key(&["particles"]),
+                self.shape.as_ref(),
+                self.mass_properties.as_deref(),
+                self.density,
+            )
+            .map_err(|(path, m)| KeyError::new(path, format!("particles: {m}"))),
+        }
+    }
 }
 
 /// Elastic constants of the platens, pedestal and die.
@@ -287,6 +327,7 @@ impl EptMaterial {
         Material::new("powder", p.density, p.youngs_modulus, p.poisson_ratio)
             .validate()
             .map_err(|e| KeyError::new(at_key(&["particles"]), format!("particles: {e:#}")))?;
+        p.clump()?;
         for (key, law) in [
             ("law", Some(&self.law)),
             ("platen_law", self.platen_law.as_ref()),

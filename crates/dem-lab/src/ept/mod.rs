@@ -11,7 +11,10 @@
 //!    are measured on the settled state, and **that state is what the run continues**: the
 //!    whole simulation is copied (particles with velocities, contact history — plastic
 //!    overlaps, adhesion, tangential springs, rolling torques —, neighbour lists, walls), not
-//!    rebuilt from the particles, so the bed does not re-settle;
+//!    rebuilt from the particles, so the bed does not re-settle. With `particles.shape` the
+//!    particles are rigid clumps (e.g. Thakur's paired spheres), inserted by the program's
+//!    `[[insertion]]` at step 0 and read at their union mass and volume (the decisions are in
+//!    [`program`](mod@program));
 //! 2. **confined consolidation**: the top platen, lowered at rest to just above the bed,
 //!    descends at the strain rate `consolidation_strain_rate` · h₀ (or, with
 //!    `consolidation_inertial_number` = I*, at the rate I* √(σc/ρ_p)/d̄ chosen per σc so that

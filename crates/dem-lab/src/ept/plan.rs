@@ -15,7 +15,7 @@
 
 use super::locate::{at_key, KeyError};
 use super::material::EptMaterial;
-use super::tester::{build, geometry_of};
+use super::tester::{build_with, geometry_of, Clumps};
 use dem_core::{Particles, Vec3};
 use dem_geometry::insertion::{push_spheres, Rng, Sphere};
 use std::f64::consts::PI;
@@ -48,6 +48,9 @@ pub struct Plan {
 pub(crate) fn plan(m: &EptMaterial) -> Result<Plan, KeyError> {
     let t = &m.test;
     let n = m.particles.count;
+    if let Some(c) = Clumps::of(m)? {
+        return plan_clumps(m, &c);
+    }
     let (mut r_min, mut r_max, mut sum_d, mut h_fill) = (f64::INFINITY, 0.0f64, 0.0, 0.0f64);
     let mut tallest = (0.0, 0.0);
     for &seed in &t.seeds {
@@ -96,7 +99,6 @@ pub(crate) fn plan(m: &EptMaterial) -> Result<Plan, KeyError> {
         }
     }
     let dt = trial_dt(m, n, tallest, r_min, r_max)?;
-    let d_min = 2.0 * r_min;
     let plan = Plan {
         dt,
         r_min,
@@ -104,6 +106,83 @@ pub(crate) fn plan(m: &EptMaterial) -> Result<Plan, KeyError> {
         d_mean,
         fill_height: h_fill,
     };
+    check_stages(m, plan)
+}
+
+/// The plan of a clump material: the radii are the distribution's bounds (the clumps are
+/// drawn by the scenario's insertion at run time), `r_min` the smallest member, `r_max` the
+/// largest bounding radius (max reach), the fill height from the bounding spheres
+/// ([`Clumps::geometry`]), and the time step that of a trial tester around one clump of the
+/// smallest size: `Simulation::stability_limit` with the member radius and the contact
+/// lower-bound mass m_lb (clumps.md §6).
+fn plan_clumps(m: &EptMaterial, c: &Clumps) -> Result<Plan, KeyError> {
+    let t = &m.test;
+    let d = &m.particles.distribution;
+    let (s_min, s_max) = (d.min_radius(), d.max_radius());
+    let r_min = s_min * c.kind.min_radius;
+    let r_max = s_max * c.kind.reach;
+    if !(r_min > 0.0 && r_max.is_finite()) {
+        return Err(KeyError::new(
+            at_key(&["particles", "distribution"]),
+            format!("particles.distribution gives member radii from {s_min:e} to {s_max:e} m; allowed: finite radii > 0"),
+        ));
+    }
+    let g = c.geometry(m, m.particles.count);
+    if t.die_diameter < 4.0 * r_max {
+        return Err(KeyError::new(
+            at_key(&["test", "die_diameter"]),
+            format!(
+                "`test.die_diameter` = {} m; allowed: ≥ {:.4e} m, two of the largest particle diameters (a clump's \
+                 bounding diameter, twice its max reach)",
+                t.die_diameter,
+                4.0 * r_max
+            ),
+        ));
+    }
+    if let Some(s) = t.skin {
+        if s > 2.0 * g.d_mean {
+            return Err(KeyError::new(
+                at_key(&["test", "skin"]),
+                format!(
+                    "`test.skin` = {s} m; allowed: 0 ≤ skin ≤ {:.4e} m (two mean member diameters)",
+                    2.0 * g.d_mean
+                ),
+            ));
+        }
+    }
+    let small = c
+        .template(m, s_min)
+        .map_err(|e| KeyError::new(at_key(&["particles", "shape"]), format!("particles.shape: {e:#}")))?;
+    let centre = Vec3::new(0.0, 0.0, 0.5 * g.fill_height.max(2.0 * r_max));
+    let sim = build_with(
+        m,
+        &g,
+        Particles::default(),
+        g.fill_height + 2.0 * r_max + 2.0 * g.d_mean,
+        Some((&small, centre)),
+    )
+    .map_err(|e| build_error(m, &e))?;
+    let plan = Plan {
+        dt: sim.dt,
+        r_min,
+        r_max,
+        d_mean: g.d_mean,
+        fill_height: g.fill_height,
+    };
+    check_stages(m, plan)
+}
+
+/// The step bounds of the stages and the travel per step of the walls and of a free fall.
+fn check_stages(m: &EptMaterial, plan: Plan) -> Result<Plan, KeyError> {
+    let t = &m.test;
+    let Plan {
+        dt,
+        r_min,
+        d_mean,
+        fill_height: h_fill,
+        ..
+    } = plan;
+    let d_min = 2.0 * r_min;
     // the consolidation's slowest and fastest platen (strain rates per σc), and the key that sets them
     let rho = m.particles.density;
     let rates = t.consolidation_stresses.iter().map(|&sc| t.consolidation_rate(sc, rho, d_mean));
@@ -200,7 +279,7 @@ fn trial_dt(m: &EptMaterial, n: usize, (sum_r, v_solid): (f64, f64), r_min: f64,
         0,
         Vec3::zeros(),
     );
-    let sim = build(m, &g, p, g.fill_height + 2.0 * r_max + 2.0 * g.d_mean).map_err(|e| build_error(m, &e))?;
+    let sim = build_with(m, &g, p, g.fill_height + 2.0 * r_max + 2.0 * g.d_mean, None).map_err(|e| build_error(m, &e))?;
     Ok(sim.dt)
 }
 

@@ -150,7 +150,11 @@ pub enum PointOutcome {
 pub fn write_program(m: &EptMaterial, sigma_c: f64, seed: u64, dir: &Path) -> anyhow::Result<Program> {
     let p = program(m, sigma_c, seed)?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the run folder", dir.display()))?;
-    for (name, text) in [(PROGRAM_FILE, &p.scenario), (p.particles_file.as_str(), &p.particles_csv)] {
+    let mut files = vec![(PROGRAM_FILE, &p.scenario)];
+    if let Some(f) = &p.particles_file {
+        files.push((f.as_str(), &p.particles_csv));
+    }
+    for (name, text) in files {
         let path = dir.join(name);
         if std::fs::read_to_string(&path).ok().as_deref() != Some(text.as_str()) {
             dem_io::write_atomic(&path, text.as_bytes())?;
@@ -297,14 +301,34 @@ pub fn read_run(m: &EptMaterial, sigma_c: f64, seed: u64, p: &Program, dir: &Pat
     }
     let t = &m.test;
     let area = PI * p.die_radius * p.die_radius;
-    let v_s = p.solid_volume;
+    // clumps: the mass the insertion placed (the clumps' union mass in `exact` mode), and the
+    // union volume of that mass (the overlaps counted once)
+    let (v_s, mass) = match p.clump_volume_per_mass {
+        None => (p.solid_volume, p.mass),
+        Some(k) => {
+            let placed = rd(&format!("{}_inserted_count", super::program::FILL_INSERTION))?;
+            if placed != p.count as f64 {
+                bail!(
+                    "ept: the fill placed {placed} of {} clumps; lower `test.fill_solid_fraction` (the bounding spheres' \
+                     solid fraction in the fill cylinder)",
+                    p.count
+                );
+            }
+            let mass = rd(&format!("{}_inserted_mass", super::program::FILL_INSERTION))?;
+            (mass * k, mass)
+        }
+    };
     let d = p.d_mean;
     let rho = m.particles.density;
     let h0 = rd("fill_height")?;
     let h_c = rd("consolidated_height")?;
     let h_unl = rd("unloaded_height")?;
     let h_u = rd("sample_height")?;
-    let ke_ref = v_s * rho * t.gravity * d;
+    // N m̄ g d̄ (clumps: their masses, whatever the mass mode)
+    let ke_ref = match p.clump_volume_per_mass {
+        None => v_s * rho * t.gravity * d,
+        Some(_) => mass * t.gravity * d,
+    };
     let series = read_series(dir, &ends)?;
     let rows: Vec<Row> = series
         .rows
@@ -409,7 +433,7 @@ pub fn read_run(m: &EptMaterial, sigma_c: f64, seed: u64, p: &Program, dir: &Pat
         particles: p.count,
         fill_height: h0,
         fill_porosity: 1.0 - v_s / (area * h0),
-        bulk_density: p.mass / (area * h0),
+        bulk_density: mass / (area * h0),
         fill_settled,
         fill_ke_ratio,
         sigma_c_reached: rd("hold_mean")?,

@@ -9,13 +9,46 @@
 //!
 //! | stage | what happens | ends |
 //! |---|---|---|
-//! | `fill` | the spheres (placed at random in the die, `fill_seedS.csv`) settle under gravity | E_kin < `settle_ke` · N m̄ g d̄, or the mean displacement over 500 steps < `settle_displacement` · r̄ (after the free-fall time), or `max_settle_time`; records `fill_height` (the bed height: mean top of the highest 5 %) |
+//! | `fill` | the spheres (placed at random in the die, `fill_seedS.csv`; clumps: inserted at step 0, below) settle under gravity | E_kin < `settle_ke` · N m̄ g d̄, or the mean displacement over 500 steps < `settle_displacement` · r̄ (after the free-fall time), or `max_settle_time`; records `fill_height` (the bed height: mean top of the highest 5 %) |
 //! | `consolidation` | the platen is lowered at rest to 0.05 d̄ above the highest particle, then descends at the consolidation strain rate · `fill_height` (`consolidation_strain_rate`, or per σc I* √(σc/ρ_p)/d̄ with `consolidation_inertial_number` = I*) | platen stress ≥ σc; a monitor gives the loading stiffness `loading_slope` (Pa/m, the tangent over the last `record_every` steps) |
 //! | `hold`, `hold_end` | a PI servo holds σc, tuned to the loading stiffness (time constant 3000 steps, integral time 9000 steps), no faster than the consolidation speed | `hold_time` / 2 each; the second half's mean stress is `hold_mean` |
 //! | `unloading` | the platen rises at the consolidation strain rate | platen stress ≤ 0; then the platen stops and is lifted one mean diameter clear of the sample (records `unloaded_height` before) |
 //! | `die_removal` | the die slides down at `die_speed` until its rim is 1.5 d̄ below the pedestal, then is removed | its travel time |
 //! | `relax` | the unconfined sample relaxes | `relax_time` |
 //! | `unconfined` | the platen is lowered at rest to 0.05 d̄ above the sample (records `sample_height` h_u), then descends at `unconfined_strain_rate` · h_u | the first peak of the smoothed curve passed by `post_peak_strain` ([`super::peak`]), or `max_unconfined_strain` |
+//!
+//! # Clumps (a material with `particles.shape`)
+//!
+//! A material whose `[particles]` has a `shape` (e.g. `{ kind = "paired", aspect_ratio = 1.5 }`,
+//! Thakur's paired spheres) is tested with rigid clumps; `distribution` then gives the radius
+//! of the MEMBER spheres and `count` counts clumps. Decisions:
+//!
+//! - **How the loose fill gets into the deck**: as a scenario `[[template]]` (the material's
+//!   shape, `mass_properties` and member size as `diameter` or a number `psd`) and an
+//!   `[[insertion]]` of all `count` clumps into the fill cylinder at step 0 (a window of a
+//!   quarter step, `number_rate` = count over it) — what a LIGGGHTS user writes with
+//!   `fix insert/pack ... insert_every once` of a multisphere template, or an EDEM user with a
+//!   static factory. The written deck stays readable (no table of quaternions) and `dem run`
+//!   on it draws the same clumps: the insertion's random numbers come from its `seed` (the
+//!   run's seed) and the step only, so the fill is the same for any thread count and after a
+//!   resume. Clumps are placed as their bounding sphere (radius: the max reach) clear of each
+//!   other and of every wall (no overlaps), with uniformly random orientations, at rest; a
+//!   clump that finds no place in 10,000 tries is retried every 100 steps, and a run whose
+//!   insertion placed fewer than `count` clumps is an error that names
+//!   `test.fill_solid_fraction`.
+//! - **Fill height**: `test.fill_solid_fraction` is the solid fraction of the *bounding
+//!   spheres* in the fill cylinder, so the cylinder is taller than for spheres of the member
+//!   size by the clumps' looser placement: the clumps' own solid fraction before settling is
+//!   `fill_solid_fraction` · M/(ρ V_bound) (0.5 of it for AR 1.5 pairs).
+//! - **Time step** (`test.dt` checked, or 0.2 of the limit): the stability limit of a trial
+//!   tester around one clump of the smallest size (`Simulation::stability_limit`: the member
+//!   radius and the contact lower-bound mass m_lb of clumps.md §6).
+//! - **Readings**: the solid volume is the union volume of the placed clumps (the members'
+//!   overlap counted once, whatever `mass_properties`), the mass their clump mass (the union
+//!   mass with `exact`): fill porosity η_f = 1 − V_s/(A h₀), bulk density ρ_b = M/(A h₀), the
+//!   porosity rows and the E_kin reference N M̄ g d̄ (N clumps, d̄ the mean member diameter,
+//!   which also sets the platen gaps, the skin and the inertial number). The coordination
+//!   number `coordination` stays the runner's: contacts per member sphere.
 //!
 //! With `test.pictures` the first seed's run also writes contact dumps: `unloading` at its start
 //! (the consolidated state) and `unconfined` every [`DUMP_STRAIN`] of strain, which
@@ -29,10 +62,11 @@
 //! `platen` (a disc, normal −z).
 
 use super::material::EptMaterial;
-use super::tester::geometry;
+use super::tester::{geometry, Clumps, Geometry};
 use anyhow::Context;
 use dem_core::Particles;
-use dem_geometry::insertion::Rng;
+use dem_geometry::insertion::{Basis, Rng};
+use dem_geometry::SizeDistribution;
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -44,18 +78,25 @@ pub const CHECK_STEPS: u64 = 500;
 pub struct Program {
     /// The scenario (TOML).
     pub scenario: String,
-    /// Name of the particle file the scenario reads (beside it).
-    pub particles_file: String,
-    /// The particle file (`id,x,y,z,r`, m).
+    /// Name of the particle file the scenario reads (beside it); `None` for clumps, which
+    /// the scenario's `[[insertion]]` places (see the module docs).
+    pub particles_file: Option<String>,
+    /// The particle file (`id,x,y,z,r`, m); empty for clumps.
     pub particles_csv: String,
-    /// Number of particles.
+    /// Number of particles (of clumps, for a material with a `shape`).
     pub count: usize,
-    /// Total solid volume of the particles (m³).
+    /// Total solid volume of the particles (m³); of clumps: the union volume, the overlaps
+    /// counted once, for the expected sizes (exact for one size; the readings take the
+    /// inserted mass, [`Program::clump_volume_per_mass`]).
     pub solid_volume: f64,
-    /// Total particle mass (kg).
+    /// Total particle mass (kg); of clumps: the clump masses in the material's mass mode, for
+    /// the expected sizes.
     pub mass: f64,
-    /// Mean particle diameter (m).
+    /// Mean particle diameter (m); of clumps: the mean member diameter.
     pub d_mean: f64,
+    /// Clumps only: union volume over clump mass (m³/kg), which turns the inserted mass
+    /// (`fill_inserted_mass`) into the solid volume; `None` for spheres.
+    pub clump_volume_per_mass: Option<f64>,
     /// Die radius (m).
     pub die_radius: f64,
 }
@@ -114,21 +155,39 @@ fn fill_particles(m: &EptMaterial, seed: u64) -> anyhow::Result<Particles> {
     crate::rig::random_fill("ept", &region, &radii, m.particles.density, &mut rng, "test.fill_solid_fraction")
 }
 
+/// The loose fill of a run: spheres placed here (written to the particle file), or clumps
+/// the scenario inserts.
+enum Fill {
+    Spheres(Particles),
+    Clumps(Clumps),
+}
+
 /// The program of the run (σc = `sigma_c` Pa, `seed`) of material `m`.
 pub fn program(m: &EptMaterial, sigma_c: f64, seed: u64) -> anyhow::Result<Program> {
     let plan = super::plan::plan(m).map_err(|e| anyhow::anyhow!("{}", e.message))?;
-    let p = fill_particles(m, seed)?;
-    let g = geometry(m, &p.radius);
+    let clumps = Clumps::of(m).map_err(|e| anyhow::anyhow!("{}", e.message))?;
+    let (fill, g, rmax, count) = match clumps {
+        None => {
+            let p = fill_particles(m, seed)?;
+            let g = geometry(m, &p.radius);
+            let rmax = p.radius.iter().copied().fold(0.0, f64::max);
+            let n = p.len();
+            (Fill::Spheres(p), g, rmax, n)
+        }
+        Some(c) => {
+            let n = m.particles.count;
+            (Fill::Clumps(c.clone()), c.geometry(m, n), plan.r_max, n)
+        }
+    };
     let t = &m.test;
     let dt = plan.dt;
     let r = g.radius;
     let d = g.d_mean;
-    let rmax = p.radius.iter().copied().fold(0.0, f64::max);
     let top = g.fill_height + 4.0 * d;
     let die_len = g.fill_height + 2.0 * d;
     let platen_z = g.fill_height + 2.0 * rmax + 2.0 * d;
     let skin = t.skin.unwrap_or(0.1 * d);
-    let n = p.len() as f64;
+    let n = count as f64;
     let ke_ref = n * g.m_mean * t.gravity * d;
     let t_fall = (2.0 * g.fill_height / t.gravity).sqrt();
     let walls = m.walls.clone().unwrap_or(super::WallSpec {
@@ -138,7 +197,6 @@ pub fn program(m: &EptMaterial, sigma_c: f64, seed: u64) -> anyhow::Result<Progr
     let law = inline(m.law.as_ref())?;
     let platen_law = inline(m.platen_law.as_deref().unwrap_or(m.law.as_ref()))?;
     let die_law = inline(m.die_law.as_deref().unwrap_or(m.law.as_ref()))?;
-    let file = particles_file(seed);
     let mut s = String::new();
     let w = &mut s;
     writeln!(
@@ -190,10 +248,14 @@ pub fn program(m: &EptMaterial, sigma_c: f64, seed: u64) -> anyhow::Result<Progr
     writeln!(w, "[[wall]]\nname = \"pedestal\"\ntype = \"disc\"\nmaterial = \"platen\"\ncentre = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\nradius = {}\n", num(r))?;
     writeln!(w, "[[wall]]\nname = \"die\"\ntype = \"cylinder\"\nmaterial = \"die\"\ncentre = {}   # base of the die (m)\naxis = [0.0, 0.0, 1.0]\nradius = {}\nlength = {}\nside = \"inside\"\n", vec3([0.0, 0.0, -0.5 * d]), num(r), num(die_len))?;
     writeln!(w, "[[wall]]\nname = \"platen\"\ntype = \"disc\"\nmaterial = \"platen\"\ncentre = {}   # waits above the loose fill\nnormal = [0.0, 0.0, -1.0]\nradius = {}\n", vec3([0.0, 0.0, platen_z]), num(r))?;
-    writeln!(
-        w,
-        "[[particles]]\nmaterial = \"powder\"\nfile = \"{file}\"   # id,x,y,z,r (m): the loose fill of seed {seed}\n"
-    )?;
+    match &fill {
+        Fill::Spheres(_) => writeln!(
+            w,
+            "[[particles]]\nmaterial = \"powder\"\nfile = \"{}\"   # id,x,y,z,r (m): the loose fill of seed {seed}\n",
+            particles_file(seed)
+        )?,
+        Fill::Clumps(c) => write_clump_fill(w, m, c, &g, count, seed, dt)?,
+    }
 
     // 1. fill
     writeln!(
@@ -323,6 +385,23 @@ pub fn program(m: &EptMaterial, sigma_c: f64, seed: u64) -> anyhow::Result<Progr
         )?;
     }
 
+    let p = match fill {
+        Fill::Spheres(p) => p,
+        Fill::Clumps(c) => {
+            let mass = c.expected_mass(m, count);
+            return Ok(Program {
+                scenario: s,
+                particles_file: None,
+                particles_csv: String::new(),
+                count,
+                solid_volume: mass * c.volume_per_mass(),
+                mass,
+                d_mean: d,
+                die_radius: r,
+                clump_volume_per_mass: Some(c.volume_per_mass()),
+            });
+        }
+    };
     let mut csv = String::from("id,x,y,z,r\n");
     let mut v_solid = 0.0;
     for k in 0..p.len() {
@@ -333,12 +412,103 @@ pub fn program(m: &EptMaterial, sigma_c: f64, seed: u64) -> anyhow::Result<Progr
     }
     Ok(Program {
         scenario: s,
-        particles_file: file,
+        particles_file: Some(particles_file(seed)),
         particles_csv: csv,
         count: p.len(),
         solid_volume: v_solid,
         mass: p.mass.iter().sum(),
         d_mean: d,
         die_radius: r,
+        clump_volume_per_mass: None,
+    })
+}
+
+/// Name of the `[[insertion]]` of a clump fill; its readings are `fill_inserted_mass` (kg)
+/// and `fill_inserted_count`.
+pub const FILL_INSERTION: &str = "fill";
+
+/// The `[[template]]` and `[[insertion]]` of a clump fill (see the module docs).
+fn write_clump_fill(w: &mut String, m: &EptMaterial, c: &Clumps, g: &Geometry, count: usize, seed: u64, dt: f64) -> anyhow::Result<()> {
+    let pm = &m.particles;
+    let size = template_size(&pm.distribution).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let shape = match &pm.shape {
+        Some(sh) => inline(sh)?,
+        None => anyhow::bail!("ept: a clump fill without `particles.shape`"),
+    };
+    let window = 0.25 * dt;
+    writeln!(
+        w,
+        "# The particles: rigid clumps. The size is the MEMBER diameter d; mass_properties \"exact\" counts"
+    )?;
+    writeln!(w, "# the members' overlap once (the union), \"sum\" twice.")?;
+    writeln!(
+        w,
+        "[[template]]\nname = \"powder\"\nmaterial = \"powder\"\n{size}\nshape = {shape}\nmass_properties = \"{}\"\n",
+        match c.kind.mode {
+            dem_core::clump::MassMode::Sum => "sum",
+            _ => "exact",
+        }
+    )?;
+    writeln!(
+        w,
+        "# The loose fill of seed {seed}: all {count} clumps at once at step 0 (a window of a quarter step), placed at random\n\
+         # as their bounding spheres (radius: the max reach, {:e} m for the mean size) clear of each other and of\n\
+         # every wall, uniformly random orientations, at rest; the cylinder's height holds the bounding spheres at\n\
+         # the solid fraction test.fill_solid_fraction = {}. A clump that finds no place is retried every 100 steps.",
+        c.kind.reach * c.r_mean,
+        num(m.test.fill_solid_fraction)
+    )?;
+    writeln!(
+        w,
+        "[[insertion]]\nname = \"{FILL_INSERTION}\"\ntemplate = \"powder\"\nregion = {{ shape = \"cylinder\", centre = [0.0, 0.0, 0.0], axis = [0.0, 0.0, 1.0], radius = {}, height = {} }}   # m: the die up to the loose fill height\nnumber_rate = {}   # clumps/s: {count} over the window\nstart = 0.0\nend = {}   # s\nevery = 100\nmax_attempts = 10000\nseed = {seed}\n",
+        num(g.radius),
+        num(g.fill_height),
+        num(count as f64 / window),
+        num(window)
+    )?;
+    Ok(())
+}
+
+/// The `[[template]]` size of a member-radius distribution: `diameter` or a `psd` (a uniform
+/// radius is a linear passing curve by number); normal and log-normal distributions have no
+/// template form and are refused.
+pub(crate) fn template_size(d: &SizeDistribution) -> Result<String, String> {
+    use SizeDistribution as S;
+    let basis = |b: &Basis| match b {
+        Basis::Number => "number",
+        Basis::Mass => "mass",
+    };
+    let rows = |r: &[f64], f: &[f64]| {
+        let v: Vec<String> = r.iter().zip(f).map(|(r, f)| format!("[{}, {}]", num(2.0 * r), num(*f))).collect();
+        v.join(", ")
+    };
+    Ok(match d {
+        S::Constant { radius } => format!("diameter = {}   # m: member diameter", num(2.0 * radius)),
+        S::Uniform { min, max } if min == max => format!("diameter = {}   # m: member diameter", num(2.0 * min)),
+        S::Uniform { min, max } => format!(
+            "psd = {{ basis = \"number\", passing = {} }}   # member diameters (m): uniform",
+            format_args!("[{}]", rows(&[*min, *max], &[0.0, 1.0]))
+        ),
+        S::Discrete { radii, weights, basis: b } => {
+            let sum: f64 = weights.iter().sum();
+            let w: Vec<f64> = weights.iter().map(|x| x / sum).collect();
+            format!(
+                "psd = {{ basis = \"{}\", fractions = [{}] }}   # member diameters (m)",
+                basis(b),
+                rows(radii, &w)
+            )
+        }
+        S::CumulativePassing { radii, passing, basis: b } => format!(
+            "psd = {{ basis = \"{}\", passing = [{}] }}   # member diameters (m)",
+            basis(b),
+            rows(radii, passing)
+        ),
+        S::Normal { .. } | S::LogNormal { .. } => {
+            return Err(
+                "`particles.distribution`: a normal or log-normal distribution has no clump-template form; allowed with \
+                        `particles.shape`: constant, uniform, discrete or cumulative_passing member radii"
+                    .into(),
+            )
+        }
     })
 }

@@ -30,10 +30,11 @@ use crate::locate::{suggest, ScenarioError, Seg, Source};
 use dem_core::clump::{ClumpTemplate, MassMode};
 use dem_core::{UnitQuaternion, Vec3};
 use dem_geometry::insertion::{sphere_volume, SizeDistribution};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
-/// `shape = { kind = ..., ... }` as written.
-#[derive(Debug, Deserialize, Clone)]
+/// `shape = { kind = ..., ... }` as written (also the `[particles] shape` of a `dem ept`
+/// material file, which reuses these keys and [`check`]).
+#[derive(Debug, Deserialize, Serialize, Clone)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ShapeSpec {
     /// One sphere (the default).
@@ -176,19 +177,33 @@ pub(super) fn validate(
     mass_properties: Option<&str>,
     density: f64,
 ) -> Result<Option<ClumpKind>, ScenarioError> {
-    let p = |k: &str| -> Vec<Seg> { at!["template", i, "shape", k] };
-    let ratio = |key: &str, v: f64, hi: f64, what: &str| -> Result<f64, ScenarioError> {
+    check(&at!["template", i], shape, mass_properties, density).map_err(|(p, m)| src.error_at(&p, m))
+}
+
+/// Validates `shape` and `mass_properties` of the table at the key path `base` (material
+/// density `density`, kg/m³): `None` for a sphere. An error is the key path of the offending
+/// key (under `base`) and a message naming the key and its allowed range; [`validate`] locates
+/// it in a scenario, `dem ept` in its material file.
+pub fn check(
+    base: &[Seg],
+    shape: Option<&ShapeSpec>,
+    mass_properties: Option<&str>,
+    density: f64,
+) -> Result<Option<ClumpKind>, (Vec<Seg>, String)> {
+    let under = |keys: &[Seg]| -> Vec<Seg> { base.iter().cloned().chain(keys.iter().cloned()).collect() };
+    let p = |k: &str| -> Vec<Seg> { under(&at!["shape", k]) };
+    let ratio = |key: &str, v: f64, hi: f64, what: &str| -> Result<f64, (Vec<Seg>, String)> {
         if v > 0.0 && v <= hi && v.is_finite() {
             Ok(v)
         } else {
-            Err(src.error_at(&p(key), format!("key `shape.{key}` = {v}; allowed: 0 < {key} ≤ {hi} ({what})")))
+            Err((p(key), format!("key `shape.{key}` = {v}; allowed: 0 < {key} ≤ {hi} ({what})")))
         }
     };
     let shape = match shape {
         None | Some(ShapeSpec::Sphere) => {
             if let Some(m) = mass_properties {
-                return Err(src.error_at(
-                    &at!["template", i, "mass_properties"],
+                return Err((
+                    under(&at!["mass_properties"]),
                     format!("key `mass_properties` = \"{m}\" on a sphere template; allowed: only with `shape` = a clump (paired, chain, tetra, spheres)"),
                 ));
             }
@@ -196,8 +211,8 @@ pub(super) fn validate(
         }
         Some(ShapeSpec::Paired { aspect_ratio: ar }) => {
             if !(*ar > 1.0 && *ar <= 2.0) {
-                return Err(src.error_at(
-                    &p("aspect_ratio"),
+                return Err((
+                    p("aspect_ratio"),
                     format!(
                         "key `shape.aspect_ratio` = {ar}; allowed: 1 < aspect_ratio ≤ 2 (L/W of two spheres of diameter d: 2 is \
                          touching, above 2 they are apart; 1 is one sphere)"
@@ -208,8 +223,8 @@ pub(super) fn validate(
         }
         Some(ShapeSpec::Chain { count, spacing_ratio }) => {
             if !(2..=MAX_MEMBERS as i64).contains(count) {
-                return Err(src.error_at(
-                    &p("count"),
+                return Err((
+                    p("count"),
                     format!("key `shape.count` = {count}; allowed: 2 ≤ count ≤ {MAX_MEMBERS} (members of the chain)"),
                 ));
             }
@@ -232,8 +247,8 @@ pub(super) fn validate(
         }
         Some(ShapeSpec::Spheres { members }) => {
             if members.len() < 2 || members.len() > MAX_MEMBERS {
-                return Err(src.error_at(
-                    &p("members"),
+                return Err((
+                    p("members"),
                     format!(
                         "key `shape.members` has {} row(s); allowed: 2 to {MAX_MEMBERS} rows [x, y, z, r] (m); one sphere is a \
                          sphere template",
@@ -243,8 +258,8 @@ pub(super) fn validate(
             }
             for (k, m) in members.iter().enumerate() {
                 if !m.iter().all(|x| x.is_finite()) {
-                    return Err(src.error_at(
-                        &at!["template", i, "shape", "members", k],
+                    return Err((
+                        under(&at!["shape", "members", k]),
                         format!(
                             "key `shape.members`: row {k} = [{}, {}, {}, {}]; allowed: finite numbers [x, y, z, r] (m)",
                             m[0], m[1], m[2], m[3]
@@ -252,8 +267,8 @@ pub(super) fn validate(
                     ));
                 }
                 if m[3] <= 0.0 {
-                    return Err(src.error_at(
-                        &at!["template", i, "shape", "members", k],
+                    return Err((
+                        under(&at!["shape", "members", k]),
                         format!("key `shape.members`: row {k} has radius r = {} m; allowed: r > 0", m[3]),
                     ));
                 }
@@ -268,8 +283,8 @@ pub(super) fn validate(
         Some("sum") => MassMode::Sum,
         Some(other) => {
             let hint = suggest(other, MODES).map(|s| format!("; did you mean `{s}`?")).unwrap_or_default();
-            return Err(src.error_at(
-                &at!["template", i, "mass_properties"],
+            return Err((
+                under(&at!["mass_properties"]),
                 format!(
                     "key `mass_properties` = \"{other}\"; allowed: \"exact\" (the union of the members, overlaps counted once) or \
                      \"sum\" (the member masses summed){hint}"
@@ -285,7 +300,7 @@ pub(super) fn validate(
     let key = if matches!(shape, Shape::Spheres(..)) { "members" } else { "kind" };
     let t = shape
         .template(r_ref, density, mode)
-        .map_err(|e| src.error_at(&p(key), format!("key `shape`: {e}")))?;
+        .map_err(|e| (p(key), format!("key `shape`: {e}")))?;
     let big = t.max_reach() / r_ref;
     Ok(Some(ClumpKind {
         members: t.members().len(),
