@@ -341,7 +341,8 @@ mod tests {
         let inertia = [1.0, 2.0, 3.0];
         let q0 = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1);
         let l0 = Vec3::new(0.7, -1.3, 0.4);
-        let turns: [fn(&mut Quaternion<f64>, &mut Vec3, &[f64; 3]); 3] = [sub_rotation::<0>, sub_rotation::<1>, sub_rotation::<2>];
+        type Turn = fn(&mut Quaternion<f64>, &mut Vec3, &[f64; 3]);
+        let turns: [Turn; 3] = [sub_rotation::<0>, sub_rotation::<1>, sub_rotation::<2>];
         for (k, turn) in turns.iter().enumerate() {
             let mut q = q0.into_inner();
             let mut l = l0;
