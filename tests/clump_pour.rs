@@ -157,3 +157,113 @@ fn clump_pour_inserts_rigid_pairs_writes_clump_tables_and_is_thread_independent(
         let _ = std::fs::remove_dir_all(r.out.parent().unwrap());
     }
 }
+
+/// Every shipped clump scenario loads (templates, insertion, the fixed base of the heaps), and
+/// the twins of each comparison pour the same mass: the dimers (union mass 9/4 π r³ ρ each)
+/// and spheres of the same volume, d_v = 1.190551 mm, at the same `mass_rate` and window.
+#[test]
+fn shipped_clump_scenarios_load_and_the_twins_pour_the_same_mass() {
+    dem::link();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/clumps");
+    let mut rates = std::collections::BTreeMap::new();
+    for name in [
+        "pour",
+        "pack_pairs",
+        "pack_spheres",
+        "pack_pairs_frictionless",
+        "pack_spheres_frictionless",
+        "heap_pairs",
+        "heap_spheres",
+    ] {
+        let path = dir.join(format!("{name}.toml"));
+        let sc = dem::io::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let clumps = name.contains("pairs") || name == "pour";
+        assert_eq!(sc.has_clumps(), clumps, "{name}");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let rate = text
+            .lines()
+            .find_map(|l| l.strip_prefix("mass_rate = "))
+            .and_then(|v| v.split_whitespace().next())
+            .map(|v| v.parse::<f64>().unwrap());
+        rates.insert(name, rate);
+        if name.starts_with("heap") {
+            // the rough base: fixed spheres inside the plate of radius 22 mm
+            let p = &sc.sim.particles;
+            assert!(p.len() > 1000, "{name}: {} base spheres", p.len());
+            for k in 0..p.len() {
+                assert!(
+                    p.pos[k].xy().norm() + p.radius[k] <= 0.022 * (1.0 + 1e-12),
+                    "{name}: base sphere {k}"
+                );
+            }
+        }
+    }
+    for (a, b) in [
+        ("pack_pairs", "pack_spheres"),
+        ("pack_pairs_frictionless", "pack_spheres_frictionless"),
+        ("heap_pairs", "heap_spheres"),
+    ] {
+        assert_eq!(rates[a], rates[b], "{a} and {b} pour at different mass rates");
+        assert!(rates[a].is_some(), "{a}: no mass_rate");
+    }
+    // the volume-equivalent diameter of paired(1 mm, 1.5): π d_v³/6 = 9/4 π r³, d_v = r 13.5^(1/3)
+    let d_v = 0.5e-3 * 13.5f64.cbrt();
+    assert!((d_v - 1.190551e-3).abs() < 1e-9, "d_v = {d_v:e}");
+    for name in ["pack_spheres", "heap_spheres"] {
+        let text = std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap();
+        assert!(
+            text.contains("1.190551e-3") || text.contains("0.001190551"),
+            "{name}: spheres of d_v"
+        );
+    }
+}
+
+/// `pack_*_frictionless.toml` at a quarter of the floor area (7 × 7 mm, a quarter of the
+/// mass): poured, settled and read with `dem_analysis::heap::solid_fraction` in a box a
+/// diameter inside the periodic sides, 3 to 12 mm above the floor.
+fn frictionless_pack(name: &str) -> (f64, f64) {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("examples/clumps/{name}.toml"));
+    let text = std::fs::read_to_string(&src).unwrap();
+    let swaps = [
+        ("hi = [0.014, 0.014, 0.060]", "hi = [0.007, 0.007, 0.060]"),
+        ("hi = [0.0132, 0.0132, 0.059]", "hi = [0.0062, 0.0062, 0.059]"),
+        ("mass_rate = 0.0265 ", "mass_rate = 0.006625 "),
+        ("vtu_interval = 0.1 ", "vtu_interval = 10.0 "),
+    ];
+    let mut text = text;
+    for (a, b) in swaps {
+        assert_eq!(text.matches(a).count(), 1, "{name}: `{a}` (example changed: update the test)");
+        text = text.replace(a, b);
+    }
+    let dir = tmp(name);
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    let out = dir.join("out");
+    let sc = dem::io::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let mut r = Runner::new(sc, &path, &out).unwrap();
+    let o = r.run(&AtomicUsize::new(0), &mut |_: &Progress<'_>| {}).unwrap();
+    assert!(matches!(o, Outcome::Finished(_)));
+    let (bed, _, _) = dem::analysis::heap::Bed::read_final(&out).unwrap();
+    let region = dem::analysis::Region::Box {
+        lo: [0.0015, 0.0015, 0.003],
+        hi: [0.0055, 0.0055, 0.012],
+    };
+    let f = dem::analysis::solid_fraction(&bed, &region, None).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    (f.lattice, f.centres)
+}
+
+/// clumps.md §8(e): frictionless random packings of AR 1.5 dimers are denser than those of
+/// spheres (about 0.70 against 0.64, Baule et al. 2013), the one direction of the solid
+/// fraction to assert. Measured at full size (`pack_*_frictionless.toml`, 3000 bodies):
+/// 0.702 against 0.649; here at a quarter of it.
+#[test]
+fn frictionless_dimers_pack_denser_than_spheres() {
+    dem::link();
+    let (pairs, pairs_c) = frictionless_pack("pack_pairs_frictionless");
+    let (spheres, spheres_c) = frictionless_pack("pack_spheres_frictionless");
+    println!("solid fraction, frictionless: dimers {pairs:.4} (centres {pairs_c:.4}), spheres {spheres:.4} (centres {spheres_c:.4})");
+    assert!((0.60..0.68).contains(&spheres), "spheres φ = {spheres}: not a random packing");
+    assert!((0.64..0.74).contains(&pairs), "dimers φ = {pairs}");
+    assert!(pairs > spheres + 0.02, "dimers φ = {pairs} not above spheres φ = {spheres}");
+}

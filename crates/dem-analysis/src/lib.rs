@@ -16,9 +16,14 @@
 //! results ([`files::cg_from_files`], the library side of `dem cg`). Output: VTK ImageData
 //! and the contact network as VTK lines ([`vtk`]), CSV tables and PNG profiles ([`output`]), drawn
 //! with the font embedded in the library ([`plot`], shared with dem-lab's plots).
+//!
+//! Bulk readings of a poured bed or heap from a run's final snapshot: the solid fraction in a
+//! sampling region (clumps counted with their union volume) and the angle of repose of a heap on
+//! a plate with free edges ([`heap`], the library side of `dem heap`).
 
 pub mod fields;
 pub mod files;
+pub mod heap;
 pub mod kernel;
 pub mod output;
 pub mod plot;
@@ -28,6 +33,7 @@ pub mod vtk;
 
 pub use fields::{compute_fields, fields_from_simulation, time_averaged_fields, CgConfig, Fields, Grid, Tensor, TimeAverage};
 pub use files::{cg_from_config_file, cg_from_files, load_config, CgFilesConfig, CgOutput, SnapshotFiles};
+pub use heap::{angle_of_repose, heap_core_region, solid_fraction, Bed, Region, Repose, ReposeConfig, SolidFraction};
 pub use kernel::Kernel;
 pub use output::{profile_canvas, write_fields_csv, write_fields_profile_png, write_profile_png, ProfileCurve};
 pub use snapshot::{PairRecord, ParticleRecord, Snapshot, WallRecord};

@@ -58,6 +58,52 @@ pub(crate) enum Command {
         /// The coarse-graining description (TOML).
         config: PathBuf,
     },
+    /// Measure a poured bed or heap from a run's final snapshot: the angle of repose of a heap
+    /// on a plate with free edges (a fit of the free-surface height against radius) and the
+    /// bulk solid fraction in a sampling region (clumps counted with their union volume).
+    Heap(HeapArgs),
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct HeapArgs {
+    /// A `dem run` output folder (its last `particles_SSSSSSSSS.vtu` and the clump table of
+    /// that step) or one particle VTU file.
+    pub(crate) input: PathBuf,
+    /// The clump table (default: `clumps_SSSSSSSSS.csv` of the snapshot's step, when present).
+    #[arg(long)]
+    pub(crate) clumps: Option<PathBuf>,
+    /// Radius of the plate the heap was poured onto (m): measures the angle of repose, and the
+    /// solid fraction in the heap's core unless a region is given.
+    #[arg(long)]
+    pub(crate) plate_radius: Option<f64>,
+    /// The plate's top z (m) when the plate is a rough layer of fixed spheres: spheres whose
+    /// centre lies below it are left out, and heights are measured from it.
+    #[arg(long, allow_hyphen_values = true)]
+    pub(crate) plate_z: Option<f64>,
+    /// The heap's axis `x,y` (m); default: the mean x, y of the spheres on the plate.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub(crate) centre: Option<Vec<f64>>,
+    /// The fit window `f1,f2` of the surface slope, in fractions of the plate radius.
+    #[arg(long, value_delimiter = ',', default_value = "0.2,0.8")]
+    pub(crate) fit: Vec<f64>,
+    /// Radial bin width of the surface profile (m); default two mean sphere diameters.
+    #[arg(long)]
+    pub(crate) bin_width: Option<f64>,
+    /// Azimuthal sectors of the surface profile (the angle's uncertainty is their spread).
+    #[arg(long, default_value_t = 8)]
+    pub(crate) sectors: usize,
+    /// Sampling box `xlo,ylo,zlo,xhi,yhi,zhi` (m) for the solid fraction.
+    #[arg(long = "box", value_delimiter = ',', allow_hyphen_values = true, conflicts_with = "cylinder")]
+    pub(crate) sample_box: Option<Vec<f64>>,
+    /// Sampling cylinder with a vertical axis `x,y,radius,zlo,zhi` (m) for the solid fraction.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub(crate) cylinder: Option<Vec<f64>>,
+    /// Lattice spacing of the solid-fraction sampling (m); default the smallest radius / 8.
+    #[arg(long)]
+    pub(crate) spacing: Option<f64>,
+    /// Print the readings as one JSON line.
+    #[arg(long)]
+    pub(crate) json: bool,
 }
 
 #[derive(Args, Debug)]

@@ -13,6 +13,7 @@ mod calibrate_cmd;
 mod check_cmd;
 mod concrete_cmd;
 mod ept_cmd;
+mod heap_cmd;
 mod run_cmd;
 
 use anyhow::Context;
@@ -117,6 +118,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Ept(a) => cmd_ept(a),
         Command::Calibrate(a) => calibrate_cmd::cmd_calibrate(a),
         Command::Concrete(a) => concrete_cmd::cmd_concrete(a),
+        Command::Heap(a) => heap_cmd::cmd_heap(a),
         Command::Cg { config } => {
             // Bad input (a `dem_analysis::CgInputError` in the chain) becomes an `InputError`,
             // so it exits with 2 like every other input error; a memory-limit refusal keeps its

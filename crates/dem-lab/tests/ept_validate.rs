@@ -59,7 +59,13 @@ fn the_tiny_material_and_the_examples_pass() {
     link();
     dem_lab::EptMaterial::from_str_named(MATERIAL, "m.toml").unwrap();
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/ept");
-    for f in ["material.toml", "small.toml", "material_elastic.toml", "material_paired.toml", "material_paired_spheres.toml"] {
+    for f in [
+        "material.toml",
+        "small.toml",
+        "material_elastic.toml",
+        "material_paired.toml",
+        "material_paired_spheres.toml",
+    ] {
         dem_lab::EptMaterial::from_file(&root.join(f)).unwrap_or_else(|e| panic!("{f}: {e:#}"));
     }
 }
