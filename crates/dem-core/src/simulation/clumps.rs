@@ -356,7 +356,14 @@ impl Simulation {
                 .collect();
             for (c, b) in broken.iter().enumerate() {
                 if *b {
-                    tracing::warn!("step {}: clump {c} lost members; it is removed whole", self.step_count);
+                    // a clump whose every member was removed (a deletion region took it whole)
+                    // is simply gone; one that lost only some is removed whole, with a warning
+                    let (a, e) = (start[c] as usize, start[c + 1] as usize);
+                    if members[a..e].iter().all(|&m| m == u32::MAX) {
+                        tracing::debug!("step {}: clump {c} removed whole", self.step_count);
+                    } else {
+                        tracing::warn!("step {}: clump {c} lost members; it is removed whole", self.step_count);
+                    }
                     self.clumps[c].alive = false;
                 }
             }
