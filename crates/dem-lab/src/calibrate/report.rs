@@ -82,7 +82,7 @@ fn has_flow_function(result: &StudyResult) -> bool {
 }
 
 /// Writes report.md, readings.png, flow_function.png (only when the confirmation has σu
-/// readings, [`has_flow_function`]), convergence.png, pairs.png, sensitivity.png into `dir`
+/// readings, `has_flow_function`), convergence.png, pairs.png, sensitivity.png into `dir`
 /// (created if missing), each atomically.
 pub fn write_report(dir: &Path, r: &ReportInput<'_>) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the report folder", dir.display()))?;

@@ -182,7 +182,7 @@ pub(super) fn validate(
 
 /// Validates `shape` and `mass_properties` of the table at the key path `base` (material
 /// density `density`, kg/m³): `None` for a sphere. An error is the key path of the offending
-/// key (under `base`) and a message naming the key and its allowed range; [`validate`] locates
+/// key (under `base`) and a message naming the key and its allowed range; `validate` locates
 /// it in a scenario, `dem ept` in its material file.
 pub fn check(
     base: &[Seg],
