@@ -211,15 +211,10 @@ pub fn sphere_volume(r: f64) -> f64 {
 }
 
 /// Volume (m³) of the intersection of two spheres of radii `a`, `b` (m) at centre distance `d`
-/// (m): 0 when apart, the smaller sphere when one holds the other.
+/// (m): 0 when apart, the smaller sphere when one holds the other (the lens of the clump mass
+/// properties, [`dem_core::clump::mass::lens`], at unit density).
 pub fn lens_volume(a: f64, b: f64, d: f64) -> f64 {
-    if d >= a + b {
-        return 0.0;
-    }
-    if d <= (a - b).abs() {
-        return sphere_volume(a.min(b));
-    }
-    PI * (a + b - d).powi(2) * (d * d + 2.0 * d * (a + b) - 3.0 * (a - b).powi(2)) / (12.0 * d)
+    dem_core::clump::mass::lens([0.0, d], [a, b], 1.0).mass
 }
 
 /// A sampling region (m).

@@ -57,18 +57,9 @@ fn region(a: &HeapArgs) -> anyhow::Result<Option<Region>> {
         (None, None) => None,
     };
     if let Some(r) = &r {
-        r.check("--box/--cylinder").map_err(|e| InputError(format!("{e:#}")))?;
+        r.check("--box/--cylinder")?;
     }
     Ok(r)
-}
-
-/// Bad settings found by the analysis (a `CgInputError`) become an [`InputError`] (exit 2).
-fn input(e: anyhow::Error) -> anyhow::Error {
-    if e.chain().any(|c| c.downcast_ref::<dem_analysis::CgInputError>().is_some()) {
-        anyhow::Error::new(InputError(format!("{e:#}")))
-    } else {
-        e
-    }
 }
 
 pub(crate) fn cmd_heap(a: HeapArgs) -> anyhow::Result<ExitCode> {
@@ -98,7 +89,7 @@ pub(crate) fn cmd_heap(a: HeapArgs) -> anyhow::Result<ExitCode> {
             return Err(InputError(format!("--plate-z {z}: allowed: a finite height (m)")).into());
         }
     }
-    let (bed, vtu, table) = inputs(&a).map_err(input)?;
+    let (bed, vtu, table) = inputs(&a)?;
     let bed = match a.plate_z {
         Some(z) => bed.above(z),
         None => bed,
@@ -120,7 +111,7 @@ pub(crate) fn cmd_heap(a: HeapArgs) -> anyhow::Result<ExitCode> {
             sectors: a.sectors,
             plate_z: a.plate_z,
         };
-        let rep = angle_of_repose(&bed, &cfg).map_err(input)?;
+        let rep = angle_of_repose(&bed, &cfg)?;
         if sample.is_none() {
             sample = heap_core_region(&bed, &rep, &cfg);
             if sample.is_none() {
@@ -131,7 +122,7 @@ pub(crate) fn cmd_heap(a: HeapArgs) -> anyhow::Result<ExitCode> {
         report["repose_config"] = serde_json::to_value(&cfg)?;
     }
     if let Some(reg) = &sample {
-        let f = solid_fraction(&bed, reg, a.spacing).map_err(input)?;
+        let f = solid_fraction(&bed, reg, a.spacing)?;
         report["solid_fraction"] = serde_json::to_value(&f)?;
     }
     if a.json {

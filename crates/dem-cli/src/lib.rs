@@ -120,18 +120,10 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Concrete(a) => concrete_cmd::cmd_concrete(a),
         Command::Heap(a) => heap_cmd::cmd_heap(a),
         Command::Cg { config } => {
-            // Bad input (a `dem_analysis::CgInputError` in the chain) becomes an `InputError`,
-            // so it exits with 2 like every other input error; a memory-limit refusal keeps its
-            // `MemoryLimit` (also 2); a failure to write an output stays 1.
-            let input = |e: anyhow::Error| {
-                if e.chain().any(|c| c.downcast_ref::<dem_analysis::CgInputError>().is_some()) {
-                    anyhow::Error::new(InputError(format!("{e:#}")))
-                } else {
-                    e
-                }
-            };
-            let cfg = dem_analysis::load_config(&config).map_err(input)?;
-            let f = dem_analysis::cg_from_files(&cfg).map_err(input)?;
+            // bad input (a `dem_analysis::CgInputError` in the chain) exits with 2 by
+            // `exit_code`, like a memory-limit refusal; a failure to write an output stays 1
+            let cfg = dem_analysis::load_config(&config)?;
+            let f = dem_analysis::cg_from_files(&cfg)?;
             println!(
                 "coarse-grained {} snapshot(s) on {:?} cells (mean time {} s), as described in {}",
                 f.snapshots,

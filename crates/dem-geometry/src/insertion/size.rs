@@ -398,6 +398,16 @@ impl SizeDistribution {
         }
     }
 
+    /// Mean radius by number (m). Midpoint rule on the quantile function with 4096
+    /// points, as [`Self::mean_volume`] (exact for one size).
+    pub fn mean_radius(&self) -> f64 {
+        if let Self::Constant { radius } = self {
+            return *radius;
+        }
+        const N: usize = 4096;
+        (0..N).map(|k| self.quantile((k as f64 + 0.5) / N as f64)).sum::<f64>() / N as f64
+    }
+
     /// Mean sphere volume by number, E[4/3 π R³] (m³): the mean particle mass divided by the
     /// density. Midpoint rule on the quantile function with 4096 points (exact for one size).
     pub fn mean_volume(&self) -> f64 {

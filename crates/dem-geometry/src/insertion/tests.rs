@@ -276,3 +276,13 @@ fn number_rate_counts_and_a_full_region_defers_without_hanging() {
     assert!(all.len() < 100 && (st.placed_count as usize) == all.len());
     assert!((st.drawn_count as usize) == all.len() + st.pending.len());
 }
+
+#[test]
+fn mean_radius_and_volume_of_a_uniform_distribution() {
+    // uniform on [1, 3] m: E[R] = 2, E[4/3 π R³] = 4/3 π (3⁴ − 1⁴)/(4 · 2) = 4/3 π · 10
+    let d = SizeDistribution::Uniform { min: 1.0, max: 3.0 };
+    assert!((d.mean_radius() - 2.0).abs() < 1e-12, "{}", d.mean_radius());
+    let v = 4.0 / 3.0 * std::f64::consts::PI * 10.0;
+    assert!((d.mean_volume() - v).abs() < 1e-6 * v, "{}", d.mean_volume());
+    assert_eq!(SizeDistribution::Constant { radius: 0.5e-3 }.mean_radius(), 0.5e-3);
+}

@@ -92,10 +92,7 @@ impl Clumps {
         let exact = kind.shape.template(1.0, rho, dem_core::clump::MassMode::Exact).map_err(bad)?;
         let d = &m.particles.distribution;
         super::program::template_size(d).map_err(|e| KeyError::new(at_key(&["particles", "distribution"]), e))?;
-        let r_mean = match d {
-            SizeDistribution::Constant { radius } => *radius,
-            _ => (0..4096).map(|k| d.quantile((k as f64 + 0.5) / 4096.0)).sum::<f64>() / 4096.0,
-        };
+        let r_mean = d.mean_radius();
         Ok(Some(Self {
             mass_r3: t.mass(),
             volume_r3: exact.volume(),
