@@ -35,11 +35,11 @@ fn small_ept_sweep() {
         );
         assert!(r.fill_porosity > 0.35 && r.fill_porosity < 0.8, "fill porosity {}", r.fill_porosity);
         assert!(r.fill_settled, "the cohesive fill settles");
-        // the readings: σu is the first peak or the plateau onset, never above the global maximum
+        // the readings: σu is the first peak or the plateau stress, never above the global maximum
         assert!(r.sigma_u <= r.sigma_u_max && r.sigma_u_max.is_finite());
         match r.sigma_u_rule {
             "first_peak" => assert!(!r.no_peak && r.sigma_u == r.sigma_u_first_peak),
-            "plateau_onset" => assert!(r.no_peak && r.sigma_u == r.sigma_u_plateau),
+            "plateau" => assert!(r.no_peak && r.sigma_u == r.sigma_u_plateau),
             other => panic!("σu rule {other}"),
         }
         assert_eq!(r.max_at_strain_cap, r.warnings.iter().any(|w| w.contains("strain cap")));

@@ -163,10 +163,18 @@ pub struct EptTest {
     /// Largest strain between the first peak and its drop (−), 0 < ε < 1, default 0.02.
     #[serde(default = "default_peak_drop_strain")]
     pub peak_drop_strain: f64,
-    /// Fraction of the initial loading modulus below which the tangent modulus marks the onset
+    /// Fraction of the steepest loading modulus below which the tangent modulus marks the onset
     /// of a plateau (−), 0 < f < 1, default 0.05.
     #[serde(default = "default_plateau_fraction")]
     pub plateau_modulus_fraction: f64,
+    /// Strain band after the plateau onset over which the smoothed stress is averaged into the
+    /// plateau stress (−), 0 < ε ≤ 0.1, default 0.04 ([`super::reading`]).
+    #[serde(default = "default_plateau_strain")]
+    pub plateau_strain: f64,
+    /// Loss of the mean smoothed stress over `plateau_strain` after a first peak, as a fraction of
+    /// the peak, that makes the peak a brittle failure and σu (−), 0 < f < 1, default 0.15.
+    #[serde(default = "default_softening_drop")]
+    pub softening_drop: f64,
     /// Largest inertial number I = γ̇ d̄ √(ρ_p/p) of a platen-driven stage (−), finite > 0,
     /// default 1e-3 (ept.md §5.1); above it the run gets a warning ([`super::reading`]).
     #[serde(default = "default_max_inertial")]
@@ -247,6 +255,12 @@ fn default_peak_drop_strain() -> f64 {
 }
 fn default_plateau_fraction() -> f64 {
     0.05
+}
+fn default_plateau_strain() -> f64 {
+    0.04
+}
+fn default_softening_drop() -> f64 {
+    0.15
 }
 fn default_max_inertial() -> f64 {
     1e-3
@@ -460,6 +474,8 @@ impl EptMaterial {
         open_range(&["test", "peak_drop"], t.peak_drop, 0.0, 1.0, false)?;
         open_range(&["test", "peak_drop_strain"], t.peak_drop_strain, 0.0, 1.0, false)?;
         open_range(&["test", "plateau_modulus_fraction"], t.plateau_modulus_fraction, 0.0, 1.0, false)?;
+        open_range(&["test", "plateau_strain"], t.plateau_strain, 0.0, 0.1, true)?;
+        open_range(&["test", "softening_drop"], t.softening_drop, 0.0, 1.0, false)?;
         finite_pos(&["test", "max_inertial_number"], t.max_inertial_number, "")?;
         finite_pos(&["test", "gravity"], t.gravity, "m/s²")?;
         Ok(())

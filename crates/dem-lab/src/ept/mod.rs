@@ -25,18 +25,19 @@
 //!    recovered strain and bulk plasticity λ_b = ε_p/ε_max;
 //! 4. **die removal**: the die slides down past the pedestal at `die_speed` (the Edinburgh
 //!    model), then the sample relaxes for `relax_time`;
-//! 5. **unconfined compression**: the platen descends at `unconfined_strain_rate` · h until the
-//!    first peak of the smoothed curve is passed by `post_peak_strain`, or to
-//!    `max_unconfined_strain`. The curve σ = F/A is smoothed over a strain window
-//!    (`smooth_strain`) and read three ways ([`reading`], ept.md §5.4): the **first peak** (a
-//!    running maximum followed by a drop of `peak_drop` within `peak_drop_strain`), the
-//!    **plateau onset** (where the tangent modulus first falls below
-//!    `plateau_modulus_fraction` of the initial loading modulus) and the **global maximum**
-//!    (the old reading). **σu**, the flow-function value, is the first peak of a brittle curve
-//!    (one at most `peak_drop_strain` past the plateau onset) — the peak a tester reads — and
-//!    otherwise (`no_peak`: a ductile plateau, perhaps with a later fluctuation reported as its
-//!    first peak) the plateau onset, the stress at which the sample starts to flow; each
-//!    reading is reported with its strain.
+//! 5. **unconfined compression**: the platen descends at `unconfined_strain_rate` · h until σu
+//!    is decided and passed by `post_peak_strain`, or to `max_unconfined_strain`. The curve
+//!    σ = F/A is smoothed over a strain window (`smooth_strain`) and read four ways
+//!    ([`reading`], ept.md §5.4): the **first peak** (a running maximum followed by a drop of
+//!    `peak_drop` within `peak_drop_strain`), the **plateau onset** (where the tangent modulus
+//!    first falls below `plateau_modulus_fraction` of the steepest loading modulus), the
+//!    **plateau stress** (the mean smoothed stress over `plateau_strain` from the onset) and the
+//!    **global maximum** (the old reading). **σu**, the flow-function value, is the first peak
+//!    of a brittle curve (one at most `peak_drop_strain` past the onset after which the mean
+//!    stress over `plateau_strain` is at least `softening_drop` lower) — the peak a tester
+//!    reads — and otherwise (`no_peak`: a ductile plateau, perhaps with a stress-chain
+//!    fluctuation reported as its first peak) the plateau stress, the stress at which the
+//!    sample flows; each reading is reported with its strain.
 //!    A run whose global maximum sits at the strain cap is flagged (`max_at_strain_cap`) and
 //!    warned about. At the σu reading: the coordination number Z, porosity
 //!    η = 1 − V_s/(A h) and the mean contact pull-off force.

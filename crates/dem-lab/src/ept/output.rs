@@ -237,7 +237,7 @@ pub fn write_outputs(s: &Sweep, out: &Path) -> anyhow::Result<()> {
     let summary = serde_json::json!({
         "state": state,
         "warnings": warnings,
-        "sigma_u_definition": "the unconfined stress is smoothed over test.smooth_strain; sigma_u is its first peak (a running maximum that stays the maximum for test.peak_drop_strain and drops by test.peak_drop within it) when that comes at most test.peak_drop_strain after the plateau onset, else (no_peak) the plateau onset (tangent modulus below test.plateau_modulus_fraction of the initial loading modulus); sigma_u_max is the global maximum, for comparison",
+        "sigma_u_definition": "the unconfined stress is smoothed over test.smooth_strain; sigma_u is its first peak (a running maximum that stays the maximum for test.peak_drop_strain and drops by test.peak_drop within it) when that comes at most test.peak_drop_strain after the plateau onset and the mean stress over test.plateau_strain after it is at least test.softening_drop below it (a brittle failure), else (no_peak) the plateau stress: the mean smoothed stress over test.plateau_strain from the plateau onset (the tangent modulus below test.plateau_modulus_fraction of the steepest loading modulus); sigma_u_max is the global maximum, for comparison",
         "signal": signal,
         "finished_runs": s.runs.len(),
         "total_runs": s.runs.len() + missing.len(),

@@ -1,7 +1,7 @@
 //! `smoothed_peak_passed`: the stage condition that ends the unconfined compression of a
-//! powder-tester program once the first peak of the smoothed stress–strain curve
-//! ([`super::reading`]) has been passed by `post_peak_strain` — the same reading the flow
-//! function takes, so the test stops where a tester would stop it. A plugin of this crate,
+//! powder-tester program once σu of the smoothed stress–strain curve ([`super::reading`]) is
+//! decided (a longer curve cannot change it) and has been passed by `post_peak_strain` — the
+//! same reading the flow function takes, so the test stops where a tester would stop it. A plugin of this crate,
 //! registered like any condition (a downstream crate adds its own the same way).
 
 use super::reading::{read, ReadingConfig};
@@ -12,12 +12,14 @@ use dem_core::Simulation;
 use serde::{Deserialize, Serialize};
 
 /// `smoothed_peak_passed = { wall, base, every, smooth_strain, peak_drop, peak_drop_strain,
-/// plateau_modulus_fraction, post_peak_strain }`: the wall (a platen) and the opposite wall
-/// `base` (a pedestal) bound a sample of height h (the gap between their reference points along
-/// the wall's normal); at every step that is a multiple of `every` the strain (h₀ − h)/h₀ (h₀
-/// the gap when the stage starts) and the wall's compressive stress are sampled, and the stage
-/// ends once the smoothed curve has a first peak (ept.md §5.4) and the strain is
-/// `post_peak_strain` past it. Strains are engineering strains (−), stresses in Pa.
+/// plateau_modulus_fraction, plateau_strain, softening_drop, post_peak_strain }`: the wall (a
+/// platen) and the opposite wall `base` (a pedestal) bound a sample of height h (the gap
+/// between their reference points along the wall's normal); at every step that is a multiple
+/// of `every` the strain (h₀ − h)/h₀ (h₀ the gap when the stage starts) and the wall's
+/// compressive stress are sampled, and the stage ends once the reading of the smoothed curve
+/// (ept.md §5.4, [`super::reading`]) is decided and the strain is `post_peak_strain` past σu's
+/// strain (the first peak of a softening curve, the plateau onset of a ductile one). Strains
+/// are engineering strains (−), stresses in Pa.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SmoothedPeakPassed {
@@ -35,8 +37,21 @@ pub struct SmoothedPeakPassed {
     pub peak_drop_strain: f64,
     /// Tangent-modulus fraction of the plateau onset, in (0, 1).
     pub plateau_modulus_fraction: f64,
+    /// Strain band of the plateau stress after the onset, in (0, 0.1]; default 0.04.
+    #[serde(default = "default_plateau_strain")]
+    pub plateau_strain: f64,
+    /// Loss after a first peak that makes it a brittle failure, in (0, 1); default 0.15.
+    #[serde(default = "default_softening_drop")]
+    pub softening_drop: f64,
     /// Strain past the first peak at which the stage ends, ≥ 0.
     pub post_peak_strain: f64,
+}
+
+fn default_plateau_strain() -> f64 {
+    0.04
+}
+fn default_softening_drop() -> f64 {
+    0.15
 }
 
 impl SmoothedPeakPassed {
@@ -47,6 +62,8 @@ impl SmoothedPeakPassed {
             peak_drop: self.peak_drop,
             peak_drop_strain: self.peak_drop_strain,
             plateau_modulus_fraction: self.plateau_modulus_fraction,
+            plateau_strain: self.plateau_strain,
+            softening_drop: self.softening_drop,
             max_strain: f64::INFINITY,
         }
     }
@@ -71,7 +88,7 @@ impl Peak {
 impl StageCondition for Peak {
     fn describe(&self) -> String {
         format!(
-            "wall `{}`: first peak of the smoothed stress–strain curve passed by a strain of {}",
+            "wall `{}`: σu of the smoothed stress–strain curve decided and passed by a strain of {}",
             self.cfg.wall, self.cfg.post_peak_strain
         )
     }
@@ -96,12 +113,14 @@ impl StageCondition for Peak {
         let e = (self.h0 - self.gap(sim)?) / self.h0;
         self.strain.push(e);
         self.stress.push(self.probe.stress(sim)?);
-        if let Some(p) = read(&self.strain, &self.stress, &self.cfg.reading_config()).first_peak {
+        let r = read(&self.strain, &self.stress, &self.cfg.reading_config());
+        if let (true, Some((p, rule))) = (r.decided, r.sigma_u()) {
             if e > p.strain + self.cfg.post_peak_strain {
                 return Ok(Some(format!(
-                    "{} (first peak {:.6e} Pa at strain {:.5}, now {e:.5})",
+                    "{} (σu {:.6e} Pa, {}, at strain {:.5}, now {e:.5})",
                     self.describe(),
                     p.stress,
+                    rule.name(),
                     p.strain
                 )));
             }
@@ -142,6 +161,7 @@ impl StageConditionConfig for SmoothedPeakPassed {
             ("peak_drop", c.peak_drop, true, 1.0),
             ("peak_drop_strain", c.peak_drop_strain, true, f64::INFINITY),
             ("plateau_modulus_fraction", c.plateau_modulus_fraction, true, 1.0),
+            ("softening_drop", c.softening_drop, true, 1.0),
             ("post_peak_strain", c.post_peak_strain, false, f64::INFINITY),
         ] {
             let ok = v.is_finite() && if lo_open { v > 0.0 } else { v >= 0.0 } && v < hi;
@@ -150,6 +170,9 @@ impl StageConditionConfig for SmoothedPeakPassed {
                 let up = if hi.is_finite() { format!(" and < {hi}") } else { String::new() };
                 bail!("key `{key}` = {v}; allowed: a finite value {lo}{up}");
             }
+        }
+        if !(c.plateau_strain > 0.0 && c.plateau_strain <= 0.1) {
+            bail!("key `plateau_strain` = {}; allowed: a finite value > 0 and ≤ 0.1", c.plateau_strain);
         }
         let probe = WallProbe::new(&c.wall);
         probe.check(sim, true)?;
@@ -171,7 +194,7 @@ dem_core::__private::inventory::submit! {
     StageDescriptor {
         kind: "stage condition",
         name: "smoothed_peak_passed",
-        summary: "Ends an unconfined compression once the first peak of the smoothed stress–strain curve (the powder tester's reading, ept.md §5.4) has been passed by `post_peak_strain`; strain from the gap between the wall and `base`.",
+        summary: "Ends an unconfined compression once σu of the smoothed stress–strain curve (the powder tester's reading, ept.md §5.4: the first peak of a softening curve, else the plateau stress) is decided and passed by `post_peak_strain`; strain from the gap between the wall and `base`.",
         params: &[
             ParamDoc::required("wall", "-", "\"platen\"", "the loading wall (a platen)"),
             ParamDoc::required("base", "-", "\"pedestal\"", "the opposite wall: the sample height is the gap to it"),
@@ -180,7 +203,9 @@ dem_core::__private::inventory::submit! {
             ParamDoc::required("peak_drop", "-", "0.05", "relative drop that confirms a peak, in (0, 1)"),
             ParamDoc::required("peak_drop_strain", "-", "0.02", "strain within which the drop must occur, > 0"),
             ParamDoc::required("plateau_modulus_fraction", "-", "0.05", "tangent-modulus fraction of the plateau onset, in (0, 1)"),
-            ParamDoc::required("post_peak_strain", "-", "0.03", "strain past the first peak at which the stage ends, ≥ 0"),
+            ParamDoc::optional("plateau_strain", "-", "0.04", "strain band of the plateau stress after the onset, in (0, 0.1]"),
+            ParamDoc::optional("softening_drop", "-", "0.15", "loss of the mean stress after a first peak that makes it σu, in (0, 1)"),
+            ParamDoc::required("post_peak_strain", "-", "0.03", "strain past σu's reading at which the stage ends, ≥ 0"),
         ],
     }
 }

@@ -69,19 +69,20 @@ pub struct RunResult {
     pub recovered_fraction: f64,
     /// Bulk plasticity λ_b = ε_p / ε_max (−).
     pub bulk_plasticity: f64,
-    /// Unconfined strength σu (Pa): the first peak of a brittle curve, else the plateau onset,
-    /// else the global maximum of the smoothed curve (`sigma_u_rule` says which;
+    /// Unconfined strength σu (Pa): the first peak of a brittle (softening) curve, else the
+    /// plateau stress, else the global maximum of the smoothed curve (`sigma_u_rule` says which;
     /// [`super::reading`]).
     pub sigma_u: f64,
     /// Unconfined strain at the σu reading (−).
     pub strain_at_peak: f64,
-    /// Which reading σu is: `first_peak`, `plateau_onset` or `global_max`.
+    /// Which reading σu is: `first_peak`, `plateau` or `global_max`.
     pub sigma_u_rule: &'static str,
     /// First peak of the smoothed curve (Pa; NaN when it has none).
     pub sigma_u_first_peak: f64,
     /// Strain at the first peak (−; NaN when none).
     pub strain_first_peak: f64,
-    /// Stress at the onset of the plateau (Pa; NaN when none was found).
+    /// Plateau stress: the mean smoothed stress over `test.plateau_strain` from the plateau
+    /// onset (Pa; NaN when no onset was found or the curve ended before the band).
     pub sigma_u_plateau: f64,
     /// Strain at the onset of the plateau (−; NaN when none).
     pub strain_plateau: f64,
@@ -89,8 +90,8 @@ pub struct RunResult {
     pub sigma_u_max: f64,
     /// Strain at the global maximum (−).
     pub strain_max: f64,
-    /// σu is not a peak: the curve has no first peak, or only one later on its plateau (σu is
-    /// the plateau onset or the global maximum).
+    /// σu is not a peak: the curve has no first peak, or one that is a fluctuation of its
+    /// plateau (σu is the plateau stress or the global maximum).
     pub no_peak: bool,
     /// The global maximum sits at the strain cap `test.max_unconfined_strain`.
     pub max_at_strain_cap: bool,
@@ -129,6 +130,8 @@ pub(crate) fn reading_config(m: &EptMaterial) -> ReadingConfig {
         peak_drop: t.peak_drop,
         peak_drop_strain: t.peak_drop_strain,
         plateau_modulus_fraction: t.plateau_modulus_fraction,
+        plateau_strain: t.plateau_strain,
+        softening_drop: t.softening_drop,
         max_strain: t.max_unconfined_strain,
     }
 }
@@ -355,7 +358,7 @@ pub fn read_run(m: &EptMaterial, sigma_c: f64, seed: u64, p: &Program, dir: &Pat
     let stress: Vec<f64> = uc.iter().map(|&i| rows[i].sigma_v).collect();
     let cfg = reading_config(m);
     let reading = read(&strain, &stress, &cfg);
-    let (su, rule) = reading.sigma_u(&cfg).context("ept: no unconfined record")?;
+    let (su, rule) = reading.sigma_u().context("ept: no unconfined record")?;
     let rule = rule.name();
     let at = &rows[uc[su.index]];
     let c_rate = t.consolidation_rate(sigma_c, rho, d);

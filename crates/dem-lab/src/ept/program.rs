@@ -359,7 +359,7 @@ pub fn program(m: &EptMaterial, sigma_c: f64, seed: u64) -> anyhow::Result<Progr
         num(t.max_unconfined_strain / u_rate + 2.0 * t.record_every as f64 * dt)
     )?;
     writeln!(w, "on_start = [\n    {{ approach_wall = {{ wall = \"platen\", gap = {} }} }},\n    {{ record = {{ name = \"sample_height\", quantity = \"wall_z\", wall = \"platen\" }} }},\n    {{ strain_rate = {{ wall = \"platen\", rate = {}, length = \"sample_height\" }} }},\n]", num(0.05 * d), num(u_rate))?;
-    writeln!(w, "until = {{ smoothed_peak_passed = {{ wall = \"platen\", base = \"pedestal\", every = {}, smooth_strain = {}, peak_drop = {}, peak_drop_strain = {}, plateau_modulus_fraction = {}, post_peak_strain = {} }} }}", t.record_every, num(t.smooth_strain), num(t.peak_drop), num(t.peak_drop_strain), num(t.plateau_modulus_fraction), num(t.post_peak_strain))?;
+    writeln!(w, "until = {{ smoothed_peak_passed = {{ wall = \"platen\", base = \"pedestal\", every = {}, smooth_strain = {}, peak_drop = {}, peak_drop_strain = {}, plateau_modulus_fraction = {}, plateau_strain = {}, softening_drop = {}, post_peak_strain = {} }} }}", t.record_every, num(t.smooth_strain), num(t.peak_drop), num(t.peak_drop_strain), num(t.plateau_modulus_fraction), num(t.plateau_strain), num(t.softening_drop), num(t.post_peak_strain))?;
     if pictures {
         writeln!(
             w,

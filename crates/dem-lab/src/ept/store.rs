@@ -25,11 +25,13 @@ use std::path::{Path, PathBuf};
 /// The folder of stored runs inside the output folder.
 pub const RUNS_DIR: &str = "runs";
 
-/// Version 2: the σu readings of [`super::reading`], the inertial numbers, the fill's settle
-/// state and the run's warnings; runs stored by version 1 are recomputed.
-const FORMAT: &str = "dem-ept-run/2";
+/// Version 3: σu of a ductile curve is the plateau stress (the mean over `test.plateau_strain`
+/// from the onset) and a first peak is σu only when the curve softens after it; version 2 had
+/// the inertial numbers, the fill's settle state and the run's warnings. Runs stored by an
+/// older version are recomputed.
+const FORMAT: &str = "dem-ept-run/3";
 
-static RULES: [&str; 3] = ["first_peak", "plateau_onset", "global_max"];
+static RULES: [&str; 3] = ["first_peak", "plateau", "global_max"];
 
 static STAGES: [&str; 7] = ["fill", "consolidation", "hold", "unloading", "die_removal", "relax", "unconfined"];
 

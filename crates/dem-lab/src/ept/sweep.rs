@@ -101,23 +101,30 @@ pub trait Progress: Sync {
 /// Progress as lines on stderr.
 pub struct LineProgress;
 
+/// "σ Pa at ε" for a reading the curve has, "none" for one it lacks (NaN).
+fn reading_text(stress: f64, strain: f64, at: &str) -> String {
+    if stress.is_finite() && strain.is_finite() {
+        format!("{stress:.1} Pa {at} {strain:.4}")
+    } else {
+        "none".into()
+    }
+}
+
 impl Progress for LineProgress {
     fn start(&self, runs: usize) {
         eprintln!("ept: {runs} run(s)");
     }
     fn run_done(&self, r: &RunResult) {
         eprintln!(
-            "ept: σc = {:>9.1} Pa seed {:>3}: σu = {:>9.1} Pa ({}) at ε = {:.4} (first peak {:.1} Pa at {:.4}, plateau onset {:.1} Pa at {:.4}, \
+            "ept: σc = {:>9.1} Pa seed {:>3}: σu = {:>9.1} Pa ({}) at ε = {:.4} (first peak {}, plateau {}, \
              maximum {:.1} Pa at {:.4}), I = {:.2e}/{:.2e}, K0 = {:.2}, fill porosity {:.3}{}, {} steps, {:.1} s",
             r.sigma_c,
             r.seed,
             r.sigma_u,
             r.sigma_u_rule,
             r.strain_at_peak,
-            r.sigma_u_first_peak,
-            r.strain_first_peak,
-            r.sigma_u_plateau,
-            r.strain_plateau,
+            reading_text(r.sigma_u_first_peak, r.strain_first_peak, "at"),
+            reading_text(r.sigma_u_plateau, r.strain_plateau, "from"),
             r.sigma_u_max,
             r.strain_max,
             r.inertial_consolidation,
