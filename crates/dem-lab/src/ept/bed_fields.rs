@@ -8,9 +8,9 @@
 //!   stress (σxx + σyy)/2 against the height z (Pa, compressive positive). With a frictionless
 //!   die σzz is uniform with height (no Janssen arching): the profile checks the consolidation;
 //! * **the failure mode** ([`shear_band`]): the displacement increment of every particle across
-//!   the first peak (ε = `strain_at_peak`), from the dump before to the dump after the one nearest
-//!   the peak (dumps every [`super::program::DUMP_STRAIN`] from the start of the unconfined
-//!   stage: an increment of about 2 % strain centred on the peak, where the bands form), coarse-grained on the vertical slice y = 0 with the same
+//!   the σu reading (ε = `strain_at_peak`: the first peak of a softening curve, the plateau onset
+//!   of a ductile one), from the dump before to the dump after the one nearest it (dumps every [`super::program::DUMP_STRAIN`] from the start of the unconfined
+//!   stage: an increment of about 2 % strain centred on the reading, where the bands form), coarse-grained on the vertical slice y = 0 with the same
 //!   kernel about the particles' reference positions: u(x, z) = Σ φ u_p / Σ φ; the in-plane strain
 //!   by central differences, and the largest shear strain γ = √(((εxx − εzz)/2)² + εxz²) (−),
 //!   where conjugate shear bands show as two inclined bands of large γ. Nodes where the
@@ -41,13 +41,13 @@ pub struct HeightProfile {
     pub sigma_lateral: Vec<f64>,
 }
 
-/// The largest shear strain on the slice y = 0 of one run at its first peak.
+/// The largest shear strain on the slice y = 0 of one run at its σu reading.
 #[derive(Clone, Debug)]
 pub struct StrainSlice {
     /// Consolidation stress of the run (Pa).
     pub sigma_c: f64,
     /// Axial strains (−) of the two dumps the displacement increment is taken between (the dumps
-    /// before and after the one nearest the first peak).
+    /// before and after the one nearest the σu reading).
     pub strain: (f64, f64),
     /// Nodes along x and z.
     pub nx: usize,
@@ -130,7 +130,7 @@ pub fn height_profile(r: &RunResult, dir: &Path) -> anyhow::Result<Option<Height
     Ok(Some(p))
 }
 
-/// The shear-strain slice of run `r` at its first peak, or `None` when the run wrote no
+/// The shear-strain slice of run `r` at its σu reading, or `None` when the run wrote no
 /// unconfined dumps (not a picture run).
 pub fn shear_band(r: &RunResult, dir: &Path) -> anyhow::Result<Option<StrainSlice>> {
     let ends = stage_ends(dir)?;
@@ -140,7 +140,7 @@ pub fn shear_band(r: &RunResult, dir: &Path) -> anyhow::Result<Option<StrainSlic
     if read_dump(dir, start)?.is_none() {
         return Ok(None);
     }
-    // the time of the first peak: the unconfined row whose strain is nearest strain_at_peak
+    // the time of the σu reading: the unconfined row whose strain is nearest strain_at_peak
     let unconfined = || r.rows.iter().filter(|w| w.stage == "unconfined");
     let Some(t_peak) = unconfined()
         .min_by(|a, b| (a.strain - r.strain_at_peak).abs().total_cmp(&(b.strain - r.strain_at_peak).abs()))

@@ -52,7 +52,7 @@
 //! spread and the Jenike classes, the unconfined stress–strain curves, the compressibility
 //! curves (σv against bulk density, loading and unloading), and from the contact dumps of the
 //! first seed's runs (`test.pictures`) the coarse-grained stress profile with height after
-//! consolidation and the shear-strain increment across the first peak on a vertical slice.
+//! consolidation and the shear-strain increment across the σu reading on a vertical slice.
 //! The **rate check** ([`rate_check`], `dem ept --rate-check`) repeats the sweep with every
 //! stage speed halved and compares σu per σc.
 //!

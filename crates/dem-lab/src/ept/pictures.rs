@@ -1,6 +1,6 @@
 //! The powder tester's pictures beyond the flow function and the stress–strain curves: the
 //! stress profile with height after consolidation (`height_profile.png`), the failure mode at
-//! the first peak (`shear_band.png`), both from [`super::bed_fields`], and the compressibility curves
+//! the σu reading (`shear_band.png`), both from [`super::bed_fields`], and the compressibility curves
 //! (`compressibility.png`): the vertical stress σv against the bulk density ρ_b during
 //! consolidation (loading, solid lines) and unloading (dashed), one colour per σc, one curve per
 //! run — the compressibility of the seed's Fig. (bulk density rising with the consolidation
@@ -189,7 +189,7 @@ fn heat(s: f64) -> RGBColor {
 /// Width of one panel of the shear-band picture (pixels).
 pub const SHEAR_BAND_PANEL: u32 = 360;
 
-/// The failure mode at the first peak ([`super::bed_fields::shear_band`]): one panel per σc,
+/// The failure mode at the σu reading ([`super::bed_fields::shear_band`]): one panel per σc,
 /// the largest shear strain γ on the vertical slice y = 0 (x and z in mm, equal scales), on a
 /// common colour scale from 0 to the 98th percentile of γ over all panels (bar at the right);
 /// grey outside the sample.
@@ -213,7 +213,7 @@ pub fn shear_band_canvas(slices: &[StrainSlice]) -> anyhow::Result<Canvas> {
     {
         let root = canvas.area();
         root.draw(&Text::new(
-            "Shear strain increment γ across the first peak, vertical slice y = 0 (first seed)",
+            "Shear strain increment γ across the σu reading, vertical slice y = 0 (first seed)",
             (size.0 as i32 / 2, 12),
             font(TITLE_PX).pos(Pos::new(HPos::Center, VPos::Top)),
         ))
