@@ -140,6 +140,38 @@ pub fn build_bed(args: &BenchArgs) -> anyhow::Result<dem_core::Simulation> {
     b.build()
 }
 
+/// The CPU the bench ran on: the model name, family and model numbers of `/proc/cpuinfo`
+/// (Linux; `"unknown"` elsewhere) and the vector features detected at run time, so that a
+/// figure is never quoted without its machine.
+fn cpu_info() -> serde_json::Value {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |key: &str| {
+        info.lines()
+            .find(|l| l.split(':').next().is_some_and(|k| k.trim() == key))
+            .and_then(|l| l.split_once(':'))
+            .map_or_else(|| "unknown".to_string(), |(_, v)| v.trim().to_string())
+    };
+    #[cfg(target_arch = "x86_64")]
+    let features: Vec<&str> = [
+        ("avx2", std::is_x86_feature_detected!("avx2")),
+        ("fma", std::is_x86_feature_detected!("fma")),
+        ("avx512f", std::is_x86_feature_detected!("avx512f")),
+    ]
+    .into_iter()
+    .filter_map(|(n, on)| on.then_some(n))
+    .collect();
+    #[cfg(not(target_arch = "x86_64"))]
+    let features: Vec<&str> = Vec::new();
+    serde_json::json!({
+        "model_name": field("model name"),
+        "vendor": field("vendor_id"),
+        "family": field("cpu family"),
+        "model": field("model"),
+        "logical_cpus": std::thread::available_parallelism().map_or(0, |n| n.get()),
+        "features": features,
+    })
+}
+
 /// Runs the bench and returns its JSON line.
 pub fn run(args: &BenchArgs) -> anyhow::Result<serde_json::Value> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.max(1)).build()?;
@@ -167,6 +199,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<serde_json::Value> {
             "rebuilds": sim.timers.rebuilds,
             "pairs": sim.n_pairs(),
             "phases_s": phases,
+            "cpu": cpu_info(),
+            "pair_kernel": dem_core::law::batch::pair_kernel_name(),
         }))
     })
 }

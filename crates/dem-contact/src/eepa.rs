@@ -67,11 +67,13 @@
 //! S_max = max(n, x)·k₂·δ_ref^(n−1) (and x k_adh δ_ref^(x−1) for a constant k_adh), with the
 //! reference overlap δ_ref = `dt_reference_overlap`·r_min (only matters for n ≠ 1).
 
+mod batch;
+
 use crate::cohesive_common::{check_nonneg, check_pos, Power};
 use crate::damping::{beta, TWO_SQRT_5_6};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
 use crate::tangential::{rescale_spring, spring_coulomb, TangentialHistory};
-use dem_core::law::{ContactModel, LawAdapter, PairLaw, ParamDoc};
+use dem_core::law::{Contact4, ContactForce4, ContactModel, LawAdapter, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
 use dem_core::{Contact, ContactForce, Vec3};
 use serde::{Deserialize, Serialize};
@@ -598,6 +600,16 @@ impl PairLaw for Eepa {
             tangential: ft,
             torque,
         }
+    }
+
+    const BATCHED: bool = true;
+
+    /// Four contacts at once, each active lane the bits of [`interact`](PairLaw::interact):
+    /// lane code for n = x = 3/2 with no or constant k_adh, the scalar law lane by lane
+    /// otherwise (see the `batch` module).
+    #[inline(always)]
+    fn interact4(&self, c: &Contact4, h: &mut [EepaHistory; 4]) -> ContactForce4 {
+        batch::interact4(self, c, h)
     }
 
     fn max_time_step(&self, r_min: f64, m_min: f64) -> f64 {

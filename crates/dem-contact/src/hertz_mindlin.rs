@@ -14,10 +14,12 @@
 //!   (see [`crate::tangential`]).
 //! * Rolling: none, constant torque or EPSD ([`RollingConfig`]), limited by the elastic normal force.
 
+mod batch;
+
 use crate::damping::{beta, hertz_coefficient};
 use crate::rolling::{rolling_torque_hist, RollingConfig};
 use crate::tangential::{mindlin_loading_ratio, spring_coulomb_scaled, TangentialHistory};
-use dem_core::law::{ContactModel, LawAdapter, PairLaw, ParamDoc};
+use dem_core::law::{Contact4, ContactForce4, ContactModel, LawAdapter, PairLaw, ParamDoc};
 use dem_core::material::{effective_shear, effective_youngs, Material};
 use dem_core::{Contact, ContactForce, Vec3};
 use serde::{Deserialize, Serialize};
@@ -219,6 +221,13 @@ impl PairLaw for HertzMindlinSliding {
         }
     }
 
+    const BATCHED: bool = true;
+
+    #[inline(always)]
+    fn interact4(&self, c: &Contact4, h: &mut [HertzMindlinSlidingHistory; 4]) -> ContactForce4 {
+        batch::sliding4(&self.0, c, h)
+    }
+
     fn max_time_step(&self, r_min: f64, m_min: f64) -> f64 {
         self.0.max_time_step(r_min, m_min)
     }
@@ -248,6 +257,13 @@ impl PairLaw for HertzMindlin {
             tangential,
             torque,
         }
+    }
+
+    const BATCHED: bool = true;
+
+    #[inline(always)]
+    fn interact4(&self, c: &Contact4, h: &mut [HertzMindlinHistory; 4]) -> ContactForce4 {
+        batch::rolling4(self, c, h)
     }
 
     fn max_time_step(&self, r_min: f64, m_min: f64) -> f64 {

@@ -120,3 +120,44 @@ pub fn rolling_torque_hist(cfg: &RollingConfig, c: &Contact, f_n: f64, s_n: f64,
     *m_roll = mk.into();
     t
 }
+
+/// The EPSD branch of [`rolling_torque`] for four contacts (lane by lane, the same bits):
+/// rolling friction `mu_r` (-) and damping ratio `eta_r` (-), limiting normal force `f_n` (N)
+/// and normal tangent stiffness `s_n` (N/m) per lane. Updates the spring torques `m_k` (N·m)
+/// of every lane and returns the rolling torques on i (N·m); the caller keeps the lanes it
+/// needs (e.g. resets the detached ones).
+#[inline(always)]
+pub fn epsd_torque4(
+    mu_r: f64,
+    eta_r: f64,
+    c: &dem_core::law::Contact4,
+    f_n: dem_core::law::batch::F4,
+    s_n: dem_core::law::batch::F4,
+    m_k: &mut dem_core::law::batch::V4,
+) -> dem_core::law::batch::V4 {
+    use dem_core::law::batch::{dot4, norm2_4, scale4, select4, sub4, F4};
+    let lanes = c.lanes();
+    let zero = lanes.zero();
+    let w = sub4(&c.omega_rel, &scale4(&c.n, dot4(&c.omega_rel, &c.n)));
+    // epsd_stiffness
+    let kr = 2.25 * s_n * mu_r * mu_r * c.rstar * c.rstar;
+    // rotate_onto_plane is rotate_scaled_onto_plane with num = den = 1 (x·1 = x exactly)
+    let one = lanes.splat(1.0);
+    let rot = crate::tangential::rotate_scaled_onto_plane4(m_k, &c.n, one, one);
+    let m = sub4(&rot, &scale4(&w, kr * c.dt));
+    let mmax = mu_r * c.rstar * f_n.max(zero);
+    let m2 = norm2_4(&m);
+    let full = m2.cmp_gt(mmax * mmax);
+    let m_full = select4(m2.cmp_gt(zero), &scale4(&m, mmax / m2.sqrt()), &m);
+    // epsd_inertia: a wall (mⱼ or rⱼ not finite) contributes nothing
+    let (inf, ninf) = (lanes.splat(f64::INFINITY), lanes.splat(f64::NEG_INFINITY));
+    let j_finite = c.mj.cmp_lt(inf) & c.mj.cmp_gt(ninf) & c.rj.cmp_lt(inf) & c.rj.cmp_gt(ninf);
+    let a = 1.0 / (1.4 * c.mi * c.ri * c.ri);
+    let b = F4::select(j_finite, 1.0 / (1.4 * c.mj * c.rj * c.rj), zero);
+    let ir = 1.0 / (a + b);
+    // epsd_damping
+    let cr = eta_r * 2.0 * (ir * kr).sqrt();
+    let damped = sub4(&m, &scale4(&w, cr));
+    *m_k = select4(full, &m_full, &m);
+    select4(full, &m_full, &damped)
+}

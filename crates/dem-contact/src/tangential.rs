@@ -28,6 +28,7 @@
 //! `dem-lab/tests/ept_continue.rs` blows up (overlaps of 40 %): the energy the total form
 //! creates on loading-unloading cycles matters for cohesive, plastic contacts.
 
+use dem_core::law::batch::{add4, dot4, neg4, norm2_4, scale4, select4, sub4, F4, V4};
 use dem_core::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -152,6 +153,44 @@ pub fn spring_coulomb_scaled(xi: &mut Vec3, n: &Vec3, kt: f64, ct: f64, vt: &Vec
     };
     *xi = x;
     f
+}
+
+/// [`mindlin_loading_ratio`] of four contacts (lane by lane, the same bits).
+#[inline(always)]
+pub fn mindlin_loading_ratio4(delta: F4, vn: F4, dt: F4) -> (F4, F4) {
+    let zero = delta.lanes().zero();
+    ((delta + vn.min(zero) * dt).max(zero), delta)
+}
+
+/// [`rotate_scaled_onto_plane`] of four vectors (lane by lane, the same bits).
+#[inline(always)]
+pub fn rotate_scaled_onto_plane4(v: &V4, n: &V4, num: F4, den: F4) -> V4 {
+    let m2 = norm2_4(v);
+    let p = sub4(v, &scale4(n, dot4(v, n)));
+    let p2 = norm2_4(&p);
+    let r = scale4(&p, ((m2 * num) / (p2 * den)).sqrt());
+    let zero = m2.lanes().zero();
+    let r = select4(p2.cmp_eq(zero), &[zero; 3], &r);
+    select4(m2.cmp_eq(zero), v, &r)
+}
+
+/// [`spring_coulomb_scaled`] of four contacts (lane by lane, the same bits): the spring `xi`
+/// (m) is updated in place in every lane and the tangential force on i (N) returned. Stiffness
+/// `kt` (N/m), damping `ct` (N·s/m), tangential velocity `vt` (m/s), `dt` (s), Coulomb
+/// `limit` (N), loading ratio `num`/`den`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn spring_coulomb_scaled4(xi: &mut V4, n: &V4, kt: F4, ct: F4, vt: &V4, dt: F4, limit: F4, num: F4, den: F4) -> V4 {
+    let x = add4(&rotate_scaled_onto_plane4(xi, n, num, den), &scale4(vt, dt));
+    let trial = sub4(&neg4(&scale4(&x, kt)), &scale4(vt, ct));
+    let t2 = norm2_4(&trial);
+    let slip = t2.cmp_gt(limit * limit);
+    let fs = scale4(&trial, limit / t2.sqrt());
+    let nfs = neg4(&fs);
+    let zero = kt.lanes().zero();
+    let xs = select4(kt.cmp_gt(zero), &[nfs[0] / kt, nfs[1] / kt, nfs[2] / kt], &[zero; 3]);
+    *xi = select4(slip, &xs, &x);
+    select4(slip, &fs, &trial)
 }
 
 #[cfg(test)]

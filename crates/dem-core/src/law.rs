@@ -22,11 +22,16 @@
 
 use crate::material::Material;
 use crate::particles::Particles;
-use crate::scatter::{scatter_pass, ForceSink};
+use crate::scatter::{scatter_chunks, scatter_pass, ForceSink};
 use crate::wall::WallPoint;
 use crate::Vec3;
 use rayon::prelude::*;
 use std::marker::PhantomData;
+
+pub mod batch;
+pub mod kernel;
+
+pub use batch::{Contact4, ContactForce4, Lanes, F4, LANES, M4, V4};
 
 /// Geometry and kinematics of one contact, built by the core for the law.
 ///
@@ -85,6 +90,30 @@ pub trait PairLaw: Send + Sync + 'static {
     /// Force and torque of one contact; may update the contact's history in place. Called exactly
     /// once per contact per step while δ > −[`range`](Self::range).
     fn interact(&self, c: &Contact, h: &mut Self::History) -> ContactForce;
+    /// True when [`interact4`](Self::interact4) is a real batched implementation: the pair
+    /// pass then evaluates the law four contacts at a time (compacting the pairs in range,
+    /// compiled for AVX2 where the CPU has it). Default `false`: the pass calls
+    /// [`interact`](Self::interact) pair by pair, as it always did.
+    const BATCHED: bool = false;
+    /// Force and torque of the four contacts of `c` at once, each lane exactly as
+    /// [`interact`](Self::interact) would give it (the same bits), updating the histories
+    /// `h[l]` of the [`active`](Contact4::active) lanes in place. What is returned for, or
+    /// written to the history of, an inactive lane is discarded by the caller.
+    ///
+    /// The default calls `interact` lane by lane. A law that overrides it (written on
+    /// [`F4`] lanes, see [`batch`]) should also set [`BATCHED`](Self::BATCHED).
+    #[inline(always)]
+    fn interact4(&self, c: &Contact4, h: &mut [Self::History; 4]) -> ContactForce4 {
+        let mut f = [ContactForce::default(); 4];
+        let active = c.active.bits();
+        let cs = c.to_lanes();
+        for (l, ((hl, fl), cl)) in h.iter_mut().zip(f.iter_mut()).zip(cs.iter()).enumerate() {
+            if active >> l & 1 != 0 {
+                *fl = self.interact(cl, hl);
+            }
+        }
+        ContactForce4::from_lanes(c.lanes(), f)
+    }
     /// Interaction range beyond touching (m), ≥ 0; e.g. the JKR break-off distance. Default 0.
     fn range(&self) -> f64 {
         0.0
@@ -353,6 +382,16 @@ impl<'a> PairEnv<'a> {
 }
 
 impl PairEnv<'_> {
+    /// True when the pair is within the law's range: the test of [`eval_pair`].
+    /// A NaN separation counts as in range, as there (the law then sees it).
+    #[inline(always)]
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // the NaN case, deliberately
+    fn in_range(&self, pr: [u32; 2]) -> bool {
+        let (d, ri, rj) = self.separation(pr[0] as usize, pr[1] as usize);
+        let cut = ri + rj + self.range;
+        !(d.norm_squared() >= cut * cut)
+    }
+
     /// Minimum-image separation xᵢ − xⱼ (m) and radii of the pair.
     #[inline(always)]
     fn separation(&self, i: usize, j: usize) -> (Vec3, f64, f64) {
@@ -509,6 +548,17 @@ impl<L: PairLaw> ContactModel for LawAdapter<L> {
         let _ = HistoryLayout::<L::History>::WORDS; // the compile-time layout check
         let law = &self.0;
         let env = PairEnv::new(inp, law.range());
+        if let (true, Some(lanes)) = (L::BATCHED, batch::pass_lanes()) {
+            let kernel = kernel::Batched { law, env, lanes };
+            if std::mem::size_of::<L::History>() == 0 {
+                let mut hs = vec![L::History::default(); pairs.len()];
+                scatter_chunks(pairs, first, &mut hs, record, sink, &kernel);
+            } else {
+                let hs: &mut [L::History] = bytemuck::cast_slice_mut(hist);
+                scatter_chunks(pairs, first, hs, record, sink, &kernel);
+            }
+            return;
+        }
         let eval = move |pr, h: &mut L::History| eval_pair(law, &env, pr, h);
         if std::mem::size_of::<L::History>() == 0 {
             // a zero-sized history: the Vec never allocates

@@ -15,6 +15,7 @@
 //! Compared with a per-pair output array reduced in a second pass this saves 80 bytes per pair
 //! (the 72-byte output and the 8-byte reduction index) and a gather over all pairs per step.
 
+use crate::law::batch::Lanes;
 use crate::law::PairOut;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -125,6 +126,185 @@ fn chunk_len(n: usize) -> usize {
     n.div_ceil(threads).max(MIN_CHUNK)
 }
 
+/// Hints the CPU to bring the cache line holding `p` into the nearest cache; no effect on
+/// results. `p` need not point to valid memory.
+#[inline(always)]
+pub(crate) fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is only a hint: it never faults (not even on an invalid address) and
+    // is not a memory access in the language's sense, so it cannot race.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p.cast::<i8>())
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
+/// The writer of one chunk of a pair pass: adds each pair's output to its two particles
+/// (directly for the particles this chunk owns, deferred for the others) and records it.
+pub(crate) struct ChunkOut<'c> {
+    /// First pair index of the chunk in the law's pair list.
+    start: u32,
+    /// One past the last pair index of the chunk.
+    end: u32,
+    first: &'c [u32],
+    sink: ForceSink<'c>,
+    def: &'c mut Vec<Deferred>,
+    rec: Option<&'c mut [PairOut]>,
+}
+
+impl ChunkOut<'_> {
+    #[inline(always)]
+    fn put(&mut self, k: u32, f: Vec3, t: Vec3, active: u32) {
+        let fk = self.first[k as usize];
+        if fk >= self.start && fk < self.end {
+            // SAFETY: k < n (first has n entries and was just indexed by k), and only the one
+            // chunk whose range holds first[k] takes this branch for k, so this task is k's
+            // only direct writer during the parallel section.
+            unsafe { self.sink.add_direct(k as usize, f, t, active) }
+        } else {
+            self.def.push(Deferred { k, active, f, t });
+        }
+    }
+
+    /// Pair `e` of the chunk (index within the chunk), of particles `pr`, is in range with the
+    /// output `o`: adds `o.f`, `o.ti` to i and `−o.f`, `o.tj` to j and records `o`. The pairs
+    /// of a chunk must be passed in increasing `e` (the summation order).
+    #[inline(always)]
+    pub(crate) fn pair(&mut self, e: usize, pr: [u32; 2], o: &PairOut) {
+        if let Some(r) = self.rec.as_deref_mut() {
+            r[e] = *o;
+        }
+        let active = o.active() as u32;
+        self.put(pr[0], o.f, o.ti, active);
+        self.put(pr[1], -o.f, o.tj, active);
+    }
+
+    /// True when the pass records every pair's output.
+    #[inline(always)]
+    pub(crate) fn recording(&self) -> bool {
+        self.rec.is_some()
+    }
+
+    /// Prefetches the accumulator of particle `k` (a hint; no effect on results).
+    #[inline(always)]
+    pub(crate) fn prefetch(&self, k: u32) {
+        prefetch(self.sink.acc.wrapping_add(k as usize));
+    }
+
+    /// [`pair`](Self::pair) with the output by components: force on i `f`, torques `ti`, `tj`
+    /// (N, N·m), and `active` = 1 when `f ≠ 0` (else 0), as `PairOut::active` gives it.
+    #[inline(always)]
+    pub(crate) fn pair_parts(&mut self, e: usize, pr: [u32; 2], f: &[f64; 3], ti: &[f64; 3], tj: &[f64; 3], active: u32) {
+        let (f, ti, tj) = (Vec3::from(*f), Vec3::from(*ti), Vec3::from(*tj));
+        if let Some(r) = self.rec.as_deref_mut() {
+            r[e] = PairOut { f, ti, tj };
+        }
+        self.put(pr[0], f, ti, active);
+        self.put(pr[1], -f, tj, active);
+    }
+
+    /// Pair `e` of the chunk is out of range: records a zero output.
+    #[inline(always)]
+    pub(crate) fn none(&mut self, e: usize) {
+        if let Some(r) = self.rec.as_deref_mut() {
+            r[e] = PairOut::default();
+        }
+    }
+}
+
+/// The evaluation of one chunk of a pair pass: every pair of `prs` (with its history in `hs`)
+/// is passed to `out`, [`pair`](ChunkOut::pair) when in range, [`none`](ChunkOut::none)
+/// otherwise, in increasing order.
+pub(crate) trait ChunkEval<H>: Sync + Clone {
+    /// `Some` when the loop is lane code (see [`crate::law::batch`]): the pass then runs its
+    /// AVX2 copy ([`run_simd`]).
+    fn lanes(&self) -> Option<Lanes>;
+    /// Evaluates the chunk (see the trait docs). Implementations are `#[inline(always)]`, so
+    /// that they are compiled into the AVX2 copy.
+    fn eval_chunk(&self, prs: &[[u32; 2]], hs: &mut [H], out: &mut ChunkOut<'_>);
+}
+
+/// The scalar chunk loop over a per-pair evaluator (see [`scatter_pass`]).
+#[derive(Clone)]
+struct PerPair<E>(E);
+
+impl<H, E> ChunkEval<H> for PerPair<E>
+where
+    E: Fn([u32; 2], &mut H) -> Option<PairOut> + Sync + Clone,
+{
+    fn lanes(&self) -> Option<Lanes> {
+        None
+    }
+    #[inline(always)]
+    fn eval_chunk(&self, prs: &[[u32; 2]], hs: &mut [H], out: &mut ChunkOut<'_>) {
+        for (e, (pr, h)) in prs.iter().zip(hs.iter_mut()).enumerate() {
+            match (self.0)(*pr, h) {
+                Some(o) => out.pair(e, *pr, &o),
+                None => out.none(e),
+            }
+        }
+    }
+}
+
+/// A piece of code written for the vector units (fixed four-lane loops): [`run_simd`] compiles
+/// it twice, for AVX2 and portable, and picks at run time. Implementations of
+/// [`run`](Self::run) are `#[inline(always)]`, so that they are compiled into the AVX2 copy.
+pub(crate) trait SimdKernel {
+    /// What the kernel returns.
+    type Output;
+    /// Runs the kernel.
+    fn run(self) -> Self::Output;
+}
+
+/// The AVX2 copy of a kernel.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run_avx2<K: SimdKernel>(k: K) -> K::Output {
+    k.run()
+}
+
+/// Runs `k` compiled for the lane code: on x86-64 its AVX2 copy (`lanes` proves that the CPU
+/// has AVX2), elsewhere the portable copy. Both give the same bits: the lane arithmetic is
+/// plain IEEE (no fused multiply-add, which AVX2 does not enable; see [`crate::law::batch`]).
+#[inline(always)]
+pub(crate) fn run_simd<K: SimdKernel>(lanes: Lanes, k: K) -> K::Output {
+    let _ = lanes;
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a `Lanes` token exists only on a CPU with AVX2 (`Lanes::detect`).
+    return unsafe { run_avx2(k) };
+    #[cfg(not(target_arch = "x86_64"))]
+    k.run()
+}
+
+/// One chunk of a pair pass as a [`SimdKernel`].
+struct ChunkRun<'a, 'c, H, K> {
+    k: &'a K,
+    prs: &'a [[u32; 2]],
+    hs: &'a mut [H],
+    out: &'a mut ChunkOut<'c>,
+}
+
+impl<H, K: ChunkEval<H>> SimdKernel for ChunkRun<'_, '_, H, K> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        self.k.eval_chunk(self.prs, self.hs, self.out)
+    }
+}
+
+/// Runs one chunk: through [`run_simd`] for lane code, directly otherwise.
+#[inline(always)]
+fn eval_chunk<H, K: ChunkEval<H>>(k: &K, prs: &[[u32; 2]], hs: &mut [H], out: &mut ChunkOut<'_>) {
+    match k.lanes() {
+        Some(lanes) => run_simd(lanes, ChunkRun { k, prs, hs, out }),
+        None => k.eval_chunk(prs, hs, out),
+    }
+}
+
 /// Runs one law's pair pass and scatters the results.
 ///
 /// * `pairs`: the law's pairs (particle indices), `first`: [`first_pairs`] of exactly this
@@ -151,6 +331,22 @@ pub(crate) fn scatter_pass<H, E>(
     H: Send,
     E: Fn([u32; 2], &mut H) -> Option<PairOut> + Sync + Clone,
 {
+    scatter_chunks(pairs, first, hist, record, sink, &PerPair(eval))
+}
+
+/// [`scatter_pass`] with a chunk loop `kernel` instead of a per-pair evaluator (e.g. the
+/// batched loop of [`crate::law`]); the same contract, the same sums.
+pub(crate) fn scatter_chunks<H, K>(
+    pairs: &[[u32; 2]],
+    first: &[u32],
+    hist: &mut [H],
+    record: Option<&mut [PairOut]>,
+    sink: &mut ForceSink<'_>,
+    kernel: &K,
+) where
+    H: Send,
+    K: ChunkEval<H>,
+{
     assert_eq!(pairs.len(), hist.len());
     assert!(first.len() == sink.n);
     assert!(pairs.len() < u32::MAX as usize, "pair list longer than u32 indices");
@@ -168,36 +364,21 @@ pub(crate) fn scatter_pass<H, E>(
     }
     let bufs = &mut scratch.chunks[..n_chunks];
     let sink: &ForceSink<'_> = sink;
-    let run = |c: usize, prs: &[[u32; 2]], hs: &mut [H], mut rec: Option<&mut [PairOut]>, def: &mut Vec<Deferred>| {
+    let run = |c: usize, prs: &[[u32; 2]], hs: &mut [H], rec: Option<&mut [PairOut]>, def: &mut Vec<Deferred>| {
         let start = (c * cl) as u32;
-        let end = start + prs.len() as u32;
-        // local copies of the evaluator and the sink pointers: nothing the loop writes can
-        // alias them, so they stay in registers
-        let eval = eval.clone();
-        let sink = ForceSink { ..*sink };
         def.clear();
-        let mut put = |k: u32, f: Vec3, t: Vec3, active: u32| {
-            let fk = first[k as usize];
-            if fk >= start && fk < end {
-                // SAFETY: k < n (first has n entries and was just indexed by k), and only the
-                // one chunk whose range holds first[k] takes this branch for k, so this task
-                // is k's only direct writer during the parallel section.
-                unsafe { sink.add_direct(k as usize, f, t, active) }
-            } else {
-                def.push(Deferred { k, active, f, t });
-            }
+        // local copies of the kernel and the sink pointers: nothing the loop writes can alias
+        // them, so they stay in registers
+        let kernel = kernel.clone();
+        let mut out = ChunkOut {
+            start,
+            end: start + prs.len() as u32,
+            first,
+            sink: ForceSink { ..*sink },
+            def,
+            rec,
         };
-        for (e, (pr, h)) in prs.iter().zip(hs.iter_mut()).enumerate() {
-            let o = eval(*pr, h);
-            if let Some(r) = rec.as_deref_mut() {
-                r[e] = o.unwrap_or_default();
-            }
-            if let Some(o) = o {
-                let active = o.active() as u32;
-                put(pr[0], o.f, o.ti, active);
-                put(pr[1], -o.f, o.tj, active);
-            }
-        }
+        eval_chunk(&kernel, prs, hs, &mut out);
     };
     match record {
         Some(rec) => {
