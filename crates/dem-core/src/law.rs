@@ -100,19 +100,11 @@ pub trait PairLaw: Send + Sync + 'static {
     /// `h[l]` of the [`active`](Contact4::active) lanes in place. What is returned for, or
     /// written to the history of, an inactive lane is discarded by the caller.
     ///
-    /// The default calls `interact` lane by lane. A law that overrides it (written on
+    /// The default calls `interact` lane by lane ([`batch::interact_lanewise`]). A law that overrides it (written on
     /// [`F4`] lanes, see [`batch`]) should also set [`BATCHED`](Self::BATCHED).
     #[inline(always)]
     fn interact4(&self, c: &Contact4, h: &mut [Self::History; 4]) -> ContactForce4 {
-        let mut f = [ContactForce::default(); 4];
-        let active = c.active.bits();
-        let cs = c.to_lanes();
-        for (l, ((hl, fl), cl)) in h.iter_mut().zip(f.iter_mut()).zip(cs.iter()).enumerate() {
-            if active >> l & 1 != 0 {
-                *fl = self.interact(cl, hl);
-            }
-        }
-        ContactForce4::from_lanes(c.lanes(), f)
+        batch::interact_lanewise(self, c, h)
     }
     /// Interaction range beyond touching (m), ≥ 0; e.g. the JKR break-off distance. Default 0.
     fn range(&self) -> f64 {

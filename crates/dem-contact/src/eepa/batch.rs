@@ -16,9 +16,8 @@ use super::{Adhesion, Eepa, EepaHistory, K1Source, TangentialModel};
 use crate::cohesive_common::Power;
 use crate::rolling::{epsd_torque4, rolling_torque_hist, RollingConfig};
 use crate::tangential::{spring_coulomb_scaled4, TangentialHistory};
-use dem_core::law::batch::{scale4, select4, v4_from, v4_to, F4, V4};
-use dem_core::law::{Contact4, ContactForce4, PairLaw};
-use dem_core::ContactForce;
+use dem_core::law::batch::{interact_lanewise, scale4, select4, v4_from, v4_to, F4, V4};
+use dem_core::law::{Contact4, ContactForce4};
 
 impl Eepa {
     /// True when the lane code of [`interact4`] covers this law: n = x = 3/2 and no or a
@@ -46,21 +45,6 @@ fn col(hl: &EepaHistory) -> [f64; 4] {
     [hl.p_line, hl.p_hist, hl.k_adh, hl.delta_prev]
 }
 
-/// The scalar `interact` lane by lane on the active lanes (the default `interact4`), for the
-/// configurations the lane code does not cover.
-#[inline(always)]
-fn scalar4(law: &Eepa, c: &Contact4, h: &mut [EepaHistory; 4]) -> ContactForce4 {
-    let mut f = [ContactForce::default(); 4];
-    let active = c.active.bits();
-    let cs = c.to_lanes();
-    for (l, ((hl, fl), cl)) in h.iter_mut().zip(f.iter_mut()).zip(cs.iter()).enumerate() {
-        if active >> l & 1 != 0 {
-            *fl = law.interact(cl, hl);
-        }
-    }
-    ContactForce4::from_lanes(c.lanes(), f)
-}
-
 /// [`Eepa`]'s `interact4`: normal law, damping and tangential spring on four lanes (n = x = 3/2,
 /// no or constant k_adh), the rolling torque lane by lane with the scalar code; the scalar law
 /// lane by lane for the other configurations. Forces in N, torques in N·m; updates the
@@ -68,7 +52,7 @@ fn scalar4(law: &Eepa, c: &Contact4, h: &mut [EepaHistory; 4]) -> ContactForce4 
 #[inline(always)]
 pub(super) fn interact4(law: &Eepa, c: &Contact4, h: &mut [EepaHistory; 4]) -> ContactForce4 {
     if !law.lanes_cover() {
-        return scalar4(law, c, h);
+        return interact_lanewise(law, c, h);
     }
     let lanes = c.lanes();
     let zero = lanes.zero();
@@ -190,6 +174,7 @@ mod tests {
     use super::*;
     use dem_core::law::batch::interact4_batches;
     use dem_core::law::Lanes;
+    use dem_core::law::PairLaw;
     use dem_core::{Contact, Material, Vec3};
 
     /// Deterministic pseudo-random numbers in [0, 1).

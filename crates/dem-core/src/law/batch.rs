@@ -624,6 +624,22 @@ impl ContactForce4 {
     }
 }
 
+/// [`PairLaw::interact`] lane by lane on the active lanes of `c`: the default
+/// [`PairLaw::interact4`], and the fallback of a batched law for the configurations its lane
+/// code does not cover. Forces in N, torques in N·m; updates the histories of the active lanes.
+#[inline(always)]
+pub fn interact_lanewise<L: PairLaw + ?Sized>(law: &L, c: &Contact4, h: &mut [L::History; 4]) -> ContactForce4 {
+    let mut f = [ContactForce::default(); 4];
+    let active = c.active.bits();
+    let cs = c.to_lanes();
+    for (l, ((hl, fl), cl)) in h.iter_mut().zip(f.iter_mut()).zip(cs.iter()).enumerate() {
+        if active >> l & 1 != 0 {
+            *fl = law.interact(cl, hl);
+        }
+    }
+    ContactForce4::from_lanes(c.lanes(), f)
+}
+
 /// `law.interact4` over batches of four contacts: `out[b]` = `law.interact4(&cs[b], &mut
 /// hs[b])`, compiled as in the pair pass (the AVX2 copy where the CPU has AVX2, detected at
 /// run time; the portable copy otherwise). For tests and benchmarks of a batched law.
