@@ -1,12 +1,19 @@
-//! The cost of clump members in the pair loop (clumps.md §9): a settled bed of 2 000 paired
-//! spheres (AR 1.5, members of 1 mm) against a settled bed of 4 000 free spheres of the same
-//! radius, in the same periodic box, Hertz-Mindlin, one thread.
+//! The cost of clump members in the pair loop (clumps.md §9): a settled bed of paired spheres
+//! (AR 1.5, members of 1 mm) against a settled bed of as many free spheres of the same radius,
+//! in the same periodic box, Hertz-Mindlin, one thread. 4 000 members by default;
+//! `DEM_CLUMP_BENCH_MEMBERS=200000` runs the size clumps.md §9 names (the box widens with the
+//! count, so both beds keep the same depth).
+//!
+//! Both beds start from a lattice with random jitter and random velocities, so each settles
+//! into a random packing: a sphere lattice dropped straight down stacks in columns (two
+//! contacts per sphere), a degenerate packing that would flatter the spheres.
 //!
 //! Printed once per run (stderr, one JSON line): the pair-phase time per member sphere over
 //! 1000 steps for each bed and their ratio C = (t_pair,clump / N_members) / (t_pair,sphere /
-//! N_spheres) (target ≤ 1.3), the whole-step ratio, and the contacts per particle of each bed
-//! (the dimer bed is denser in contacts, which the ratio includes). The criterion groups time one
-//! whole step of each bed, per member.
+//! N_spheres) (target ≤ 1.3), the same ratio per contact, the whole-step ratio, and the
+//! coordination number of each bed (contacts per particle, 2 N_c / N; a member's contacts are
+//! those with members of other clumps). The criterion groups time one whole step of each bed,
+//! per member.
 #![allow(missing_docs)]
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -17,7 +24,8 @@ use std::time::Instant;
 
 const D: f64 = 1e-3;
 const RHO: f64 = 2500.0;
-const SIDE: f64 = 12.8e-3;
+/// Side of the periodic box for 4 000 members (m); it scales with √(members / 4000).
+const SIDE_4000: f64 = 12.8e-3;
 
 /// A deterministic generator for the orientations (splitmix64).
 struct Mix(u64);
@@ -31,9 +39,29 @@ impl Mix {
     }
 }
 
+/// Members in each bed (`DEM_CLUMP_BENCH_MEMBERS`, default 4 000, rounded down to even).
+fn members() -> usize {
+    let n = std::env::var("DEM_CLUMP_BENCH_MEMBERS")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .unwrap_or(4000);
+    (n.max(2) / 2) * 2
+}
+
+/// Side of the periodic box (m).
+fn side() -> f64 {
+    SIDE_4000 * (members() as f64 / 4000.0).sqrt()
+}
+
+/// A random velocity with components in ±0.05 m/s.
+fn kick(rng: &mut Mix) -> Vec3 {
+    Vec3::new(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5) * 0.1
+}
+
 fn builder(height: f64) -> SimulationBuilder {
     dem::link();
-    let mut b = SimulationBuilder::new(Domain::new(Vec3::zeros(), Vec3::new(SIDE, SIDE, height), [true, true, false]));
+    let side = side();
+    let mut b = SimulationBuilder::new(Domain::new(Vec3::zeros(), Vec3::new(side, side, height), [true, true, false]));
     b.material(Material::new("bed", RHO, 1e7, 0.3));
     let law: Box<dyn dem::core::ContactLawConfig> =
         toml::from_str("type = \"hertz_mindlin\"\nrestitution = 0.3\nfriction = 0.5\n").expect("law");
@@ -45,51 +73,57 @@ fn builder(height: f64) -> SimulationBuilder {
     b
 }
 
-/// Lattice sites of spacing `a` filling the box from z = a to `n` sites.
-fn sites(a: f64, n: usize) -> Vec<Vec3> {
-    let per = (SIDE / a).floor() as usize;
+/// Lattice sites of spacing `a` filling the box from z = a to `n` sites, each moved by up to
+/// ±`jitter` (m) along each axis.
+fn sites(a: f64, n: usize, jitter: f64, rng: &mut Mix) -> Vec<Vec3> {
+    let per = (side() / a).floor() as usize;
     (0..n)
         .map(|k| {
             let (i, j, l) = (k % per, (k / per) % per, k / (per * per));
-            Vec3::new((i as f64 + 0.5) * a, (j as f64 + 0.5) * a, (l as f64 + 1.0) * a)
+            let d = Vec3::new(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5) * (2.0 * jitter);
+            Vec3::new((i as f64 + 0.5) * a, (j as f64 + 0.5) * a, (l as f64 + 1.0) * a) + d
         })
         .collect()
 }
 
 fn dimer_bed() -> Simulation {
     let t = ClumpTemplate::paired(D, 1.5, RHO, MassMode::Exact).expect("dimer");
-    let at = sites(1.6e-3, 2000);
-    let mut b = builder(at.last().map_or(0.05, |x| x.z + 2e-3));
     let mut rng = Mix(7);
+    let at = sites(1.6e-3, members() / 2, 0.04e-3, &mut rng);
+    let mut b = builder(at.last().map_or(0.05, |x| x.z + 2e-3));
     for x in at {
         let axis = Vec3::new(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5);
         let q = UnitQuaternion::from_scaled_axis(axis * 6.0);
-        b.add_clump(&t, 0, x, q, Vec3::zeros(), Vec3::zeros());
+        let v = kick(&mut rng);
+        b.add_clump(&t, 0, x, q, v, Vec3::zeros());
     }
     b.build().expect("dimer bed")
 }
 
 fn sphere_bed() -> Simulation {
-    let at = sites(1.1e-3, 4000);
+    let mut rng = Mix(11);
+    let at = sites(1.1e-3, members(), 0.04e-3, &mut rng);
     let mut b = builder(at.last().map_or(0.05, |x| x.z + 2e-3));
     let r = 0.5 * D;
     let m = RHO * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     let mut p = Particles::default();
     for (k, x) in at.into_iter().enumerate() {
-        p.push(k as u64, x, Vec3::zeros(), Vec3::zeros(), r, m, 0.4 * m * r * r, 0);
+        p.push(k as u64, x, kick(&mut rng), Vec3::zeros(), r, m, 0.4 * m * r * r, 0);
     }
     b.set_particles(p);
     b.build().expect("sphere bed")
 }
 
-/// Settles a bed (until its kinetic energy per particle is small, at most 40 000 steps).
-fn settle(sim: &mut Simulation) {
-    for _ in 0..80 {
+/// Settles a bed (until its kinetic energy per particle is below 1e-12 J, at most 40 000
+/// steps); returns the steps taken.
+fn settle(sim: &mut Simulation) -> u64 {
+    for k in 1..=80 {
         sim.run(500).expect("settle");
         if sim.kinetic_energy() / (sim.particles.len() as f64) < 1e-12 {
-            break;
+            return 500 * k;
         }
     }
+    40_000
 }
 
 /// (pair-phase seconds, whole seconds) per particle and step over `steps` steps, and every
@@ -113,10 +147,12 @@ fn per_particle(sim: &mut Simulation, steps: u64) -> (f64, f64, serde_json::Valu
 
 fn beds(c: &mut Criterion) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
-    let (mut dimers, mut spheres) = pool.install(|| {
+    // settled on two threads (the same bits as one), measured on one
+    let settle_pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("pool");
+    let (mut dimers, mut spheres) = settle_pool.install(|| {
         let (mut a, mut b) = (dimer_bed(), sphere_bed());
-        settle(&mut a);
-        settle(&mut b);
+        let steps = (settle(&mut a), settle(&mut b));
+        eprintln!("settled in {steps:?} steps (dimers, spheres)");
         (a, b)
     });
     let (pd, wd, phd) = pool.install(|| per_particle(&mut dimers, 1000));
@@ -126,8 +162,9 @@ fn beds(c: &mut Criterion) {
         serde_json::json!({
             "members": dimers.particles.len(), "spheres": spheres.particles.len(),
             "pair_ns_per_member": pd * 1e9, "pair_ns_per_sphere": ps * 1e9, "pair_ratio_C": pd / ps,
+            "pair_ratio_per_contact": (pd / dimers.coordination()) / (ps / spheres.coordination()),
             "step_ns_per_member": wd * 1e9, "step_ns_per_sphere": ws * 1e9, "step_ratio": wd / ws,
-            "contacts_per_member": dimers.coordination(), "contacts_per_sphere": spheres.coordination(),
+            "coordination_members": dimers.coordination(), "coordination_spheres": spheres.coordination(),
             "phases_ns_per_member": phd, "phases_ns_per_sphere": phs,
             "kinetic_energy_per_member_j": dimers.kinetic_energy() / dimers.particles.len() as f64,
             "kinetic_energy_per_sphere_j": spheres.kinetic_energy() / spheres.particles.len() as f64,
