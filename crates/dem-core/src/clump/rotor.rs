@@ -316,9 +316,82 @@ pub fn free_rotor(q: UnitQuaternion<f64>, l_body: Vec3, inertia: [f64; 3], dt: f
     (UnitQuaternion::new_normalize(qq), l)
 }
 
+/// [`free_rotor`] on four bodies at once, with the same bits as four calls: each of the five
+/// sub-rotations is applied to the four bodies in turn before the next, so the four independent
+/// chains of dependent operations overlap in the processor instead of running one after another
+/// (a body's rotor is a chain of about 250 cycles of latency). Arguments and results as in
+/// [`free_rotor`], one entry per body.
+pub fn free_rotor4(
+    q: [UnitQuaternion<f64>; 4],
+    l_body: [Vec3; 4],
+    inertia: [[f64; 3]; 4],
+    dt: f64,
+) -> ([UnitQuaternion<f64>; 4], [Vec3; 4]) {
+    let mut qq = q.map(|q| q.into_inner());
+    let mut l = l_body;
+    let full = inertia.map(|i| [dt / i[0], dt / i[1], dt / i[2]]);
+    let half = full.map(|f| [0.5 * f[0], 0.5 * f[1], 0.5 * f[2]]);
+    for b in 0..4 {
+        sub_rotation::<2>(&mut qq[b], &mut l[b], &half[b]);
+    }
+    for b in 0..4 {
+        sub_rotation::<1>(&mut qq[b], &mut l[b], &half[b]);
+    }
+    for b in 0..4 {
+        sub_rotation::<0>(&mut qq[b], &mut l[b], &full[b]);
+    }
+    for b in 0..4 {
+        sub_rotation::<1>(&mut qq[b], &mut l[b], &half[b]);
+    }
+    for b in 0..4 {
+        sub_rotation::<2>(&mut qq[b], &mut l[b], &half[b]);
+    }
+    (qq.map(UnitQuaternion::new_normalize), l)
+}
+
+impl RigidBody {
+    /// [`drift`](Self::drift) of four bodies by `dt` (s), with the same bits as four calls
+    /// (see [`free_rotor4`]).
+    pub fn drift4(bodies: [&mut RigidBody; 4], dt: f64) {
+        let q = bodies.each_ref().map(|b| b.q);
+        let l = bodies.each_ref().map(|b| b.l_body);
+        let inertia = bodies.each_ref().map(|b| b.inertia);
+        let (q, l) = free_rotor4(q, l, inertia, dt);
+        for (k, b) in bodies.into_iter().enumerate() {
+            b.x += b.v * dt;
+            b.q = q[k];
+            b.l_body = l[k];
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn four_bodies_at_once_give_the_bits_of_one_at_a_time() {
+        // an asymmetric top per body, turning slowly (the polynomials), fast (sin_cos) and
+        // backwards in time
+        let make = |k: usize| {
+            let inertia = [1.0 + k as f64, 2.5 + 0.3 * k as f64, 4.0 + k as f64];
+            let q = UnitQuaternion::from_euler_angles(0.3 * k as f64, -0.2, 1.1 + k as f64);
+            let l = Vec3::new(0.7 - 0.1 * k as f64, -1.3, 0.4 + 2.0 * k as f64) * (1.0 + 40.0 * (k == 3) as u8 as f64);
+            RigidBody::from_body_momentum(2.0, inertia, Vec3::new(k as f64, 0.0, 1.0), Vec3::new(0.1, -0.2, k as f64), q, l)
+        };
+        for dt in [1e-4, 3e-3, 0.05, -0.02] {
+            let mut one: Vec<RigidBody> = (0..4).map(make).collect();
+            let mut four = one.clone();
+            for _ in 0..50 {
+                for b in one.iter_mut() {
+                    b.drift(dt);
+                }
+                let [a, b, c, d] = &mut four[..] else { unreachable!() };
+                RigidBody::drift4([a, b, c, d], dt);
+            }
+            assert_eq!(one, four, "dt = {dt}");
+        }
+    }
 
     #[test]
     fn half_angle_sin_cos_is_the_library_value_to_round_off() {

@@ -402,9 +402,20 @@ impl Simulation {
     /// build (m²) and whether a member moved more than the blow-up guard allows.
     pub(super) fn drift_clumps(&mut self) -> (f64, bool) {
         let dt = self.dt;
-        self.clumps.par_iter_mut().filter(|c| c.alive).for_each(|c| {
-            c.body.half_kick(c.force, c.torque, 0.5 * dt);
-            c.body.drift(dt);
+        // four bodies at a time through the rotor (the same bits as one at a time, faster)
+        self.clumps.par_chunks_mut(64).for_each(|chunk| {
+            let mut alive: Vec<&mut Clump> = chunk.iter_mut().filter(|c| c.alive).collect();
+            for c in alive.iter_mut() {
+                c.body.half_kick(c.force, c.torque, 0.5 * dt);
+            }
+            let mut quads = alive.chunks_exact_mut(4);
+            for quad in quads.by_ref() {
+                let [a, b, c, d] = quad else { unreachable!() };
+                RigidBody::drift4([&mut a.body, &mut b.body, &mut c.body, &mut d.body], dt);
+            }
+            for c in quads.into_remainder() {
+                c.body.drift(dt);
+            }
         });
         let r = self.place_members(true);
         self.clump_arms_valid = true;
