@@ -143,9 +143,21 @@ fn write_scenarios(m: &dem_lab::EptMaterial, dir: &Path) -> anyhow::Result<ExitC
 /// the process at once. Running the same command again continues: finished runs (stored in
 /// `OUT/runs/`) are read back, the rest computed; a folder holding a complete sweep of the
 /// material is re-read with nothing recomputed (exit 0).
-pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
+///
+/// Under `mpirun -np N` (the `mpi` feature) the runs are spread over the ranks
+/// ([`dem_lab::ept::run_sweep_on`]): every rank validates the same input, rank 0 writes the
+/// folder's shared files, shows the progress of its own runs and prints the report, and each
+/// rank uses `--threads` threads (default: this machine's cores shared among its ranks).
+pub(crate) fn cmd_ept(a: EptArgs, comm: &dyn dem_core::comm::Comm) -> anyhow::Result<ExitCode> {
     let stop = crate::run_cmd::install_signals()?;
-    set_threads(a.threads)?;
+    let root = comm.is_root();
+    let threads = a.threads.or_else(|| {
+        (comm.size() > 1).then(|| {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            (cores / dem_core::comm::local_processes()).max(1)
+        })
+    });
+    set_threads(threads)?;
     let text = std::fs::read_to_string(&a.material)
         .map_err(|e| InputError(format!("{}: cannot read the material file: {e}", a.material.display())))?;
     let m = dem_lab::EptMaterial::from_str_named(&text, &a.material.display().to_string())?;
@@ -161,10 +173,12 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
         PathBuf::from(format!("{stem}_ept"))
     });
     check_material_out(&out, "material.toml", &text, a.force)?;
-    std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
-    dem_lab::ept::write_atomic(&out.join("material.toml"), text.as_bytes())?;
+    root_only(comm, || {
+        std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+        Ok(dem_lab::ept::write_atomic(&out.join("material.toml"), text.as_bytes())?)
+    })?;
     let bar = indicatif::ProgressBar::new(1);
-    if a.quiet || !std::io::stderr().is_terminal() {
+    if a.quiet || !root || !std::io::stderr().is_terminal() {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     bar.set_style(
@@ -178,22 +192,23 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
         t0: Instant::now(),
     };
     let lines = dem_lab::ept::LineProgress;
-    let progress: Option<&dyn dem_lab::ept::Progress> = if a.quiet {
+    let progress: Option<&dyn dem_lab::ept::Progress> = if a.quiet || !root {
         None
     } else if std::io::stderr().is_terminal() {
         Some(&eb)
     } else {
         Some(&lines)
     };
-    let sweep = dem_lab::ept::run_sweep_until(&m, Some(&out), progress, Some(&stop))?;
+    let sweep = dem_lab::ept::run_sweep_on(&m, Some(&out), progress, Some(&stop), comm)?;
     let elastic = if a.compare_elastic && sweep.state == dem_lab::ept::SweepState::Complete {
         eb.new_sweep();
         let me = elastic_material(&text, &a.material)?;
-        Some(dem_lab::ept::run_sweep_until(
+        Some(dem_lab::ept::run_sweep_on(
             &me,
             Some(&out.join(ELASTIC_DIR)),
             progress,
             Some(&stop),
+            comm,
         )?)
     } else {
         None
@@ -203,7 +218,7 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
         let mut mh = dem_lab::EptMaterial::from_str_named(&text, &a.material.display().to_string())?;
         dem_lab::ept::rate_check::at_speed(&mut mh, 0.5);
         let dir = out.join(dem_lab::ept::rate_check::HALF_SPEED_DIR);
-        Some(dem_lab::ept::run_sweep_until(&mh, Some(&dir), progress, Some(&stop))?)
+        Some(dem_lab::ept::run_sweep_on(&mh, Some(&dir), progress, Some(&stop), comm)?)
     } else {
         None
     };
@@ -211,6 +226,9 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
     let stopped = |s: &&dem_lab::ept::Sweep| matches!(s.state, dem_lab::ept::SweepState::Interrupted { .. });
     let interrupted = [Some(&sweep), elastic.as_ref(), half.as_ref()].into_iter().flatten().find(stopped);
     if let Some(dem_lab::ept::SweepState::Interrupted { signal, missing }) = interrupted.map(|s| &s.state) {
+        if !root {
+            return Ok(ExitCode::from(u8::try_from(128 + *signal).unwrap_or(255)));
+        }
         let sweep = interrupted.unwrap_or(&sweep);
         let total = sweep.runs.len() + missing.len();
         eprintln!(
@@ -234,6 +252,10 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
             out.join("runs").display()
         );
         return Ok(ExitCode::from(u8::try_from(128 + *signal).unwrap_or(255)));
+    }
+    if !root {
+        // rank 0 writes the comparisons and prints the report
+        return Ok(ExitCode::SUCCESS);
     }
     let human = !a.quiet && !a.json;
     if human {
@@ -321,6 +343,22 @@ pub(crate) fn cmd_ept(a: EptArgs) -> anyhow::Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `f` (writing a shared file) on rank 0 only. Its failure on a job of several ranks ends
+/// every rank (the others may already wait for rank 0), with the error printed and the exit code
+/// the command would give.
+fn root_only(comm: &dyn dem_core::comm::Comm, f: impl FnOnce() -> anyhow::Result<()>) -> anyhow::Result<()> {
+    if !comm.is_root() {
+        return Ok(());
+    }
+    match f() {
+        Err(e) if comm.size() > 1 => {
+            eprintln!("error: {e:#}");
+            comm.abort(i32::from(crate::exit_code(&e)))
+        }
+        r => r,
+    }
 }
 
 /// The readings of a finished sweep as one JSON object (`dem ept --json`, for calibration

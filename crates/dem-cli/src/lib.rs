@@ -47,6 +47,15 @@ pub fn main_with(link: impl FnOnce()) -> ExitCode {
     dem::link();
     link();
     let cli = Cli::parse();
+    // the processes of this job (one, or the ranks of `mpirun -np N` with the `mpi` feature)
+    let job = match dem_mpi::start() {
+        Ok(j) => j,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            return ExitCode::from(2);
+        }
+    };
+    let comm = job.comm();
     let quiet = matches!(
         &cli.command,
         Command::Run(RunArgs { quiet: true, .. })
@@ -57,6 +66,8 @@ pub fn main_with(link: impl FnOnce()) -> ExitCode {
     );
     // a study runs hundreds of tester runs: their stage lines stay out of its log (warnings stay)
     let quiet = quiet || matches!(&cli.command, Command::Calibrate(_));
+    // ranks other than 0 keep their logs to warnings (rank 0 reports the job)
+    let quiet = quiet || !comm.is_root();
     let filter = std::env::var("RUST_LOG").unwrap_or_else(|_| if quiet { "warn".into() } else { "info".into() });
     let _ = tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::new(filter))
@@ -65,10 +76,13 @@ pub fn main_with(link: impl FnOnce()) -> ExitCode {
         .with_target(false)
         .without_time()
         .try_init();
-    match dispatch(cli) {
+    match dispatch(cli, comm) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // every rank ends with the error; rank 0 prints it once
+            if comm.is_root() {
+                eprintln!("error: {e:#}");
+            }
             ExitCode::from(exit_code(&e))
         }
     }
@@ -78,7 +92,10 @@ pub fn main_with(link: impl FnOnce()) -> ExitCode {
 /// runaway particle) or for particles that left the domain under `lost_particles = "stop"`,
 /// 2 for invalid input (scenario, material file, checkpoint, output folder,
 /// usage, a planned allocation above the memory limit), 1 for any other run-time failure.
-fn exit_code(e: &anyhow::Error) -> u8 {
+pub(crate) fn exit_code(e: &anyhow::Error) -> u8 {
+    if let Some(r) = e.chain().find_map(|c| c.downcast_ref::<dem_core::comm::RemoteError>()) {
+        return r.exit_code;
+    }
     if e.chain()
         .any(|c| c.downcast_ref::<dem_core::BlowUp>().is_some() || c.downcast_ref::<dem_core::LostParticles>().is_some())
     {
@@ -99,7 +116,33 @@ fn exit_code(e: &anyhow::Error) -> u8 {
     }
 }
 
-fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
+/// The name of a command as typed (for messages).
+fn command_name(c: &Command) -> &'static str {
+    match c {
+        Command::Run(_) => "run",
+        Command::Check { .. } => "check",
+        Command::Resume(_) => "resume",
+        Command::Models { .. } => "models",
+        Command::Ept(_) => "ept",
+        Command::Calibrate(_) => "calibrate",
+        Command::Concrete(_) => "concrete",
+        Command::Heap(_) => "heap",
+        Command::Cg { .. } => "cg",
+        Command::Bench(_) => "bench",
+    }
+}
+
+fn dispatch(cli: Cli, comm: &dyn dem_core::comm::Comm) -> anyhow::Result<ExitCode> {
+    if comm.size() > 1 && !matches!(cli.command, Command::Ept(_)) {
+        // one simulation is not yet spread over ranks: p copies would each run the whole job
+        return Err(InputError(format!(
+            "`dem {}` runs on one process; of the commands only `dem ept` spreads its runs over the {} ranks of \
+             mpirun (run this one without mpirun, and use --threads for the cores)",
+            command_name(&cli.command),
+            comm.size()
+        ))
+        .into());
+    }
     match cli.command {
         Command::Run(a) => cmd_run(a),
         Command::Check { scenario } => cmd_check(&scenario),
@@ -115,7 +158,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Command::Ept(a) => cmd_ept(a),
+        Command::Ept(a) => cmd_ept(a, comm),
         Command::Calibrate(a) => calibrate_cmd::cmd_calibrate(a),
         Command::Concrete(a) => concrete_cmd::cmd_concrete(a),
         Command::Heap(a) => heap_cmd::cmd_heap(a),

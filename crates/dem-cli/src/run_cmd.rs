@@ -71,18 +71,22 @@ pub(crate) fn cmd_resume(a: ResumeArgs) -> anyhow::Result<ExitCode> {
     // the folder of a powder-tester sweep: continue the sweep (finished runs are read back,
     // stopped ones resume from their checkpoints)
     if a.checkpoint.is_dir() && a.checkpoint.join("material.toml").is_file() {
-        return crate::ept_cmd::cmd_ept(crate::args::EptArgs {
-            material: a.checkpoint.join("material.toml"),
-            out: Some(a.out.clone().unwrap_or_else(|| a.checkpoint.clone())),
-            threads: a.threads,
-            quiet: a.quiet,
-            force: a.force,
-            write_scenario: None,
-            // a sweep whose rate check had started continues it
-            rate_check: a.checkpoint.join(dem_lab::ept::rate_check::HALF_SPEED_DIR).is_dir(),
-            compare_elastic: a.checkpoint.join(crate::ept_cmd::ELASTIC_DIR).is_dir(),
-            json: false,
-        });
+        return crate::ept_cmd::cmd_ept(
+            crate::args::EptArgs {
+                material: a.checkpoint.join("material.toml"),
+                out: Some(a.out.clone().unwrap_or_else(|| a.checkpoint.clone())),
+                threads: a.threads,
+                quiet: a.quiet,
+                force: a.force,
+                write_scenario: None,
+                // a sweep whose rate check had started continues it
+                rate_check: a.checkpoint.join(dem_lab::ept::rate_check::HALF_SPEED_DIR).is_dir(),
+                compare_elastic: a.checkpoint.join(crate::ept_cmd::ELASTIC_DIR).is_dir(),
+                json: false,
+            },
+            // `dem resume` runs on one process (the dispatch refuses it under mpirun)
+            &dem_core::comm::SerialComm,
+        );
     }
     // the folder of a run: its checkpoint, output in the same folder
     let mut a = a;

@@ -16,6 +16,7 @@
 pub mod body_force;
 pub mod bond;
 pub mod clump;
+pub mod comm;
 pub mod damping;
 pub mod domain;
 pub mod guard;

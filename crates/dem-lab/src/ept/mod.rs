@@ -79,6 +79,7 @@
 //! - **Atomic files** ([`output`]): every file is written through a temporary and a rename.
 
 pub mod bed_fields;
+pub mod fan_out;
 pub(crate) mod locate;
 pub mod material;
 pub mod output;
@@ -99,5 +100,5 @@ pub use peak::SmoothedPeakPassed;
 pub use point::{read_run, run_point, write_program, PointOutcome, RunResult, PROGRAM_FILE};
 pub use program::{program, Program};
 pub use reading::{inertial_number, Reading, ReadingConfig};
-pub use sweep::{linear_fit, mean_std, run_sweep, run_sweep_until, FlowPoint, LineProgress, Progress, Sweep, SweepState};
+pub use sweep::{linear_fit, mean_std, run_sweep, run_sweep_on, run_sweep_until, FlowPoint, LineProgress, Progress, Sweep, SweepState};
 pub use tester::Row;

@@ -138,6 +138,13 @@ fn scalars(r: &RunResult) -> [(&'static str, f64); 28] {
 pub fn save(out: &Path, ci: usize, fingerprint: &str, r: &RunResult) -> anyhow::Result<()> {
     let dir = out.join(RUNS_DIR);
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create the folder of finished runs", dir.display()))?;
+    let text = encode(fingerprint, r)?;
+    Ok(write_atomic(&run_path(out, ci, r.seed), text.as_bytes())?)
+}
+
+/// A finished run as the text [`save`] stores (every value exact); [`decode`] reads it back to
+/// the same bits. Also the form in which runs travel between the processes of a job.
+pub fn encode(fingerprint: &str, r: &RunResult) -> anyhow::Result<String> {
     let s = StoredRun {
         format: FORMAT.into(),
         material: fingerprint.into(),
@@ -169,8 +176,7 @@ pub fn save(out: &Path, ci: usize, fingerprint: &str, r: &RunResult) -> anyhow::
             })
             .collect(),
     };
-    let text = serde_json::to_string(&s).context("ept: stored run")?;
-    Ok(write_atomic(&run_path(out, ci, r.seed), text.as_bytes())?)
+    serde_json::to_string(&s).context("ept: stored run")
 }
 
 /// The stored run for σc number `ci` = `sigma_c` and `seed`, if one exists and matches
@@ -178,7 +184,7 @@ pub fn save(out: &Path, ci: usize, fingerprint: &str, r: &RunResult) -> anyhow::
 pub fn load(out: &Path, ci: usize, sigma_c: f64, seed: u64, fingerprint: &str) -> Option<RunResult> {
     let path = run_path(out, ci, seed);
     let text = std::fs::read_to_string(&path).ok()?;
-    match parse(&text, sigma_c, seed, fingerprint) {
+    match decode(&text, sigma_c, seed, fingerprint) {
         Ok(r) => Some(r),
         Err(e) => {
             tracing::warn!("{}: not used, the run is recomputed: {e}", path.display());
@@ -187,7 +193,9 @@ pub fn load(out: &Path, ci: usize, sigma_c: f64, seed: u64, fingerprint: &str) -
     }
 }
 
-fn parse(text: &str, sigma_c: f64, seed: u64, fingerprint: &str) -> Result<RunResult, String> {
+/// Reads back what [`encode`] wrote, checking the format, the fingerprint, σc (bit for bit)
+/// and the seed; the message says what did not match.
+pub fn decode(text: &str, sigma_c: f64, seed: u64, fingerprint: &str) -> Result<RunResult, String> {
     let s: StoredRun = serde_json::from_str(text).map_err(|e| format!("unreadable ({e})"))?;
     if s.format != FORMAT {
         return Err(format!("format `{}`, expected `{FORMAT}`", s.format));

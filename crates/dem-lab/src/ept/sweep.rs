@@ -1,11 +1,13 @@
 //! The sweep: every σc for every seed, in parallel, with its flow function; continued from the
 //! finished runs stored in the output folder ([`super::store`]) and stoppable by a signal.
 
+use super::fan_out;
 use super::material::EptMaterial;
 use super::output::{remove_stale_temporaries, run_name, write_outputs};
 use super::point::{run_point, PointOutcome, RunResult};
 use super::store;
 use anyhow::Context;
+use dem_core::comm::Comm;
 use dem_geometry::insertion::Rng;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -165,6 +167,23 @@ pub fn run_sweep_until(
     progress: Option<&dyn Progress>,
     signal: Option<&AtomicUsize>,
 ) -> anyhow::Result<Sweep> {
+    run_sweep_on(m, out, progress, signal, &dem_core::comm::SerialComm)
+}
+
+/// [`run_sweep_until`] spread over the processes of `comm` (see [`super::fan_out`]); collective:
+/// every rank calls it with the same material, folder and signal handling. Rank 0 decides
+/// which runs are left and writes the sweep's output files; each rank computes its share of the
+/// runs with its own threads and stores each finished run in `out` (a folder every rank sees,
+/// as on a cluster's shared file system); every rank returns the same [`Sweep`] (or the same
+/// error, a failure on another rank as a [`RemoteError`](dem_core::comm::RemoteError)). The
+/// results are the same bits for any number of ranks and threads.
+pub fn run_sweep_on(
+    m: &EptMaterial,
+    out: Option<&Path>,
+    progress: Option<&dyn Progress>,
+    signal: Option<&AtomicUsize>,
+    comm: &dyn Comm,
+) -> anyhow::Result<Sweep> {
     let t0 = Instant::now();
     let never = AtomicUsize::new(0);
     let stop = signal.unwrap_or(&never);
@@ -179,31 +198,47 @@ pub fn run_sweep_until(
         (m.particles.count * sims) as f64,
         &format!("ept: {} particles in each of {sims} simultaneous runs", m.particles.count),
     )?;
+    distinct_run_names(m)?;
     // without an output folder the runs go to a temporary one, removed afterwards
     let scratch = match out {
         Some(_) => None,
-        None => Some(ScratchDir::new()?),
+        None => match ScratchDir::new() {
+            Ok(d) => Some(d),
+            // only this rank knows: the others would wait for it in the broadcast below
+            Err(e) if comm.size() > 1 => {
+                eprintln!("error: rank {}: {e:#}", comm.rank());
+                comm.abort(1)
+            }
+            Err(e) => return Err(e),
+        },
     };
     let root: &Path = match (out, &scratch) {
         (Some(o), _) => o,
         (None, Some(s)) => &s.0,
         (None, None) => unreachable!("a scratch folder exists without an output folder"),
     };
-    distinct_run_names(m)?;
-    remove_stale_temporaries(root);
-    let mut done: Vec<Option<RunResult>> = jobs
-        .iter()
-        .map(|&(si, ci)| out.and_then(|o| store::load(o, ci, t.consolidation_stresses[ci], t.seeds[si], &fp)))
-        .collect();
-    let reused = done.iter().filter(|d| d.is_some()).count();
-    let todo: Vec<usize> = (0..jobs.len()).filter(|&j| done[j].is_none()).collect();
+    // rank 0 reads the finished runs and tells every rank which are left
+    let mut done: Vec<Option<RunResult>> = vec![None; jobs.len()];
+    let mut left = Vec::new();
+    if comm.is_root() {
+        remove_stale_temporaries(root);
+        for (j, &(si, ci)) in jobs.iter().enumerate() {
+            done[j] = out.and_then(|o| store::load(o, ci, t.consolidation_stresses[ci], t.seeds[si], &fp));
+        }
+        let todo: Vec<usize> = (0..jobs.len()).filter(|&j| done[j].is_none()).collect();
+        left = fan_out::put_jobs(&todo)?;
+    }
+    comm.broadcast(0, &mut left)?;
+    let todo = fan_out::read_jobs(&left)?;
+    let reused = jobs.len() - todo.len();
+    let mine = fan_out::share(&todo, comm.rank(), comm.size());
     if let Some(pr) = progress {
-        pr.start(todo.len());
+        pr.start(mine.len());
         for r in done.iter().flatten() {
             pr.run_reused(r);
         }
     }
-    let results: Vec<(usize, anyhow::Result<PointOutcome>)> = todo
+    let results: Vec<(usize, anyhow::Result<PointOutcome>)> = mine
         .par_iter()
         .map(|&j| {
             let (si, ci) = jobs[j];
@@ -228,12 +263,62 @@ pub fn run_sweep_until(
             (j, r)
         })
         .collect();
-    let mut signal_seen = 0;
-    for (j, r) in results {
-        match r? {
-            PointOutcome::Done(r) => done[j] = Some(*r),
-            PointOutcome::Stopped { signal } => signal_seen = signal,
+    // every outcome to rank 0, then every run's record (read back or computed) to every rank
+    let mut wire = Vec::new();
+    for (j, r) in &results {
+        fan_out::put_outcome(&mut wire, *j, &fp, r)?;
+    }
+    let mut all = Vec::new();
+    if let Some(parts) = comm.gather(0, &wire)? {
+        for (j, d) in done.iter().enumerate() {
+            if let Some(r) = d {
+                fan_out::put_done(&mut all, j, &fp, r)?;
+            }
         }
+        for p in parts {
+            all.extend_from_slice(&p);
+        }
+    }
+    comm.broadcast(0, &mut all)?;
+    // this rank's own failures keep their error (and its type); the others' arrive as text
+    let mut own: std::collections::BTreeMap<usize, anyhow::Error> =
+        results.into_iter().filter_map(|(j, r)| r.err().map(|e| (j, e))).collect();
+    let mut signal_seen = 0;
+    let mut failed: Option<(usize, anyhow::Error)> = None;
+    let sender = |j: usize| todo.iter().position(|&k| k == j).map_or(0, |k| k % comm.size().max(1));
+    for rec in fan_out::read(&all)? {
+        let j = rec.job;
+        anyhow::ensure!(j < jobs.len(), "ept: a run index {j} from another rank, of {} runs", jobs.len());
+        match rec.kind {
+            fan_out::Kind::Done(text) => {
+                let (si, ci) = jobs[j];
+                let (sc, seed) = (t.consolidation_stresses[ci], t.seeds[si]);
+                let r = store::decode(&text, sc, seed, &fp)
+                    .map_err(|e| anyhow::anyhow!("ept: the run σc = {sc} Pa, seed {seed} from another rank: {e}"))?;
+                done[j] = Some(r);
+            }
+            fan_out::Kind::Stopped(s) => signal_seen = s,
+            fan_out::Kind::Failed(code, message) => {
+                let e = own.remove(&j).unwrap_or_else(|| {
+                    anyhow::Error::new(dem_core::comm::RemoteError {
+                        rank: sender(j),
+                        message,
+                        exit_code: code,
+                    })
+                });
+                // the first failure in sweep order, whichever rank had it
+                let first = match &failed {
+                    Some((k, _)) => j < *k,
+                    None => true,
+                };
+                if first {
+                    failed = Some((j, e));
+                }
+            }
+        }
+    }
+    if let Some((_, e)) = failed {
+        return Err(e);
     }
     let missing: Vec<(f64, u64)> = jobs
         .iter()
@@ -255,7 +340,7 @@ pub fn run_sweep_until(
     };
     let runs: Vec<RunResult> = done.into_iter().flatten().collect();
     let sweep = summarise(m, runs, state, reused, t0);
-    if let Some(o) = out {
+    if let (Some(o), true) = (out, comm.is_root()) {
         write_outputs(&sweep, o)?;
     }
     Ok(sweep)
