@@ -162,7 +162,8 @@ pub(crate) fn cmd_ept(a: EptArgs, comm: &dyn dem_core::comm::Comm) -> anyhow::Re
         .map_err(|e| InputError(format!("{}: cannot read the material file: {e}", a.material.display())))?;
     let m = dem_lab::EptMaterial::from_str_named(&text, &a.material.display().to_string())?;
     if let Some(dir) = &a.write_scenario {
-        return write_scenarios(&m, dir);
+        // one copy of the files, from rank 0
+        return if root { write_scenarios(&m, dir) } else { Ok(ExitCode::SUCCESS) };
     }
     let out = a.out.clone().unwrap_or_else(|| {
         let stem = a
