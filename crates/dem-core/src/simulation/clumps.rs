@@ -402,20 +402,24 @@ impl Simulation {
     /// build (m²) and whether a member moved more than the blow-up guard allows.
     pub(super) fn drift_clumps(&mut self) -> (f64, bool) {
         let dt = self.dt;
-        // four bodies at a time through the rotor (the same bits as one at a time, faster)
-        self.clumps.par_chunks_mut(64).for_each(|chunk| {
-            let mut alive: Vec<&mut Clump> = chunk.iter_mut().filter(|c| c.alive).collect();
-            for c in alive.iter_mut() {
+        // four bodies at a time through the rotor (the same bits as one at a time, faster);
+        // a group with a removed clump, and the last few, go one at a time
+        let one = |c: &mut Clump| {
+            if c.alive {
                 c.body.half_kick(c.force, c.torque, 0.5 * dt);
-            }
-            let mut quads = alive.chunks_exact_mut(4);
-            for quad in quads.by_ref() {
-                let [a, b, c, d] = quad else { unreachable!() };
-                RigidBody::drift4([&mut a.body, &mut b.body, &mut c.body, &mut d.body], dt);
-            }
-            for c in quads.into_remainder() {
                 c.body.drift(dt);
             }
+        };
+        let mut quads = self.clumps.par_chunks_exact_mut(4);
+        quads.take_remainder().iter_mut().for_each(one);
+        quads.with_min_len(16).for_each(|quad| match quad {
+            [a, b, c, d] if a.alive && b.alive && c.alive && d.alive => {
+                for x in [&mut *a, &mut *b, &mut *c, &mut *d] {
+                    x.body.half_kick(x.force, x.torque, 0.5 * dt);
+                }
+                RigidBody::drift4([&mut a.body, &mut b.body, &mut c.body, &mut d.body], dt);
+            }
+            _ => quad.iter_mut().for_each(one),
         });
         let r = self.place_members(true);
         self.clump_arms_valid = true;
